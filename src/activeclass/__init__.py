@@ -1,0 +1,50 @@
+"""activeclass: active classification after Hollinger, Mitra and Sukhatme (ISER 2010).
+
+An autonomous vehicle must decide what an object is from several views, and it controls which
+views it takes. This package holds the model (:class:`Problem`), beliefs and their Bayes update,
+the objectives planners score views with, the policies, the evaluation harness, and executable
+theory; experiments live in their own subpackages and are clients of this core.
+"""
+
+from __future__ import annotations
+
+from activeclass.belief import Belief, update
+from activeclass.errors import (
+    Error,
+    ImpossibleObservation,
+    InfeasibleTarget,
+    InvalidProblem,
+    LimitExceeded,
+)
+from activeclass.objectives import (
+    decide,
+    entropy,
+    expected_loss,
+    expected_loss_after,
+    information_gain,
+    version_space,
+)
+from activeclass.observation import ObservationModel, TabularModel
+from activeclass.problem import Problem
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Belief",
+    "Error",
+    "ImpossibleObservation",
+    "InfeasibleTarget",
+    "InvalidProblem",
+    "LimitExceeded",
+    "ObservationModel",
+    "Problem",
+    "TabularModel",
+    "__version__",
+    "decide",
+    "entropy",
+    "expected_loss",
+    "expected_loss_after",
+    "information_gain",
+    "update",
+    "version_space",
+]

@@ -1,0 +1,122 @@
+"""Objectives a planner scores views with: entropy, information gain, Bayes risk.
+
+All functions accept a :class:`~activeclass.Belief` or a probability array of shape ``(N,)`` or
+``(B, N)`` and are vectorized over views and over the batch. Entropies are in nats.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import entr
+
+from activeclass.belief import Belief, as_probs
+from activeclass.problem import Problem
+
+__all__ = [
+    "decide",
+    "entropy",
+    "expected_loss",
+    "expected_loss_after",
+    "information_gain",
+    "version_space",
+]
+
+
+def entropy(belief: Belief | ArrayLike) -> NDArray[np.float64] | float:
+    """Shannon entropy ``H(b) = -sum_h b(h) log b(h)`` in nats; ``(B,)`` for a batch.
+
+    >>> round(float(entropy([0.5, 0.5])), 6)  # log 2
+    0.693147
+    """
+    if isinstance(belief, Belief):
+        p = belief.probs
+    else:
+        from activeclass.belief import _check_probs
+
+        p = _check_probs("belief", belief)
+    h = entr(p).sum(axis=-1)
+    return float(h) if np.ndim(h) == 0 else h
+
+
+def information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.float64]:
+    """Expected entropy reduction ``I(H; O_m | b)`` of viewing each view next, in nats.
+
+    Computed as ``H(O_m | b) - sum_h b(h) H(O_m | h)`` with the second term precomputed (one pass
+    over the likelihood), then clipped to ``[0, H(b)]`` so rounding never reports an
+    uninformative view as ``-1e-17``.
+
+    Returns
+    -------
+    ndarray of shape (M,) or (B, M)
+
+    Examples
+    --------
+    A view that reports the truth with probability 0.9 under a uniform prior gains
+    ``log 2 - H(0.9) = 0.693147 - 0.325083 = 0.368064`` nats:
+
+    >>> import activeclass as ac
+    >>> p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]], [[0.5, 0.5], [0.5, 0.5]]])
+    >>> ac.information_gain(p, p.initial_belief()).round(6)
+    array([0.368064, 0.      ])
+    """
+    p = as_probs(problem, belief)
+    ig = problem.model.information_gain(p)
+    h = entr(p).sum(axis=-1)
+    return np.clip(ig, 0.0, h[..., None] if p.ndim == 2 else h)
+
+
+def _risks(problem: Problem, p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``risk[..., d] = sum_h loss[d, h] b(h)``."""
+    return p @ problem.loss.T
+
+
+def expected_loss(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.float64] | float:
+    """Bayes risk of deciding now, ``min_d sum_h loss[d, h] b(h)``; ``(B,)`` for a batch.
+
+    >>> import activeclass as ac
+    >>> p = ac.Problem([[[1.0, 0.0], [0.0, 1.0]]], prior=[0.7, 0.3])
+    >>> float(ac.expected_loss(p, p.initial_belief()))
+    0.3
+    """
+    r = _risks(problem, as_probs(problem, belief)).min(axis=-1)
+    return float(r) if np.ndim(r) == 0 else r
+
+
+def decide(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.intp] | int:
+    """The Bayes decision ``argmin_d sum_h loss[d, h] b(h)`` (the MAP class under 0/1 loss).
+
+    Ties go to the lowest decision index. With an asymmetric loss the decision shifts: below, a
+    missed mine (deciding "rock" when it is a mine) costs 100 times a false alarm, so a 10%
+    belief in "mine" is enough to decide "mine".
+
+    >>> import activeclass as ac
+    >>> loss = [[0, 1], [100, 0]]  # rows: decide mine, decide rock; columns: mine, rock
+    >>> p = ac.Problem([[[1.0, 0.0], [0.0, 1.0]]], prior=[0.1, 0.9], loss=loss)
+    >>> int(ac.decide(p, p.initial_belief()))
+    0
+    """
+    d = _risks(problem, as_probs(problem, belief)).argmin(axis=-1)
+    return int(d) if np.ndim(d) == 0 else d
+
+
+def expected_loss_after(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.float64]:
+    """Expected Bayes risk after viewing each view, ``sum_o min_d sum_h loss[d,h] P(o|m,h) b(h)``.
+
+    Returns
+    -------
+    ndarray of shape (M,) or (B, M)
+    """
+    p = as_probs(problem, belief)
+    return problem.model.expected_loss_after(p, problem.loss)
+
+
+def version_space(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.bool_]:
+    """Hypotheses still consistent with what was observed (non-zero belief), ``(N,)`` or ``(B, N)``.
+
+    In the noiseless case this is the version space of the paper (Section 3.1).
+    """
+    if isinstance(belief, Belief):
+        as_probs(problem, belief)
+        return belief.support
+    return as_probs(problem, belief) > 0

@@ -1,0 +1,260 @@
+"""Observation models: what a view can show and how likely each outcome is under each hypothesis.
+
+Every planner in the package talks to the world through the small :class:`ObservationModel`
+protocol, so a feature-level or continuous model plugs into every policy unchanged. The first
+implementation, :class:`TabularModel`, holds an explicit likelihood array
+``likelihood[m, o, h] = P(O_m = o | H = h)``.
+
+Information gain is computed as
+
+.. math:: I(H; O_m \\mid b) = \\mathbb{H}(O_m \\mid b) - \\sum_h b(h)\\, \\mathbb{H}(O_m \\mid h),
+
+where the second term's per-hypothesis entropies :math:`\\mathbb{H}(O_m \\mid h)` do not depend
+on the belief and are precomputed. They are stored under the likelihood in one contiguous array,
+so one step is one matrix-vector (or, for a batch, one matrix-matrix) product followed by an
+elementwise entropy over ``M * O`` predictive probabilities.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import entr
+
+from activeclass._validation import (
+    as_float_array,
+    as_index_array,
+    check_finite,
+    check_nonnegative,
+)
+from activeclass.errors import InvalidProblem
+
+__all__ = ["LIKELIHOOD_TOL", "ObservationModel", "TabularModel"]
+
+#: Tolerance on ``sum_o likelihood[m, o, h] == 1``.
+LIKELIHOOD_TOL = 1e-9
+
+# Chunk the (B, M*O, D) temporaries of the general expected-loss path to about this many floats.
+_CHUNK_FLOATS = 1 << 23
+
+
+@runtime_checkable
+class ObservationModel(Protocol):
+    """What every planner needs from an observation model.
+
+    Shapes: ``N`` hypotheses, ``M`` views, ``B`` beliefs in a batch. ``probs`` arguments are
+    validated, normalized probability arrays of shape ``(N,)`` or ``(B, N)``; the result has the
+    matching leading shape. Outcomes are in the model's own representation (integers for
+    tabular models; arrays of feature values for feature models).
+    """
+
+    @property
+    def n_hypotheses(self) -> int: ...
+
+    @property
+    def n_views(self) -> int: ...
+
+    @property
+    def n_outcomes(self) -> int:
+        """Number of discrete outcomes per view (0 when outcomes are continuous)."""
+        ...
+
+    def log_likelihood(self, views: NDArray[np.intp], outcomes: Any) -> NDArray[np.float64]:
+        """``log P(outcome_b | view_b, h)`` of shape ``(B, N)`` for ``B`` (view, outcome) pairs."""
+        ...
+
+    def sample(
+        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: np.random.Generator
+    ) -> Any:
+        """One outcome per pair ``(views[b], hypotheses[b])``, drawn from the model."""
+        ...
+
+    def check_outcomes(self, name: str, outcomes: Any, n: int) -> Any:
+        """Validate ``n`` outcomes in the model's representation and return them."""
+        ...
+
+    def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``I(H; O_m | b)`` in nats for every view, shape ``(M,)`` or ``(B, M)``, not yet clipped."""
+        ...
+
+    def expected_loss_after(
+        self, probs: NDArray[np.float64], loss: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Expected Bayes risk after viewing each view, shape ``(M,)`` or ``(B, M)``."""
+        ...
+
+
+def _pad_likelihood(value: ArrayLike | Sequence[ArrayLike]) -> NDArray[np.float64]:
+    """Accept ``(M, O, N)`` or a sequence of per-view ``(O_m, N)`` arrays padded to ``max O_m``."""
+    if isinstance(value, np.ndarray) or not isinstance(value, Sequence):
+        return as_float_array("likelihood", value, ndim=3)
+    views = [as_float_array(f"likelihood[{m}]", v, ndim=2) for m, v in enumerate(value)]
+    if not views:
+        raise InvalidProblem("likelihood: the view set is empty (need at least one view)")
+    n_hyp = {v.shape[1] for v in views}
+    if len(n_hyp) != 1:
+        raise InvalidProblem(
+            "likelihood: views disagree on the number of hypotheses: "
+            + ", ".join(f"view {m} has {v.shape[1]}" for m, v in enumerate(views))
+        )
+    n_out = max(v.shape[0] for v in views)
+    out = np.zeros((len(views), n_out, views[0].shape[1]))
+    for m, v in enumerate(views):
+        out[m, : v.shape[0]] = v
+    return out
+
+
+class TabularModel:
+    """An explicit likelihood table ``likelihood[m, o, h] = P(O_m = o | H = h)``.
+
+    Parameters
+    ----------
+    likelihood : array-like of shape (n_views, n_outcomes, n_hypotheses), or a sequence of
+        ``n_views`` arrays of shape (n_outcomes_m, n_hypotheses)
+        Views with fewer outcomes are padded with zero-probability outcomes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> model = TabularModel([[[0.9, 0.2], [0.1, 0.8]]])
+    >>> model.n_views, model.n_outcomes, model.n_hypotheses
+    (1, 2, 2)
+    Under a uniform belief ``P(o=0) = 0.55``, so ``H(O) = 0.688139``; ``H(O | h0) = H(0.9) =
+    0.325083`` and ``H(O | h1) = H(0.2) = 0.500402``, so the gain is
+    ``0.688139 - (0.325083 + 0.500402) / 2 = 0.275396`` nats:
+
+    >>> round(float(model.information_gain(np.array([0.5, 0.5]))[0]), 6)
+    0.275396
+    """
+
+    __slots__ = ("_cond_entropy", "_flat", "_likelihood", "_log_likelihood", "_stacked")
+
+    def __init__(self, likelihood: ArrayLike | Sequence[ArrayLike]) -> None:
+        arr = _pad_likelihood(likelihood)
+        m, o, n = arr.shape
+        for size, what in ((m, "view"), (o, "outcome"), (n, "hypothesis")):
+            if size == 0:
+                raise InvalidProblem(
+                    f"likelihood: the {what} set is empty (shape {arr.shape}; need at least one)"
+                )
+        check_finite("likelihood", arr)
+        check_nonnegative("likelihood", arr)
+        sums = arr.sum(axis=1)  # (M, N)
+        err = np.abs(sums - 1.0)
+        worst = np.unravel_index(int(np.argmax(err)), err.shape)
+        if err[worst] > LIKELIHOOD_TOL:
+            vw, hy = int(worst[0]), int(worst[1])
+            raise InvalidProblem(
+                f"likelihood[{vw}][:, {hy}]: probabilities over outcomes for view {vw}, "
+                f"hypothesis {hy} sum to {sums[vw, hy]:.12g} (must sum to 1 within "
+                f"{LIKELIHOOD_TOL:g}; this is the worst of {int((err > LIKELIHOOD_TOL).sum())} "
+                "such columns)"
+            )
+        # One contiguous block: rows [0, M*O) are the likelihood, rows [M*O, M*O+M) are the
+        # per-hypothesis outcome entropies H(O_m | h). Information gain then reads the block once.
+        stacked = np.empty((m * o + m, n))
+        stacked[: m * o] = arr.reshape(m * o, n)
+        stacked[m * o :] = entr(arr).sum(axis=1)
+        stacked.setflags(write=False)
+        self._stacked = stacked
+        self._flat = stacked[: m * o]
+        self._likelihood = self._flat.reshape(m, o, n)
+        self._cond_entropy = stacked[m * o :]
+        with np.errstate(divide="ignore"):
+            log_l = np.log(self._likelihood)
+        log_l.setflags(write=False)
+        self._log_likelihood = log_l
+
+    # -- shape -------------------------------------------------------------------------------
+    @property
+    def n_views(self) -> int:
+        return int(self._likelihood.shape[0])
+
+    @property
+    def n_outcomes(self) -> int:
+        return int(self._likelihood.shape[1])
+
+    @property
+    def n_hypotheses(self) -> int:
+        return int(self._likelihood.shape[2])
+
+    @property
+    def likelihood(self) -> NDArray[np.float64]:
+        """Read-only ``(M, O, N)`` likelihood table."""
+        return self._likelihood
+
+    @property
+    def log_likelihood_table(self) -> NDArray[np.float64]:
+        """Read-only ``(M, O, N)`` natural log of the likelihood (``-inf`` where it is 0)."""
+        return self._log_likelihood
+
+    @property
+    def conditional_entropy(self) -> NDArray[np.float64]:
+        """Read-only ``(M, N)`` entropy ``H(O_m | H = h)`` in nats."""
+        return self._cond_entropy
+
+    def __repr__(self) -> str:
+        return f"TabularModel(n_views={self.n_views}, n_outcomes={self.n_outcomes}, n_hypotheses={self.n_hypotheses})"
+
+    # -- protocol ----------------------------------------------------------------------------
+    def check_outcomes(self, name: str, outcomes: Any, n: int) -> NDArray[np.intp]:
+        out = as_index_array(name, outcomes, self.n_outcomes, what="outcome")
+        return out
+
+    def log_likelihood(self, views: NDArray[np.intp], outcomes: Any) -> NDArray[np.float64]:
+        return self._log_likelihood[views, outcomes]
+
+    def sample(
+        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: np.random.Generator
+    ) -> NDArray[np.intp]:
+        views = np.asarray(views, dtype=np.intp)
+        p = self._likelihood[views, :, np.asarray(hypotheses, dtype=np.intp)]  # (..., O)
+        cdf = np.cumsum(p, axis=-1)
+        cdf /= cdf[..., -1:]  # last entry exactly 1, so a zero-probability tail is never drawn
+        u = rng.random(views.shape)
+        # number of CDF entries <= u: skips zero-probability outcomes by construction
+        return (cdf <= u[..., None]).sum(axis=-1).astype(np.intp)
+
+    def predictive(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``P(O_m = o | b)`` of shape ``(M, O)`` or ``(B, M, O)``."""
+        m, o = self.n_views, self.n_outcomes
+        p = probs @ self._flat.T
+        return p.reshape(*probs.shape[:-1], m, o)
+
+    def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+        m, o = self.n_views, self.n_outcomes
+        r = probs @ self._stacked.T  # (..., M*O + M): predictive probs, then sum_h b(h) H(O_m|h)
+        lead = probs.shape[:-1]
+        h_o = entr(r[..., : m * o]).reshape(*lead, m, o).sum(axis=-1)
+        return h_o - r[..., m * o :]
+
+    def expected_loss_after(
+        self, probs: NDArray[np.float64], loss: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        m, o = self.n_views, self.n_outcomes
+        single = probs.ndim == 1
+        p2 = probs[None] if single else probs
+        n_batch = p2.shape[0]
+        d, n = loss.shape
+        if d == n and np.array_equal(loss, 1.0 - np.eye(n)):
+            # 0/1 loss: risk of outcome o is P(o) - max_h P(o, h), no decision axis needed.
+            out = np.empty((n_batch, m))
+            for s in _chunks(n_batch, m * o * n):
+                joint = self._likelihood[None] * p2[s, None, None, :]  # (b, M, O, N)
+                out[s] = (joint.sum(-1) - joint.max(-1)).sum(-1)
+        else:
+            # risk[b, m, o, d] = sum_h L[m, o, h] loss[d, h] b(h)
+            out = np.empty((n_batch, m))
+            for s in _chunks(n_batch, m * o * d):
+                weighted = p2[s, :, None] * loss.T[None]  # (b, N, D)
+                risk = np.matmul(self._flat[None], weighted)  # (b, M*O, D)
+                out[s] = risk.min(-1).reshape(-1, m, o).sum(-1)
+        return out[0] if single else out
+
+
+def _chunks(n_batch: int, per_item: int) -> list[slice]:
+    step = max(1, _CHUNK_FLOATS // max(per_item, 1))
+    return [slice(i, min(i + step, n_batch)) for i in range(0, n_batch, step)]

@@ -1,0 +1,41 @@
+"""Section 5.1 of the paper: recognising platonic solids from noisy depth maps.
+
+Modules
+-------
+geometry
+    The five solids as half-space sets, viewpoints and exact ray-cast depth maps.
+features
+    Depth-to-intensity mapping and salient-feature detection (SURF / SIFT / ORB via OpenCV).
+correspondence
+    Matching test features to per-view class templates, and the learned observation model.
+policies
+    The paper's view-selection score (expected correct minus false correspondences).
+experiment
+    The end-to-end experiments 4a (two classes) and 4b (five classes), figures and summary.
+
+OpenCV and matplotlib are optional: they are imported only inside the functions that use them.
+"""
+
+from __future__ import annotations
+
+from activeclass.polyhedra.geometry import (
+    SOLID_NAMES,
+    Camera,
+    Solid,
+    Viewpoints,
+    add_noise,
+    platonic_solid,
+    ray_depth,
+    render,
+)
+
+__all__ = [
+    "SOLID_NAMES",
+    "Camera",
+    "Solid",
+    "Viewpoints",
+    "add_noise",
+    "platonic_solid",
+    "ray_depth",
+    "render",
+]

@@ -1,0 +1,330 @@
+"""The active-classification problem: hypotheses, views, outcomes, costs and the decision loss.
+
+An unknown object has one of ``N`` hypotheses ``h`` with prior ``P(h)``. Viewing it from view
+``m`` (one of ``M``) yields an outcome ``o`` with probability ``P(o | m, h)``; moving to view
+``j`` right after view ``i`` costs ``d_ij``; deciding ``d`` when ``h`` is true costs
+``l(d, h)``. This is the model of Hollinger, Mitra and Sukhatme (ISER 2010), Section 3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from activeclass._validation import (
+    as_float_array,
+    as_index_array,
+    check_finite,
+    check_names,
+    check_nonnegative,
+)
+from activeclass.errors import InvalidProblem
+from activeclass.observation import ObservationModel, TabularModel
+
+if TYPE_CHECKING:
+    from activeclass.belief import Belief
+
+__all__ = ["PRIOR_TOL", "Problem"]
+
+#: Tolerance on ``sum_h prior[h] == 1``.
+PRIOR_TOL = 1e-9
+
+
+def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
+    arr = np.array(arr, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+class Problem:
+    """An active-classification problem.
+
+    Parameters
+    ----------
+    likelihood : array-like of shape (n_views, n_outcomes, n_hypotheses), a sequence of
+        per-view arrays of shape (n_outcomes_m, n_hypotheses), or an :class:`ObservationModel`
+        ``likelihood[m, o, h] = P(outcome o at view m | h)``. Views with fewer outcomes are padded
+        with zero-probability outcomes.
+    prior : array-like of shape (n_hypotheses,), optional
+        Default uniform. Must be non-negative and sum to 1 within ``PRIOR_TOL``.
+    costs : None, array-like of shape (n_views,) or (n_views, n_views), optional
+        ``None``: every view costs 1. ``(M,)``: view ``j`` costs ``costs[j]`` wherever the vehicle
+        comes from. ``(M, M)``: ``costs[i, j]`` is the cost of view ``j`` right after view ``i``.
+    start_costs : array-like of shape (n_views,), optional
+        Cost of the first view. Default: 0 with a matrix ``costs``, otherwise the per-view cost.
+    loss : array-like of shape (n_decisions, n_hypotheses), optional
+        ``loss[d, h]``, the cost of deciding ``d`` when ``h`` is true; non-negative. Default:
+        0/1 loss with one decision per hypothesis.
+    hypotheses, views, decisions : sequence of str, optional
+        Names used in tables and figures. Default ``h0, h1, ...``, ``v0, ...``; decisions default
+        to the hypothesis names under the default loss, otherwise ``d0, ...``.
+    allow_revisit : bool, default False
+        Whether a view may be taken again (a repeated, conditionally independent noisy look).
+
+    Examples
+    --------
+    Two hypotheses, one view that reports the truth with probability 0.9:
+
+    >>> import activeclass as ac
+    >>> p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]]], hypotheses=["mine", "rock"])
+    >>> p.n_views, p.n_outcomes, p.n_hypotheses, p.n_decisions
+    (1, 2, 2, 2)
+    >>> p.decisions
+    ('mine', 'rock')
+    """
+
+    __slots__ = (
+        "_allow_revisit",
+        "_decisions",
+        "_hypotheses",
+        "_is_01",
+        "_log_prior",
+        "_loss",
+        "_model",
+        "_prior",
+        "_start_costs",
+        "_travel_costs",
+        "_unit_costs",
+        "_views",
+    )
+
+    def __init__(
+        self,
+        likelihood: ArrayLike | Sequence[ArrayLike] | ObservationModel,
+        *,
+        prior: ArrayLike | None = None,
+        costs: ArrayLike | None = None,
+        start_costs: ArrayLike | None = None,
+        loss: ArrayLike | None = None,
+        hypotheses: Sequence[str] | None = None,
+        views: Sequence[str] | None = None,
+        decisions: Sequence[str] | None = None,
+        allow_revisit: bool = False,
+    ) -> None:
+        if isinstance(likelihood, ObservationModel) and not isinstance(
+            likelihood, (np.ndarray, list, tuple)
+        ):
+            model: ObservationModel = likelihood
+        else:
+            model = TabularModel(likelihood)  # type: ignore[arg-type]
+        self._model = model
+        n, m = model.n_hypotheses, model.n_views
+        if n < 1:
+            raise InvalidProblem("likelihood: the hypothesis set is empty")
+        if m < 1:
+            raise InvalidProblem("likelihood: the view set is empty")
+
+        # prior
+        if prior is None:
+            pri = np.full(n, 1.0 / n)
+        else:
+            pri = as_float_array("prior", prior, ndim=1)
+            if pri.shape != (n,):
+                raise InvalidProblem(
+                    f"prior: expected shape ({n},) to match {n} hypotheses, got {pri.shape}"
+                )
+            check_finite("prior", pri)
+            check_nonnegative("prior", pri)
+            total = float(pri.sum())
+            if abs(total - 1.0) > PRIOR_TOL:
+                raise InvalidProblem(
+                    f"prior: sums to {total:.12g}, must sum to 1 within {PRIOR_TOL:g}"
+                )
+        self._prior = _readonly(pri)
+        with np.errstate(divide="ignore"):
+            self._log_prior = _readonly(np.log(pri))
+
+        # costs
+        self._unit_costs = costs is None
+        if costs is None:
+            travel = np.ones((m, m))
+            start = np.ones(m)
+        else:
+            c = as_float_array("costs", costs, ndim=(1, 2))
+            if c.ndim == 1:
+                if c.shape != (m,):
+                    raise InvalidProblem(
+                        f"costs: expected shape ({m},) or ({m}, {m}), got {c.shape}"
+                    )
+                check_finite("costs", c)
+                check_nonnegative("costs", c)
+                travel = np.broadcast_to(c, (m, m)).copy()
+                start = c.copy()
+            else:
+                if c.shape != (m, m):
+                    raise InvalidProblem(
+                        f"costs: expected shape ({m}, {m}) or ({m},), got {c.shape}"
+                    )
+                check_finite("costs", c)
+                check_nonnegative("costs", c)
+                travel = c
+                start = np.zeros(m)
+        if start_costs is not None:
+            s = as_float_array("start_costs", start_costs, ndim=1)
+            if s.shape != (m,):
+                raise InvalidProblem(f"start_costs: expected shape ({m},), got {s.shape}")
+            check_finite("start_costs", s)
+            check_nonnegative("start_costs", s)
+            start = s
+        self._travel_costs = _readonly(travel)
+        self._start_costs = _readonly(start)
+
+        # loss
+        if loss is None:
+            lo = 1.0 - np.eye(n)
+        else:
+            lo = as_float_array("loss", loss, ndim=2)
+            if lo.shape[1] != n or lo.shape[0] < 1:
+                raise InvalidProblem(
+                    f"loss: expected shape (n_decisions, {n}) with n_decisions >= 1, got {lo.shape}"
+                )
+            check_finite("loss", lo)
+            check_nonnegative("loss", lo)
+        self._loss = _readonly(lo)
+        self._is_01 = lo.shape[0] == n and bool(np.array_equal(lo, 1.0 - np.eye(n)))
+
+        # names
+        self._hypotheses = check_names("hypotheses", hypotheses, n, "h")
+        self._views = check_names("views", views, m, "v")
+        if decisions is None and loss is None:
+            self._decisions = self._hypotheses
+        else:
+            self._decisions = check_names("decisions", decisions, lo.shape[0], "d")
+        self._allow_revisit = bool(allow_revisit)
+
+    # -- sizes and arrays --------------------------------------------------------------------
+    @property
+    def model(self) -> ObservationModel:
+        """The observation model every planner goes through."""
+        return self._model
+
+    @property
+    def n_hypotheses(self) -> int:
+        return int(self._model.n_hypotheses)
+
+    @property
+    def n_views(self) -> int:
+        return int(self._model.n_views)
+
+    @property
+    def n_outcomes(self) -> int:
+        return int(self._model.n_outcomes)
+
+    @property
+    def n_decisions(self) -> int:
+        return int(self._loss.shape[0])
+
+    @property
+    def is_tabular(self) -> bool:
+        """Whether the model is an explicit likelihood table (``problem.likelihood`` exists)."""
+        return isinstance(self._model, TabularModel)
+
+    @property
+    def likelihood(self) -> NDArray[np.float64]:
+        """Read-only ``(M, O, N)`` likelihood table (tabular models only)."""
+        if not isinstance(self._model, TabularModel):
+            raise InvalidProblem(
+                f"likelihood: this problem's model is a {type(self._model).__name__}, not a table; "
+                "compile it first (e.g. FeatureModel.to_problem())"
+            )
+        return self._model.likelihood
+
+    @property
+    def prior(self) -> NDArray[np.float64]:
+        """Read-only ``(N,)`` prior."""
+        return self._prior
+
+    @property
+    def log_prior(self) -> NDArray[np.float64]:
+        return self._log_prior
+
+    @property
+    def loss(self) -> NDArray[np.float64]:
+        """Read-only ``(D, N)`` loss matrix ``loss[d, h]``."""
+        return self._loss
+
+    @property
+    def is_01_loss(self) -> bool:
+        return self._is_01
+
+    @property
+    def travel_costs(self) -> NDArray[np.float64]:
+        """Read-only ``(M, M)``: ``travel_costs[i, j]`` = cost of view ``j`` right after ``i``."""
+        return self._travel_costs
+
+    @property
+    def start_costs(self) -> NDArray[np.float64]:
+        """Read-only ``(M,)`` cost of each view when it is the first one."""
+        return self._start_costs
+
+    @property
+    def has_unit_costs(self) -> bool:
+        """True when ``costs`` was left at its default (every view costs 1)."""
+        return self._unit_costs
+
+    @property
+    def hypotheses(self) -> tuple[str, ...]:
+        return self._hypotheses
+
+    @property
+    def views(self) -> tuple[str, ...]:
+        return self._views
+
+    @property
+    def decisions(self) -> tuple[str, ...]:
+        return self._decisions
+
+    @property
+    def allow_revisit(self) -> bool:
+        return self._allow_revisit
+
+    # -- helpers -----------------------------------------------------------------------------
+    def initial_belief(self, n_batch: int | None = None) -> Belief:
+        """The prior as a :class:`~activeclass.Belief`, of shape ``(N,)`` or ``(n_batch, N)``."""
+        from activeclass.belief import Belief
+
+        if n_batch is None:
+            return Belief._trusted(self._log_prior)
+        if isinstance(n_batch, bool) or not isinstance(n_batch, (int, np.integer)) or n_batch < 1:
+            raise InvalidProblem(f"n_batch: expected a positive integer, got {n_batch!r}")
+        return Belief._trusted(np.broadcast_to(self._log_prior, (int(n_batch), self.n_hypotheses)))
+
+    def step_cost(self, current: ArrayLike, view: ArrayLike) -> NDArray[np.float64]:
+        """Cost of taking ``view`` from ``current`` (``-1`` = not yet at any view), vectorized."""
+        cur = np.asarray(current, dtype=np.intp)
+        nxt = as_index_array("view", view, self.n_views, what="view")
+        at_start = cur < 0
+        return np.where(
+            at_start, self._start_costs[nxt], self._travel_costs[np.maximum(cur, 0), nxt]
+        )
+
+    def path_cost(self, views: Sequence[int] | ArrayLike) -> float:
+        """Total cost of taking ``views`` in order from the start."""
+        v = as_index_array("views", views, self.n_views, what="view").ravel()
+        if v.size == 0:
+            return 0.0
+        return float(self._start_costs[v[0]] + self._travel_costs[v[:-1], v[1:]].sum())
+
+    def with_prior(self, prior: ArrayLike) -> Problem:
+        """A copy of this problem with another prior."""
+        return Problem(
+            self._model,
+            prior=prior,
+            costs=None if self._unit_costs else self._travel_costs,
+            start_costs=self._start_costs,
+            loss=self._loss,
+            hypotheses=self._hypotheses,
+            views=self._views,
+            decisions=self._decisions,
+            allow_revisit=self._allow_revisit,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Problem(n_hypotheses={self.n_hypotheses}, n_views={self.n_views}, "
+            f"n_outcomes={self.n_outcomes}, n_decisions={self.n_decisions}, "
+            f"model={type(self._model).__name__}, allow_revisit={self._allow_revisit})"
+        )
