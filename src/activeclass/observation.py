@@ -122,6 +122,7 @@ class TabularModel:
     >>> model = TabularModel([[[0.9, 0.2], [0.1, 0.8]]])
     >>> model.n_views, model.n_outcomes, model.n_hypotheses
     (1, 2, 2)
+
     Under a uniform belief ``P(o=0) = 0.55``, so ``H(O) = 0.688139``; ``H(O | h0) = H(0.9) =
     0.325083`` and ``H(O | h1) = H(0.2) = 0.500402``, so the gain is
     ``0.688139 - (0.325083 + 0.500402) / 2 = 0.275396`` nats:
