@@ -8,6 +8,7 @@ theory; experiments live in their own subpackages and are clients of this core.
 
 from __future__ import annotations
 
+from activeclass import policies, stopping
 from activeclass.belief import Belief, update
 from activeclass.errors import (
     Error,
@@ -16,6 +17,7 @@ from activeclass.errors import (
     InvalidProblem,
     LimitExceeded,
 )
+from activeclass.evaluation import evaluate
 from activeclass.objectives import (
     decide,
     entropy,
@@ -26,11 +28,13 @@ from activeclass.objectives import (
 )
 from activeclass.observation import ObservationModel, TabularModel
 from activeclass.problem import Problem
+from activeclass.simulation import Episode, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Belief",
+    "Episode",
     "Error",
     "ImpossibleObservation",
     "InfeasibleTarget",
@@ -42,9 +46,13 @@ __all__ = [
     "__version__",
     "decide",
     "entropy",
+    "evaluate",
     "expected_loss",
     "expected_loss_after",
     "information_gain",
+    "policies",
+    "simulate",
+    "stopping",
     "update",
     "version_space",
 ]

@@ -1,0 +1,63 @@
+"""View-selection policies and their registry.
+
+Every policy has a ``name`` used in output tables and figures; :func:`make` builds one by name.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from activeclass.policies.base import Policy, StepContext, argmax_available, history_context
+from activeclass.policies.basic import FixedOrder, OrderedPolicy, Random, SortedBy
+from activeclass.policies.greedy import CostAware, GreedyExpectedLoss, GreedyInformationGain
+from activeclass.policies.lookahead import Lookahead
+from activeclass.policies.path import PathRecedingHorizon
+from activeclass.policies.registry import _register_pattern, available, make, register
+
+__all__ = [
+    "CostAware",
+    "FixedOrder",
+    "GreedyExpectedLoss",
+    "GreedyInformationGain",
+    "Lookahead",
+    "OrderedPolicy",
+    "PathRecedingHorizon",
+    "Policy",
+    "Random",
+    "SortedBy",
+    "StepContext",
+    "argmax_available",
+    "available",
+    "history_context",
+    "make",
+    "register",
+]
+
+register("random", Random)
+register("fixed", FixedOrder)
+register("sorted", SortedBy)
+register("ig-adaptive", lambda **kw: GreedyInformationGain(adaptive=True, **kw))
+register("ig-nonadaptive", lambda **kw: GreedyInformationGain(adaptive=False, **kw))
+register("expected-loss", GreedyExpectedLoss)
+register("cost-aware", CostAware)
+register("path-rh", PathRecedingHorizon)
+
+
+def _lookahead(match: Any, kwargs: dict[str, Any]) -> Policy:
+    return Lookahead(int(match.group(1)), **kwargs)
+
+
+_register_pattern(r"lookahead-(\d+)", _lookahead)
+
+
+def __getattr__(name: str) -> Any:
+    # GeneralizedBinarySearch and EC2 live in optional-heavy modules; import on first access.
+    if name == "GeneralizedBinarySearch":
+        from activeclass.policies.gbs import GeneralizedBinarySearch
+
+        return GeneralizedBinarySearch
+    if name == "EC2":
+        from activeclass.policies.ec2 import EC2
+
+        return EC2
+    raise AttributeError(f"module 'activeclass.policies' has no attribute {name!r}")

@@ -1,0 +1,195 @@
+"""The policy interface: what every view-selection strategy implements.
+
+A policy maps (belief, current view, history of (view, outcome) pairs) to the next view. The
+harness runs many episodes at once, so the primary method is :meth:`Policy.select_batch`, which
+chooses a view for each of ``B`` episodes from their beliefs and a :class:`StepContext`; the
+single-episode :meth:`Policy.select` is derived from it. A policy written the other way round
+(only ``select``) still works: the default ``select_batch`` loops over the episodes.
+
+Contract
+--------
+* :meth:`reset` is called once before a run of episodes on a problem (it may precompute, e.g. a
+  non-adaptive ordering); the choice at each step must then depend only on the arguments of
+  ``select_batch`` so that episodes can be batched in any grouping.
+* Randomness at a step comes from ``ctx.u``, one uniform number per episode drawn from that
+  episode's own stream, so the batched and the one-at-a-time runs choose identically.
+* A returned view must be available (``ctx.available``); ``-1`` means "stop here".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from activeclass.belief import Belief
+from activeclass.problem import Problem
+
+__all__ = ["TIE_TOL", "Policy", "StepContext", "argmax_available", "history_context"]
+
+#: Scores within this (relative) tolerance of the best count as ties, broken by the lowest view
+#: index, so rounding differences between batched and single evaluation never change a choice.
+TIE_TOL = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class StepContext:
+    """Everything but the belief that a policy may look at when choosing views for a batch.
+
+    Attributes
+    ----------
+    available : bool ndarray of shape (B, M)
+        Views that may be taken now (not yet taken unless revisits are allowed, and affordable
+        under a budget).
+    current : int ndarray of shape (B,)
+        The view each episode is at, ``-1`` before the first view.
+    step : int
+        Number of views taken so far (the same for every row of a batch).
+    taken : bool ndarray of shape (B, M)
+        Views taken so far.
+    cost : float ndarray of shape (B,)
+        Travel cost spent so far.
+    u : float ndarray of shape (B,)
+        One uniform [0, 1) number per episode for this step, from the episode's own stream.
+    views : int ndarray of shape (B, step)
+        Views taken so far, in order.
+    outcomes : ndarray of shape (B, step, ...)
+        Their outcomes, in the model's representation.
+    budget : float ndarray of shape (B,) or None
+        Remaining travel budget, when a :class:`~activeclass.stopping.Budget` applies.
+    """
+
+    available: NDArray[np.bool_]
+    current: NDArray[np.intp]
+    step: int
+    taken: NDArray[np.bool_]
+    cost: NDArray[np.float64]
+    u: NDArray[np.float64]
+    views: NDArray[np.intp]
+    outcomes: NDArray[Any]
+    budget: NDArray[np.float64] | None = None
+
+    @property
+    def n_batch(self) -> int:
+        return int(self.available.shape[0])
+
+    def row(self, i: int) -> StepContext:
+        """The context of episode ``i`` alone, as a batch of one."""
+        s = slice(i, i + 1)
+        return StepContext(
+            available=self.available[s],
+            current=self.current[s],
+            step=self.step,
+            taken=self.taken[s],
+            cost=self.cost[s],
+            u=self.u[s],
+            views=self.views[s],
+            outcomes=self.outcomes[s],
+            budget=None if self.budget is None else self.budget[s],
+        )
+
+    def history(self, i: int) -> list[tuple[int, Any]]:
+        """Episode ``i``'s (view, outcome) pairs."""
+        return [(int(v), o) for v, o in zip(self.views[i], self.outcomes[i], strict=True)]
+
+
+def history_context(
+    problem: Problem,
+    history: Sequence[tuple[int, Any]],
+    *,
+    available: NDArray[np.bool_] | None = None,
+    u: float = 0.0,
+    budget: float | None = None,
+) -> StepContext:
+    """A one-episode :class:`StepContext` from a list of (view, outcome) pairs."""
+    m = problem.n_views
+    views = np.array([int(v) for v, _ in history], dtype=np.intp)
+    if views.size and ((views < 0) | (views >= m)).any():
+        bad = int(views[(views < 0) | (views >= m)][0])
+        from activeclass.errors import InvalidProblem
+
+        raise InvalidProblem(f"history: view {bad} out of range (there are {m} views)")
+    taken = np.zeros((1, m), dtype=bool)
+    taken[0, views] = True
+    if available is None:
+        avail = np.ones((1, m), dtype=bool) if problem.allow_revisit else ~taken
+    else:
+        avail = np.asarray(available, dtype=bool).reshape(1, m)
+    current = np.array([views[-1] if views.size else -1], dtype=np.intp)
+    outcomes = np.array([o for _, o in history], dtype=object if not history else None)
+    cost = np.array([problem.path_cost(views)]) if views.size else np.zeros(1)
+    return StepContext(
+        available=avail,
+        current=current,
+        step=int(views.size),
+        taken=taken,
+        cost=cost,
+        u=np.array([u]),
+        views=views[None],
+        outcomes=outcomes[None] if outcomes.ndim else outcomes.reshape(1, 0),
+        budget=None if budget is None else np.array([budget]),
+    )
+
+
+def argmax_available(scores: NDArray[np.float64], available: NDArray[np.bool_]) -> NDArray[np.intp]:
+    """Per row, the lowest-index available view whose score is within :data:`TIE_TOL` of the best.
+
+    Rows with no available view get ``-1``.
+    """
+    s = np.where(available, scores, -np.inf)
+    best = s.max(axis=-1, keepdims=True)
+    tol = TIE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(best), best, 0.0)))
+    near = available & (s >= best - tol)
+    out = np.argmax(near, axis=-1).astype(np.intp)
+    out[~available.any(axis=-1)] = -1
+    return out
+
+
+class Policy:
+    """Base class of view-selection policies. Subclasses override :meth:`select_batch` (or
+    :meth:`select`) and, when they precompute, :meth:`reset`.
+
+    Attributes
+    ----------
+    name : str
+        The name used in every output table and figure (the registry name by default).
+    stochastic : bool
+        Whether choices depend on ``ctx.u``; the harness runs stochastic policies over more
+        episodes (the paper's "averaged over 100 random orderings").
+    """
+
+    name: str = "policy"
+    stochastic: bool = False
+
+    def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
+        """Prepare for episodes on ``problem`` (default: nothing to prepare)."""
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        """The next view for each of ``B`` episodes, shape ``(B,)`` (``-1`` to stop)."""
+        if type(self).select is Policy.select:
+            raise NotImplementedError(f"{type(self).__name__} must override select_batch or select")
+        out = np.empty(ctx.n_batch, dtype=np.intp)
+        for i in range(ctx.n_batch):
+            out[i] = self.select(problem, belief[i], ctx.history(i), available=ctx.available[i])
+        return out
+
+    def select(
+        self,
+        problem: Problem,
+        belief: Belief,
+        history: Sequence[tuple[int, Any]],
+        *,
+        available: NDArray[np.bool_] | None = None,
+    ) -> int:
+        """The next view for one episode given its belief and (view, outcome) history."""
+        if type(self).select_batch is Policy.select_batch:
+            raise NotImplementedError(f"{type(self).__name__} must override select_batch or select")
+        ctx = history_context(problem, history, available=available)
+        lp = belief.log_probs[None]
+        return int(self.select_batch(problem, Belief._trusted(lp), ctx)[0])
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r})"

@@ -1,0 +1,115 @@
+"""Greedy policies: information gain (adaptive and offline), Bayes-risk reduction, cost-aware."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from activeclass.belief import Belief
+from activeclass.errors import InvalidProblem
+from activeclass.objectives import expected_loss_after, information_gain
+from activeclass.policies.base import Policy, StepContext, argmax_available
+from activeclass.policies.basic import OrderedPolicy
+from activeclass.problem import Problem
+
+__all__ = ["CostAware", "GreedyExpectedLoss", "GreedyInformationGain"]
+
+
+class GreedyInformationGain(Policy):
+    """Greedy information gain (``ig-adaptive`` / ``ig-nonadaptive``).
+
+    Parameters
+    ----------
+    adaptive : bool, default True
+        ``True``: re-plan after every outcome, taking the view of largest one-step information
+        gain ``I(H; O_m | b)`` under the current belief (receding horizon, one-step lookahead).
+        ``False``: an ordering computed once, offline, from the prior, by greedy maximization of
+        the set objective ``I(H; O_A)`` with lazy (Minoux) evaluation; exact over joint outcomes
+        while they are few, a seeded Monte Carlo estimate otherwise (see
+        :mod:`activeclass.setfunctions`). For conditionally independent outcomes the set
+        objective is monotone submodular, so the greedy set is within ``1 - 1/e`` of the best set
+        of its size.
+    horizon : int, optional
+        Length of the offline ordering with revisits allowed (default: the number of views).
+    max_tuples, n_samples : int
+        Exact/Monte Carlo switch of the offline set objective.
+    """
+
+    def __init__(
+        self,
+        adaptive: bool = True,
+        *,
+        horizon: int | None = None,
+        max_tuples: int = 4096,
+        n_samples: int = 2048,
+        name: str | None = None,
+    ) -> None:
+        self.adaptive = bool(adaptive)
+        self.horizon = horizon
+        self.max_tuples = max_tuples
+        self.n_samples = n_samples
+        self.name = name or ("ig-adaptive" if self.adaptive else "ig-nonadaptive")
+        self.order: NDArray[np.intp] | None = None
+
+    def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
+        if self.adaptive:
+            return
+        from activeclass.setfunctions import greedy_order
+
+        k = self.horizon if problem.allow_revisit and self.horizon else problem.n_views
+        res = greedy_order(
+            problem, k, lazy=True, max_tuples=self.max_tuples, n_samples=self.n_samples, rng=rng
+        )
+        self.order = np.array(res.order, dtype=np.intp)
+        self.result = res
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        if self.adaptive:
+            return argmax_available(information_gain(problem, belief), ctx.available)
+        if self.order is None:
+            raise InvalidProblem(f"{self.name}: call reset(problem, rng=...) before select")
+        if problem.allow_revisit:
+            # the offline multiset order is followed step by step
+            t = min(ctx.step, self.order.size - 1)
+            v = np.full(ctx.n_batch, self.order[t], dtype=np.intp)
+            v[~ctx.available[np.arange(ctx.n_batch), v]] = -1
+            return v
+        return OrderedPolicy.select_batch(self, problem, belief, ctx)  # type: ignore[arg-type]
+
+
+class GreedyExpectedLoss(Policy):
+    """One step of Bayes-risk reduction: the view minimizing ``expected_loss_after`` (``expected-loss``)."""
+
+    name = "expected-loss"
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        return argmax_available(-expected_loss_after(problem, belief), ctx.available)
+
+
+class CostAware(Policy):
+    """Information gain per unit of travel (``cost-aware``).
+
+    Takes the view maximizing ``I(H; O_m | b) / (d(current, m) + epsilon)``, so a vehicle does not
+    cross the hull for a marginally better view. ``epsilon`` keeps a zero-cost move finite.
+
+    Parameters
+    ----------
+    epsilon : float, default 1e-3
+        Added to every travel cost (in the problem's cost units).
+    """
+
+    def __init__(self, epsilon: float = 1e-3, *, name: str = "cost-aware") -> None:
+        if not np.isfinite(epsilon) or epsilon <= 0:
+            raise InvalidProblem(f"epsilon = {epsilon!r}: must be a positive finite number")
+        self.epsilon = float(epsilon)
+        self.name = name
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        ig = information_gain(problem, belief)
+        cur = ctx.current
+        costs = np.where(
+            (cur < 0)[:, None],
+            problem.start_costs[None, :],
+            problem.travel_costs[np.maximum(cur, 0)],
+        )
+        return argmax_available(ig / (costs + self.epsilon), ctx.available)

@@ -1,0 +1,123 @@
+"""Receding-horizon path planning under a travel-cost horizon (``path-rh``), the paper's
+"cost horizon": plan a path of views whose travel cost is at most ``horizon_cost`` and that
+greedily maximizes the information gain of the path's set, take its first view, observe,
+re-plan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from activeclass.belief import Belief
+from activeclass.errors import InvalidProblem
+from activeclass.policies.base import TIE_TOL, Policy, StepContext
+from activeclass.problem import Problem
+from activeclass.setfunctions import SetGain
+
+__all__ = ["PathRecedingHorizon"]
+
+
+class PathRecedingHorizon(Policy):
+    """Greedy informative path within a cost horizon, re-planned after every view.
+
+    For each affordable first view ``j`` (travel from the current view at most
+    ``horizon_cost``), the path is completed greedily: repeatedly append the view of largest
+    marginal set gain ``I(H; O_v | O_path, b)`` among those reachable from the path's end within
+    the remaining horizon. The first view of the path with the largest set gain is taken (ties
+    to the lowest index). If no view is within the horizon, the nearest available view is taken.
+
+    Parameters
+    ----------
+    horizon_cost : float
+        Travel-cost horizon of the planned path (in the problem's cost units, including the
+        move to the first view).
+    max_tuples, n_samples : int
+        Exact/Monte Carlo switch of the set objective (small defaults keep re-planning cheap).
+    """
+
+    def __init__(
+        self,
+        horizon_cost: float = 3.0,
+        *,
+        max_tuples: int = 512,
+        n_samples: int = 256,
+        name: str = "path-rh",
+    ) -> None:
+        if not np.isfinite(horizon_cost) or horizon_cost < 0:
+            raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be finite and >= 0")
+        self.horizon_cost = float(horizon_cost)
+        self.max_tuples = max_tuples
+        self.n_samples = n_samples
+        self.name = name
+        self._rng: np.random.Generator | None = None
+
+    def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
+        self._rng = rng
+
+    def _path_value(
+        self,
+        problem: Problem,
+        b: NDArray[np.float64],
+        first: int,
+        budget: float,
+        avail: NDArray[np.bool_],
+        seed: int,
+    ) -> float:
+        sg = SetGain(
+            problem,
+            b,
+            max_tuples=self.max_tuples,
+            n_samples=self.n_samples,
+            rng=np.random.default_rng(seed),
+        )
+        sg.add(first)
+        pool = avail.copy()
+        if not problem.allow_revisit:
+            pool[first] = False
+        last = first
+        travel = problem.travel_costs
+        while True:
+            reach = pool & (travel[last] <= budget)
+            cand = np.flatnonzero(reach)
+            if cand.size == 0:
+                break
+            g = sg.gains(cand)
+            best = g.max()
+            if best <= 0:
+                break
+            v = int(cand[np.argmax(g >= best - TIE_TOL * max(1.0, best))])
+            budget -= travel[last, v]
+            sg.add(v)
+            if not problem.allow_revisit:
+                pool[v] = False
+            last = v
+        return sg.value
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        probs = belief.probs
+        out = np.full(ctx.n_batch, -1, dtype=np.intp)
+        for i in range(ctx.n_batch):
+            avail = ctx.available[i]
+            if not avail.any():
+                continue
+            cur = int(ctx.current[i])
+            step = problem.start_costs if cur < 0 else problem.travel_costs[cur]
+            firsts = np.flatnonzero(avail & (step <= self.horizon_cost))
+            if firsts.size == 0:
+                cand = np.flatnonzero(avail)
+                out[i] = int(cand[np.argmin(step[cand])])
+                continue
+            # a seed per (episode step, row) from the step's uniform keeps batched == single
+            seed = int(ctx.u[i] * 2**32)
+            vals = np.array(
+                [
+                    self._path_value(
+                        problem, probs[i], int(j), self.horizon_cost - step[j], avail, seed
+                    )
+                    for j in firsts
+                ]
+            )
+            best = vals.max()
+            out[i] = int(firsts[np.argmax(vals >= best - TIE_TOL * max(1.0, best))])
+        return out
