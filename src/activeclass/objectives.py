@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import entr
 
 from activeclass.belief import Belief, as_probs
+from activeclass.observation import neg_xlogx
 from activeclass.problem import Problem
 
 __all__ = [
+    "bayes_risks",
     "decide",
     "entropy",
     "expected_loss",
@@ -35,7 +36,7 @@ def entropy(belief: Belief | ArrayLike) -> NDArray[np.float64] | float:
         from activeclass.belief import _check_probs
 
         p = _check_probs("belief", belief)
-    h = entr(p).sum(axis=-1)
+    h = neg_xlogx(p).sum(axis=-1)
     return float(h) if np.ndim(h) == 0 else h
 
 
@@ -62,13 +63,27 @@ def information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np
     """
     p = as_probs(problem, belief)
     ig = problem.model.information_gain(p)
-    h = entr(p).sum(axis=-1)
+    h = neg_xlogx(p).sum(axis=-1)
     return np.clip(ig, 0.0, h[..., None] if p.ndim == 2 else h)
 
 
-def _risks(problem: Problem, p: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``risk[..., d] = sum_h loss[d, h] b(h)``."""
-    return p @ problem.loss.T
+def bayes_risks(problem: Problem, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Expected loss of each decision, ``risk[..., d] = sum_h loss[d, h] b(h)``.
+
+    Computed elementwise (no BLAS), so a row's risks do not depend on the rest of its batch and
+    batched and single-episode runs take identical decisions, ties included. Under 0/1 loss the
+    risk of deciding ``d`` is ``1 - b(d)``.
+    """
+    if problem.is_01_loss:
+        return 1.0 - probs
+    loss = problem.loss
+    if probs.ndim == 1:
+        return (probs[None, :] * loss).sum(axis=-1)
+    out = np.empty((probs.shape[0], loss.shape[0]))
+    step = max(1, (1 << 22) // loss.size)
+    for i in range(0, probs.shape[0], step):
+        out[i : i + step] = (probs[i : i + step, None, :] * loss[None]).sum(axis=-1)
+    return out
 
 
 def expected_loss(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.float64] | float:
@@ -79,7 +94,7 @@ def expected_loss(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.fl
     >>> float(ac.expected_loss(p, p.initial_belief()))
     0.3
     """
-    r = _risks(problem, as_probs(problem, belief)).min(axis=-1)
+    r = bayes_risks(problem, as_probs(problem, belief)).min(axis=-1)
     return float(r) if np.ndim(r) == 0 else r
 
 
@@ -96,7 +111,7 @@ def decide(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.intp] | i
     >>> int(ac.decide(p, p.initial_belief()))
     0
     """
-    d = _risks(problem, as_probs(problem, belief)).argmin(axis=-1)
+    d = bayes_risks(problem, as_probs(problem, belief)).argmin(axis=-1)
     return int(d) if np.ndim(d) == 0 else d
 
 

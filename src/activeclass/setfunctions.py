@@ -174,13 +174,15 @@ def set_information_gain(
 
     Examples
     --------
-    Two copies of a view that reports the truth with probability 0.9: the second look adds less
-    than the first (diminishing returns).
+    Two looks at a view that reports the truth with probability 0.9, uniform prior: the pair
+    shows (0,0) or (1,1) with probability 0.41 each and (0,1) or (1,0) with 0.09 each, so
+    ``H(O_1, O_2) = 1.164542`` and ``I = 1.164542 - 2 H(0.9) = 0.514375`` nats; the second look
+    adds 0.146311, less than the first's 0.368064 (diminishing returns).
 
     >>> import activeclass as ac
     >>> p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]]], allow_revisit=True)
     >>> round(set_information_gain(p, [0]), 6), round(set_information_gain(p, [0, 0]), 6)
-    (0.368064, 0.531406)
+    (0.368064, 0.514375)
     """
     sg = SetGain(problem, belief, max_tuples=max_tuples, n_samples=n_samples, rng=rng)
     for v in views:

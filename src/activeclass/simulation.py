@@ -26,6 +26,7 @@ from scipy.special import entr
 from activeclass._validation import as_index_array
 from activeclass.belief import Belief, logsumexp
 from activeclass.errors import ImpossibleObservation, InvalidProblem
+from activeclass.objectives import bayes_risks
 from activeclass.policies import Policy, StepContext, make
 from activeclass.problem import Problem
 from activeclass.stopping import StopRule, as_stop
@@ -161,7 +162,6 @@ def run_episodes(
     t_max = policy_u.shape[1]
     revisit = problem.allow_revisit
     oshape = realizations.shape[(3 if revisit else 2) :]
-    loss_t = problem.loss.T
     budget = stop.budget()
     model = problem.model
 
@@ -190,7 +190,7 @@ def run_episodes(
     for t in range(t_max + 1):
         idx = np.flatnonzero(active)
         probs = np.exp(lp[idx])
-        risks = probs @ loss_t
+        risks = bayes_risks(problem, probs)
         reached[t, idx] = True
         decisions[t, idx] = risks.argmin(axis=1)
         el[t, idx] = risks.min(axis=1)

@@ -8,7 +8,8 @@ observing (receding horizon).
 
 Cost: the tree has ``(M * O) ** depth`` leaves before pruning, each costing ``O(N)``; branches
 whose outcome has probability zero, and views already taken, are pruned. Memory is that of the
-deepest level; rows of a batch are planned in chunks that keep it under about 2^25 floats, and a
+deepest level (ties at full depth are broken by the shallower depths, which costs at most
+as much again); rows of a batch are planned in chunks that keep it under about 2^25 floats, and a
 single belief whose tree is larger than :data:`MAX_LEAF_FLOATS` is refused with
 :class:`~activeclass.LimitExceeded`. ``depth=1`` is exactly the corresponding greedy policy.
 """
@@ -21,7 +22,8 @@ from scipy.special import entr
 
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem, LimitExceeded
-from activeclass.policies.base import Policy, StepContext, argmax_available
+from activeclass.objectives import bayes_risks
+from activeclass.policies.base import TIE_TOL, Policy, StepContext, argmax_available
 from activeclass.problem import Problem
 
 __all__ = ["MAX_LEAF_FLOATS", "Lookahead"]
@@ -53,7 +55,11 @@ class Lookahead(Policy):
 
     def _leaf(self, problem: Problem, post: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.objective == "loss":
-            return -(post @ problem.loss.T).min(axis=-1)
+            return (
+                -bayes_risks(problem, post.reshape(-1, post.shape[-1]))
+                .min(axis=-1)
+                .reshape(post.shape[:-1])
+            )
         return -entr(post).sum(axis=-1)
 
     def _q(
@@ -98,6 +104,13 @@ class Lookahead(Policy):
         chunk = max(1, int(_CHUNK_LEAF_FLOATS // leaves))
         for s in range(0, ctx.n_batch, chunk):
             sl = slice(s, s + chunk)
-            q = self._q(problem, probs[sl], ctx.available[sl], self.depth)
-            out[sl] = argmax_available(q, ctx.available[sl])
+            avail = ctx.available[sl]
+            # Ties at the full depth are broken by shorter horizons: otherwise a decisive view
+            # that any depth-d tree can take "later" would be deferred at every re-plan.
+            for d in range(self.depth, 0, -1):
+                q = self._q(problem, probs[sl], avail, d)
+                best = np.where(avail, q, -np.inf).max(axis=1, keepdims=True)
+                tol = TIE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(best), best, 0.0)))
+                avail = avail & (q >= best - tol)
+            out[sl] = argmax_available(np.zeros(avail.shape), avail)
         return out

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
+from activeclass.objectives import information_gain
 from activeclass.policies.base import TIE_TOL, Policy, StepContext
 from activeclass.problem import Problem
 from activeclass.setfunctions import SetGain
@@ -24,8 +25,8 @@ class PathRecedingHorizon(Policy):
     For each affordable first view ``j`` (travel from the current view at most
     ``horizon_cost``), the path is completed greedily: repeatedly append the view of largest
     marginal set gain ``I(H; O_v | O_path, b)`` among those reachable from the path's end within
-    the remaining horizon. The first view of the path with the largest set gain is taken (ties
-    to the lowest index). If no view is within the horizon, the nearest available view is taken.
+    the remaining horizon. The first view of the path with the largest set gain is taken; among
+    paths of equal gain, the first view with the largest one-step gain (then the lowest index). If no view is within the horizon, the nearest available view is taken.
 
     Parameters
     ----------
@@ -119,5 +120,9 @@ class PathRecedingHorizon(Policy):
                 ]
             )
             best = vals.max()
-            out[i] = int(firsts[np.argmax(vals >= best - TIE_TOL * max(1.0, best))])
+            tied = firsts[vals >= best - TIE_TOL * max(1.0, best)]
+            if tied.size > 1:
+                ig = information_gain(problem, probs[i])[tied]
+                tied = tied[ig >= ig.max() - TIE_TOL * max(1.0, ig.max())]
+            out[i] = int(tied[0])
         return out

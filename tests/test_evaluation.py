@@ -1,0 +1,161 @@
+"""evaluate(): the tidy table, seeds, common random numbers, replay, metrics, the fast path."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import activeclass as ac
+from activeclass.evaluation import COLUMNS
+
+
+def _problem(m: int = 6, n: int = 4, o: int = 3, seed: int = 2, **kw) -> ac.Problem:
+    rng = np.random.default_rng(seed)
+    lik = rng.dirichlet(np.full(o, 0.7), size=(m, n)).transpose(0, 2, 1)
+    return ac.Problem(lik, **kw)
+
+
+ALL = [
+    "random",
+    "fixed",
+    "ig-adaptive",
+    "ig-nonadaptive",
+    "expected-loss",
+    "lookahead-2",
+    "cost-aware",
+    "path-rh",
+]
+
+
+def test_every_policy_runs_through_evaluate_and_the_table_is_tidy():
+    p = _problem()
+    df = ac.evaluate(p, ALL, n_views=3, n_episodes=8, seed=0)
+    assert tuple(df.columns) == COLUMNS
+    assert set(df.policy) == set(ALL)
+    per = df.groupby("policy").episode.nunique()
+    assert per["random"] == 100 and per["ig-adaptive"] == 8
+    assert (df.groupby(["policy", "episode"]).step.apply(list).map(len) == 4).all()
+    first = df[df.step == 0]
+    assert (first.view == -1).all() and (first.cost == 0).all()
+    assert df.attrs["hypotheses"] == list(p.hypotheses)
+
+
+def test_same_seed_same_table_different_seed_different_table():
+    p = _problem()
+    a = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=10, seed=5)
+    b = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=10, seed=5)
+    c = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=10, seed=6)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    assert not a.equals(c)
+
+
+@pytest.mark.parametrize("revisit", [False, True])
+def test_batched_path_equals_looping_simulate(revisit):
+    p = _problem(allow_revisit=revisit)
+    pols = ["random", "ig-adaptive", "ig-nonadaptive", "lookahead-2", "cost-aware"]
+    fast = ac.evaluate(p, pols, n_views=5, n_episodes=12, seed=3, random_orderings=15)
+    slow = ac.evaluate(
+        p, pols, n_views=5, n_episodes=12, seed=3, random_orderings=15, batched=False
+    )
+    pd.testing.assert_frame_equal(fast, slow, check_exact=True)
+
+
+def test_batch_size_does_not_change_results():
+    p = _problem()
+    a = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=30, seed=1)
+    b = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=30, seed=1, batch_size=7)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_policies_face_the_same_worlds():
+    p = _problem()
+    df = ac.evaluate(p, ["fixed", "ig-adaptive"], n_views=6, n_episodes=10, seed=9)
+    truth = df[df.step == 0].pivot(index="episode", columns="policy", values="hypothesis")
+    assert (truth["fixed"] == truth["ig-adaptive"]).all()
+    # after all six views both have seen the same outcomes, so the same belief and decision
+    last = df[df.step == 6].pivot(index="episode", columns="policy", values="expected_loss")
+    np.testing.assert_allclose(last["fixed"], last["ig-adaptive"], atol=1e-12)
+
+
+def test_truths_drawn_from_the_prior_and_given_hypotheses_are_cycled():
+    p = _problem(prior=[0.7, 0.1, 0.1, 0.1])
+    df = ac.evaluate(p, "fixed", n_views=1, n_episodes=2000, seed=0)
+    freq = df[df.step == 0].hypothesis.value_counts(normalize=True)
+    assert freq[0] == pytest.approx(0.7, abs=0.03)
+    df = ac.evaluate(p, "fixed", n_views=1, n_episodes=5, hypotheses=["h1", "h3"])
+    assert df[df.step == 0].hypothesis.tolist() == [1, 3, 1, 3, 1]
+
+
+def test_replay_and_metrics():
+    p = _problem()
+    obs = np.array([[0, 1, 2, 0, 1, 2], [2, 2, 1, 1, 0, 0]])
+    pixels = np.array([[1.0, 2, 3, 4, 5, 6], [10, 20, 30, 40, 50, 60]])
+    df = ac.evaluate(
+        p,
+        ["fixed", "random"],
+        n_views=3,
+        hypotheses=[0, 3],
+        observations=obs,
+        metrics={"pixels": pixels},
+        random_orderings=10,
+    )
+    fixed = df[df.policy == "fixed"]
+    assert fixed.episode.nunique() == 2
+    inst1 = fixed[fixed.instance == 1]
+    assert inst1.outcome.tolist() == [-1, 2, 2, 1]
+    assert inst1.pixels.tolist() == [0, 10, 30, 60]
+    assert (inst1.hypothesis == 3).all()
+    rnd = df[df.policy == "random"]
+    assert rnd.episode.nunique() == 10 and set(rnd.instance) == {0, 1}
+    for _, g in rnd.groupby("episode"):
+        i = g.instance.iloc[0]
+        views = g.view.to_numpy()[1:]
+        np.testing.assert_array_equal(g.outcome.to_numpy()[1:], obs[i, views])
+        np.testing.assert_allclose(g.pixels.to_numpy()[1:], np.cumsum(pixels[i, views]))
+
+
+def test_sampled_metrics_are_indexed_by_true_hypothesis():
+    p = _problem()
+    per_h = np.arange(4)[:, None] * np.ones((1, 6))
+    df = ac.evaluate(p, "fixed", n_views=2, n_episodes=20, metrics={"score": per_h})
+    last = df[df.step == 2]
+    np.testing.assert_allclose(last.score, 2 * last.hypothesis)
+
+
+def test_correct_follows_the_loss_for_grouped_decisions():
+    # four hypotheses = 2 classes x 2 poses; decisions are classes
+    lik = np.full((2, 2, 4), 0.5)
+    lik[0] = [[1, 1, 0, 0], [0, 0, 1, 1]]
+    loss = np.array([[0, 0, 1, 1], [1, 1, 0, 0]], dtype=float)
+    p = ac.Problem(lik, loss=loss)
+    df = ac.evaluate(p, "ig-adaptive", n_views=1, n_episodes=20)
+    last = df[df.step == 1]
+    assert last.correct.all() and (last.loss == 0).all()
+    assert set(last.decision) <= {0, 1}
+
+
+def test_evaluate_errors():
+    p = _problem()
+    with pytest.raises(ac.InvalidProblem, match="unique"):
+        ac.evaluate(p, ["random", "random"], n_views=1)
+    with pytest.raises(ac.InvalidProblem, match="at least one policy"):
+        ac.evaluate(p, [], n_views=1)
+    with pytest.raises(ac.InvalidProblem, match="hypotheses: required"):
+        ac.evaluate(p, "fixed", n_views=1, observations=np.zeros((2, 6), dtype=int))
+    with pytest.raises(ac.InvalidProblem, match="2 given for 3"):
+        ac.evaluate(
+            p, "fixed", n_views=1, observations=np.zeros((3, 6), dtype=int), hypotheses=[0, 1]
+        )
+    with pytest.raises(ac.InvalidProblem, match=r"expected shape \(n_instances, 6"):
+        ac.evaluate(
+            p, "fixed", n_views=1, observations=np.zeros((3, 5), dtype=int), hypotheses=[0, 1, 2]
+        )
+    with pytest.raises(ac.InvalidProblem, match=r"metrics\['x'\]"):
+        ac.evaluate(p, "fixed", n_views=1, metrics={"x": np.zeros((2, 6))})
+    with pytest.raises(ac.InvalidProblem, match="clashes"):
+        ac.evaluate(p, "fixed", n_views=1, metrics={"cost": np.zeros((4, 6))})
+    with pytest.raises(ac.InvalidProblem, match="unknown hypothesis name"):
+        ac.evaluate(p, "fixed", n_views=1, hypotheses=["nope"])
+    with pytest.raises(ac.InvalidProblem, match="n_episodes"):
+        ac.evaluate(p, "fixed", n_views=1, n_episodes=0)
