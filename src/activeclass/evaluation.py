@@ -232,7 +232,7 @@ def evaluate(
             truth[e] = min(
                 int(np.searchsorted(cdf, g.random() * cdf[-1], side="right")), cdf.size - 1
             )
-        pu, orng, _ = _episode_streams(g)
+        pu, orng = _episode_streams(g)
         if not replay and batched:
             realization.append(draw_realization(problem, int(truth[e]), t_max, rng=orng))
         policy_u[e] = pu.random(t_max)

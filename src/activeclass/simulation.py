@@ -4,8 +4,9 @@ One engine, :func:`run_episodes`, runs ``B`` episodes at once as array operation
 :func:`simulate` runs one episode through the same engine, so the batched harness and a loop of
 ``simulate`` calls give identical results for the same streams.
 
-Randomness. An episode's generator is split with ``rng.spawn(3)`` into a policy stream (one
-uniform number per step, ``StepContext.u``), an outcome stream and a reset stream. Without
+Randomness. An episode's generator is split with ``rng.spawn`` into a policy stream (one
+uniform number per step, ``StepContext.u``), an outcome stream and, for :func:`simulate` with
+``reset=True``, a reset stream. Without
 revisits the outcome stream draws one *realization* of the world up front, the outcome every
 view would show (``model.sample`` at every view), and an episode reads from it; replaying
 recorded data is the same thing with the realization given. So two policies run on the same
@@ -293,11 +294,14 @@ def run_episodes(
     )
 
 
-def _episode_streams(
-    rng: np.random.Generator,
-) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
-    policy_rng, outcome_rng, reset_rng = rng.spawn(3)
-    return policy_rng, outcome_rng, reset_rng
+def _episode_streams(rng: np.random.Generator) -> tuple[np.random.Generator, np.random.Generator]:
+    """The policy and outcome streams of an episode: its generator's first two spawned children.
+
+    The reset stream, when :func:`simulate` needs one, is the third child (a later
+    ``rng.spawn(1)`` gives the same child as the third of ``rng.spawn(3)``).
+    """
+    policy_rng, outcome_rng = rng.spawn(2)
+    return policy_rng, outcome_rng
 
 
 def correct_decisions(
@@ -348,9 +352,9 @@ def simulate(
     rule = as_stop(stop, n_views)
     h = int(as_index_array("hypothesis", hypothesis, problem.n_hypotheses, what="hypothesis"))
     t_max = step_bound(problem, rule)
-    policy_rng, outcome_rng, reset_rng = _episode_streams(rng)
+    policy_rng, outcome_rng = _episode_streams(rng)
     if reset:
-        pol.reset(problem, rng=reset_rng)
+        pol.reset(problem, rng=rng.spawn(1)[0])
     if observations is None:
         real = draw_realization(problem, h, t_max, rng=outcome_rng)
     else:
