@@ -1,0 +1,233 @@
+"""``ActiveClassificationEnv``: an activeclass Problem as a Gymnasium environment.
+
+Actions are the ``M`` views followed, when ``decide="action"``, by one "decide ``d``" action per
+decision. The observation is the belief (optionally with the last view and outcome and the
+views taken). The reward is minus the travel cost of each view and minus the loss
+``loss[d, h]`` of the decision. ``reset(seed=...)`` draws the true hypothesis from the prior.
+
+A view that may not be taken (already taken, revisits off) is masked in ``info["action_mask"]``;
+chosen anyway it costs ``invalid_penalty``, yields no observation and counts toward the view
+budget, so random agents and Gymnasium's checker never raise. When the view budget is used up
+the episode is truncated and the Bayes decision of the final belief is charged (otherwise an
+agent could dodge the loss by never deciding); ``info["forced_decision"]`` says so.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from activeclass.belief import Belief, update
+from activeclass.errors import InvalidProblem
+from activeclass.objectives import decide as bayes_decide
+from activeclass.objectives import expected_loss
+from activeclass.problem import Problem
+from activeclass.stopping import StopRule
+
+__all__ = ["ActiveClassificationEnv", "demo_problem"]
+
+
+def demo_problem() -> Problem:
+    """The CLI demo's three hypotheses and three views (used when no problem is given)."""
+    likelihood = np.array(
+        [
+            [[0.9, 0.5, 0.5], [0.1, 0.5, 0.5]],
+            [[0.9, 0.9, 0.1], [0.1, 0.1, 0.9]],
+            [[0.5, 0.5, 0.5], [0.5, 0.5, 0.5]],
+        ]
+    )
+    return Problem(likelihood, hypotheses=["cube", "tetrahedron", "sphere"])
+
+
+class ActiveClassificationEnv(gym.Env):  # type: ignore[type-arg]
+    """Active classification as an episodic Gymnasium environment.
+
+    Parameters
+    ----------
+    problem : Problem, optional
+        Default :func:`demo_problem`.
+    max_views : int, optional
+        View budget per episode (default: the number of views, or 10 with revisits).
+    decide : {"action", "auto"}, default "action"
+        ``"action"``: the agent ends the episode with a decide action. ``"auto"``: only view
+        actions; the Bayes decision is made when ``stop`` fires or the budget is used up.
+    stop : StopRule, optional
+        With ``decide="auto"``, when to decide (besides the budget).
+    observe_last : bool, default False
+        Add the last view and outcome to the observation (``0`` = none, else index + 1).
+    observe_taken : bool, default False
+        Add the set of views taken (``MultiBinary(M)``).
+    invalid_penalty : float, default 1.0
+        Cost of choosing a masked view.
+    render_mode : {None, "ansi"}
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}  # noqa: RUF012 - Gymnasium's convention
+
+    def __init__(
+        self,
+        problem: Problem | None = None,
+        *,
+        max_views: int | None = None,
+        decide: str = "action",
+        stop: StopRule | None = None,
+        observe_last: bool = False,
+        observe_taken: bool = False,
+        invalid_penalty: float = 1.0,
+        render_mode: str | None = None,
+    ) -> None:
+        self.problem = demo_problem() if problem is None else problem
+        if not isinstance(self.problem, Problem):
+            raise InvalidProblem(f"problem: expected an activeclass Problem, got {problem!r}")
+        p = self.problem
+        if decide not in ("action", "auto"):
+            raise InvalidProblem(f"decide = {decide!r}: expected 'action' or 'auto'")
+        if max_views is None:
+            max_views = 10 if p.allow_revisit else p.n_views
+        if (
+            isinstance(max_views, bool)
+            or not isinstance(max_views, (int, np.integer))
+            or max_views < 1
+        ):
+            raise InvalidProblem(f"max_views = {max_views!r}: expected a positive integer")
+        if not np.isfinite(invalid_penalty) or invalid_penalty < 0:
+            raise InvalidProblem(f"invalid_penalty = {invalid_penalty!r}: must be finite and >= 0")
+        if observe_last and p.n_outcomes < 1:
+            raise InvalidProblem("observe_last: the problem's outcomes are not discrete")
+        if render_mode not in (None, "ansi"):
+            raise InvalidProblem(f"render_mode = {render_mode!r}: expected None or 'ansi'")
+        self.max_views = int(max_views)
+        self.decide_mode = decide
+        self.stop = stop
+        self.observe_last = observe_last
+        self.observe_taken = observe_taken
+        self.invalid_penalty = float(invalid_penalty)
+        self.render_mode = render_mode
+        n_dec = p.n_decisions if decide == "action" else 0
+        self.action_space = spaces.Discrete(p.n_views + n_dec)
+        belief_space = spaces.Box(0.0, 1.0, shape=(p.n_hypotheses,), dtype=np.float64)
+        if observe_last or observe_taken:
+            parts: dict[str, spaces.Space[Any]] = {"belief": belief_space}
+            if observe_last:
+                parts["last_view"] = spaces.Discrete(p.n_views + 1)
+                parts["last_outcome"] = spaces.Discrete(p.n_outcomes + 1)
+            if observe_taken:
+                parts["taken"] = spaces.MultiBinary(p.n_views)
+            self.observation_space: spaces.Space[Any] = spaces.Dict(parts)
+        else:
+            self.observation_space = belief_space
+        self._belief: Belief = p.initial_belief()
+        self._taken = np.zeros(p.n_views, dtype=bool)
+        self._current = -1
+        self._steps = 0
+        self._cost = 0.0
+        self._last = (0, 0)
+        self._hypothesis = 0
+        self._done = True
+
+    # -- helpers -----------------------------------------------------------------------------
+    def _obs(self) -> Any:
+        probs = np.clip(self._belief.probs, 0.0, 1.0)
+        if not (self.observe_last or self.observe_taken):
+            return probs
+        out: dict[str, Any] = {"belief": probs}
+        if self.observe_last:
+            out["last_view"], out["last_outcome"] = self._last
+        if self.observe_taken:
+            out["taken"] = self._taken.astype(np.int8)
+        return out
+
+    def action_mask(self) -> NDArray[np.int8]:
+        """1 for actions that may be taken now (views not taken unless revisits; decisions)."""
+        p = self.problem
+        views = np.ones(p.n_views, dtype=bool) if p.allow_revisit else ~self._taken
+        if self.decide_mode == "action":
+            return np.concatenate([views, np.ones(p.n_decisions, dtype=bool)]).astype(np.int8)
+        return views.astype(np.int8)
+
+    def _info(self, **extra: Any) -> dict[str, Any]:
+        info = {
+            "action_mask": self.action_mask(),
+            "expected_loss": float(expected_loss(self.problem, self._belief)),
+            "views_taken": int(self._taken.sum()),
+            "cost": self._cost,
+        }
+        info.update(extra)
+        return info
+
+    def _finish(self, decision: int, *, forced: bool) -> tuple[float, dict[str, Any]]:
+        self._done = True
+        h = self._hypothesis
+        loss = float(self.problem.loss[decision, h])
+        return -loss, self._info(
+            decision=int(decision), hypothesis=h, loss=loss, forced_decision=forced
+        )
+
+    # -- gymnasium API -----------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        p = self.problem
+        self._hypothesis = int(self.np_random.choice(p.n_hypotheses, p=p.prior))
+        self._belief = p.initial_belief()
+        self._taken = np.zeros(p.n_views, dtype=bool)
+        self._current = -1
+        self._steps = 0
+        self._cost = 0.0
+        self._last = (0, 0)
+        self._done = False
+        return self._obs(), self._info()
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        if self._done:
+            raise InvalidProblem("step() called on a finished episode; call reset() first")
+        a = int(action)
+        p = self.problem
+        if not self.action_space.contains(a):
+            raise InvalidProblem(f"action = {action!r}: expected 0..{self.action_space.n - 1}")
+        if a >= p.n_views:
+            reward, info = self._finish(a - p.n_views, forced=False)
+            return self._obs(), reward, True, False, info
+        self._steps += 1
+        if not p.allow_revisit and self._taken[a]:
+            reward = -self.invalid_penalty
+            info_extra: dict[str, Any] = {"invalid_action": True}
+        else:
+            cost = float(p.step_cost(self._current, a))
+            outcome = p.model.sample(
+                np.array([a]), np.array([self._hypothesis]), rng=self.np_random
+            )[0]
+            self._belief = update(p, self._belief, a, outcome)
+            self._taken[a] = True
+            self._current = a
+            self._cost += cost
+            if self.observe_last:
+                self._last = (a + 1, int(outcome) + 1)
+            reward = -cost
+            info_extra = {"outcome": outcome}
+        stop_now = False
+        if self.decide_mode == "auto" and self.stop is not None:
+            el = np.array([expected_loss(p, self._belief)])
+            stop_now = bool(self.stop.should_stop(p, np.array([self._steps]), el)[0])
+        nothing_left = self.decide_mode == "auto" and not self.action_mask()[: p.n_views].any()
+        if stop_now or nothing_left or self._steps >= self.max_views:
+            r2, info = self._finish(int(bayes_decide(p, self._belief)), forced=True)
+            info.update(info_extra)
+            # with "auto" the decision is part of the task; with "action" the budget cut it short
+            terminated = self.decide_mode == "auto"
+            return self._obs(), reward + r2, terminated, not terminated, info
+        return self._obs(), reward, False, False, self._info(**info_extra)
+
+    def render(self) -> str | None:
+        if self.render_mode != "ansi":
+            return None
+        p = self.problem
+        probs = ", ".join(
+            f"{n}={b:.3f}" for n, b in zip(p.hypotheses, self._belief.probs, strict=True)
+        )
+        return f"step {self._steps}, view {self._current}, belief: {probs}"
