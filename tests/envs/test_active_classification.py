@@ -55,7 +55,7 @@ def test_rewards_are_minus_travel_cost_then_minus_loss():
     env = ActiveClassificationEnv(_problem())
     _, info = env.reset(seed=0)
     assert info["action_mask"].tolist() == [1, 1, 1, 1, 1]
-    obs, r, term, trunc, info = env.step(0)
+    _, r, term, trunc, info = env.step(0)
     assert r == -0.5 and not term and not trunc
     assert info["action_mask"].tolist() == [0, 1, 1, 1, 1]
     h = env._hypothesis
