@@ -1,0 +1,37 @@
+"""``activeclass bench [--quick] [--json FILE] [--rows a,b]``: the performance suite."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["register"]
+
+
+def _run(args: argparse.Namespace) -> int:
+    from activeclass.bench.suite import main
+
+    rows = [r.strip() for r in args.rows.split(",")] if args.rows else None
+    main(quick=args.quick, json_path=args.json, rows=rows)
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "bench",
+        help="run the performance suite (ratios measured in one run, one BLAS thread)",
+        description=(
+            "Print a table of speed ratios, each measured side by side in this run with one "
+            "BLAS thread, and optionally write them as JSON."
+        ),
+    )
+    p.add_argument(
+        "--quick", action="store_true", help="fewer repeats and smaller grids (smoke run)"
+    )
+    p.add_argument("--json", metavar="FILE", help="write every figure to this JSON file")
+    p.add_argument(
+        "--rows",
+        metavar="A,B",
+        help="only these rows: ig_step, naive, lazy, harness, scaling, pomdp, reproduce",
+    )
+    p.set_defaults(func=_run)
