@@ -63,6 +63,10 @@ def test_bad_rules_are_rejected():
         ExpectedLossBelow(float("nan"))
     with pytest.raises(ac.InvalidProblem, match="Budget"):
         Budget(-2.0)
+    with pytest.raises(ac.InvalidProblem, match="must be a number"):
+        ExpectedLossBelow("x")
+    with pytest.raises(ac.InvalidProblem, match="must be a number"):
+        Budget(None)
     with pytest.raises(ac.InvalidProblem, match="n_views or a stop rule"):
         ac.evaluate(_problem(), "random")
     with pytest.raises(ac.InvalidProblem, match="StopRule"):

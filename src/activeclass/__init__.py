@@ -18,6 +18,7 @@ from activeclass.errors import (
     LimitExceeded,
 )
 from activeclass.evaluation import evaluate
+from activeclass.io import load_problem, save_problem
 from activeclass.objectives import (
     decide,
     entropy,
@@ -50,9 +51,20 @@ __all__ = [
     "expected_loss",
     "expected_loss_after",
     "information_gain",
+    "load_problem",
     "policies",
+    "save_problem",
     "simulate",
     "stopping",
     "update",
     "version_space",
 ]
+
+
+def __getattr__(name: str) -> object:
+    # Modules with optional dependencies (plot -> matplotlib) load on first access only.
+    if name in ("plot", "io", "report", "theory", "models", "envs", "bench"):
+        import importlib
+
+        return importlib.import_module(f"activeclass.{name}")
+    raise AttributeError(f"module 'activeclass' has no attribute {name!r}")

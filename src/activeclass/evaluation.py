@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from activeclass._validation import as_float_array, as_index_array, check_finite
@@ -28,6 +27,9 @@ from activeclass.simulation import (
     step_bound,
 )
 from activeclass.stopping import StopRule, as_stop
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["COLUMNS", "episode_rng", "evaluate", "reset_rng"]
 
@@ -151,6 +153,8 @@ def evaluate(
         decision is a best one for the true hypothesis; ``loss`` is its realized loss.
         ``df.attrs`` holds the hypothesis, view and decision names and the seed.
     """
+    import pandas as pd  # imported here to keep `import activeclass` light for the CLI
+
     pols = _policies(policies)
     rule = as_stop(stop, n_views)
     t_max = step_bound(problem, rule)
@@ -345,6 +349,8 @@ def _frame(
     }
     for k, v in rec.metrics.items():
         cols[k] = v[t_idx, b_idx]
+    import pandas as pd
+
     return pd.DataFrame(cols)
 
 
@@ -378,4 +384,6 @@ def _episode_frame(
     for k, v in metric_rows.items():
         cum = np.concatenate([[0.0], np.cumsum(v[ep.views])])
         cols[k] = cum
+    import pandas as pd
+
     return pd.DataFrame(cols)

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import entr
 
 from activeclass.belief import Belief, as_probs
 from activeclass.errors import InvalidProblem
+from activeclass.observation import neg_xlogx as entr
 from activeclass.policies.base import TIE_TOL
 from activeclass.problem import Problem
 

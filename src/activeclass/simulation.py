@@ -22,12 +22,12 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import entr
 
 from activeclass._validation import as_index_array
 from activeclass.belief import Belief, logsumexp
 from activeclass.errors import ImpossibleObservation, InvalidProblem
 from activeclass.objectives import bayes_risks
+from activeclass.observation import neg_xlogx as entr
 from activeclass.policies import Policy, StepContext, make
 from activeclass.problem import Problem
 from activeclass.stopping import StopRule, as_stop

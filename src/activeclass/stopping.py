@@ -69,7 +69,7 @@ class ExpectedLossBelow(StopRule):
     tau: float
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.tau) or self.tau < 0:
+        if not np.isfinite(_number("ExpectedLossBelow", "tau", self.tau)) or self.tau < 0:
             raise InvalidProblem(f"ExpectedLossBelow: tau = {self.tau!r} must be finite and >= 0")
 
     def should_stop(self, problem, n_taken, expected_loss):  # type: ignore[no-untyped-def]
@@ -83,7 +83,7 @@ class Budget(StopRule):
     c: float
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.c) or self.c < 0:
+        if not np.isfinite(_number("Budget", "c", self.c)) or self.c < 0:
             raise InvalidProblem(f"Budget: c = {self.c!r} must be finite and >= 0")
 
     def budget(self) -> float | None:
@@ -114,6 +114,12 @@ class AnyOf(StopRule):
         if not isinstance(other, StopRule):
             return NotImplemented
         return AnyOf((*self.rules, other))
+
+
+def _number(rule: str, name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidProblem(f"{rule}: {name} = {value!r} must be a number")
+    return float(value)
 
 
 def as_stop(stop: StopRule | None, n_views: int | None) -> StopRule:

@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import entr
 
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem, LimitExceeded
 from activeclass.objectives import bayes_risks
+from activeclass.observation import neg_xlogx as entr
 from activeclass.policies.base import TIE_TOL, Policy, StepContext, argmax_available
 from activeclass.problem import Problem
 
