@@ -1,0 +1,291 @@
+"""Problem files: round trips, the shipped examples, and every error naming its key path."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import given, settings
+
+import activeclass as ac
+from activeclass.io import (
+    ProblemFileError,
+    example_names,
+    example_path,
+    load_problem,
+    read_problem_file,
+    save_problem,
+    schema,
+)
+from strategies import random_problem
+
+EXAMPLES = ["mine-or-rock", "polyhedra-toy", "ship-hull"]
+
+
+def _same(a: ac.Problem, b: ac.Problem) -> None:
+    np.testing.assert_array_equal(a.likelihood, b.likelihood)
+    np.testing.assert_array_equal(a.prior, b.prior)
+    np.testing.assert_array_equal(a.loss, b.loss)
+    np.testing.assert_array_equal(a.travel_costs, b.travel_costs)
+    np.testing.assert_array_equal(a.start_costs, b.start_costs)
+    assert a.has_unit_costs == b.has_unit_costs
+    assert (a.hypotheses, a.views, a.decisions) == (b.hypotheses, b.views, b.decisions)
+    assert a.allow_revisit == b.allow_revisit
+
+
+def test_shipped_examples_are_listed_and_load() -> None:
+    assert set(EXAMPLES) <= set(example_names())
+    for name in EXAMPLES:
+        pf = read_problem_file(f"example:{name}")
+        assert pf.path == example_path(name)
+        assert pf.description
+        assert pf.outcomes is not None and len(pf.outcomes) == pf.problem.n_views
+
+
+def test_examples_have_what_they_advertise() -> None:
+    mine = load_problem("example:mine-or-rock")
+    assert mine.decisions == ("declare-mine", "declare-rock")
+    np.testing.assert_array_equal(mine.loss, [[0, 1], [20, 0]])
+    # view-hypothesis-outcome layout: az060 under "mine" is (0.80, 0.05, 0.15)
+    np.testing.assert_allclose(mine.likelihood[1, :, 0], [0.80, 0.05, 0.15])
+    hull = load_problem("example:ship-hull")
+    assert not hull.has_unit_costs
+    assert hull.travel_costs.shape == (12, 12)
+    # arc length on a 1.5 m ring between neighbours 30 degrees apart, plus 0.1 per look
+    assert hull.travel_costs[0, 1] == pytest.approx(1.5 * np.pi / 6 + 0.1, abs=1e-4)
+    toy = load_problem("example:polyhedra-toy")
+    assert (toy.n_hypotheses, toy.n_views, toy.n_outcomes) == (5, 8, 5)
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+@pytest.mark.parametrize("suffix", [".yaml", ".json"])
+@pytest.mark.parametrize("npz", [False, True])
+def test_round_trip_of_examples(tmp_path: Path, name: str, suffix: str, npz: bool) -> None:
+    pf = read_problem_file(f"example:{name}")
+    out = save_problem(
+        pf.problem,
+        tmp_path / f"copy{suffix}",
+        description=pf.description,
+        outcomes=pf.outcomes,
+        npz=npz,
+    )
+    assert (tmp_path / "copy.npz").exists() == npz
+    back = read_problem_file(out)
+    _same(pf.problem, back.problem)
+    assert back.description == pf.description
+    assert back.outcomes == pf.outcomes
+
+
+@settings(max_examples=25)
+@given(problem=random_problem())
+def test_round_trip_of_random_problems(tmp_path_factory: pytest.TempPathFactory, problem) -> None:
+    d = tmp_path_factory.mktemp("rt")
+    _same(problem, load_problem(save_problem(problem, d / "p.yaml")))
+    _same(problem, load_problem(save_problem(problem, d / "p.json", npz="arrays/p.npz")))
+
+
+def test_round_trip_keeps_revisits_vector_costs_and_ragged_views(tmp_path: Path) -> None:
+    p = ac.Problem(
+        [[[0.5, 1.0], [0.5, 0.0]], [[0.2, 0.3], [0.3, 0.3], [0.5, 0.4]]],  # 2 and 3 outcomes
+        costs=[2.0, 3.0],
+        allow_revisit=True,
+    )
+    _same(p, load_problem(save_problem(p, tmp_path / "p.yaml")))
+
+
+def test_saved_file_validates_against_the_schema(tmp_path: Path) -> None:
+    import jsonschema
+
+    p = load_problem("example:ship-hull")
+    doc = json.loads(save_problem(p, tmp_path / "p.json").read_text())
+    jsonschema.validate(doc, schema())
+
+
+def test_ragged_per_view_lists_in_both_layouts(tmp_path: Path) -> None:
+    f = tmp_path / "r.yaml"
+    f.write_text(
+        "likelihood:\n"
+        "  - [[0.9, 0.2], [0.1, 0.8]]\n"
+        "  - [[0.2, 0.3], [0.3, 0.3], [0.5, 0.4]]\n"
+        "outcomes: [[yes, no], [a, b, c]]\n"
+    )
+    pf = read_problem_file(f)
+    assert pf.problem.n_outcomes == 3
+    np.testing.assert_allclose(pf.problem.likelihood[0, 2], [0.0, 0.0])  # padded outcome
+    assert pf.outcomes == (("yes", "no"), ("a", "b", "c"))
+    g = tmp_path / "g.yaml"
+    g.write_text(
+        "layout: view-hypothesis-outcome\n"
+        "likelihood:\n  - [[0.9, 0.1], [0.2, 0.8]]\n  - [[0.2, 0.3, 0.5], [0.3, 0.3, 0.4]]\n"
+    )
+    np.testing.assert_allclose(load_problem(g).likelihood, pf.problem.likelihood)
+
+
+def test_yaml_reads_exponent_floats_and_is_safe(tmp_path: Path) -> None:
+    f = tmp_path / "e.yaml"
+    f.write_text("likelihood: [[[1e-3, 0.5], [0.999, 0.5]]]\nhypotheses: [no, yes]\n")
+    p = load_problem(f)
+    assert p.likelihood[0, 0, 0] == 1e-3
+    assert p.hypotheses == ("no", "yes")
+    g = tmp_path / "evil.yaml"
+    g.write_text("likelihood: !!python/object/apply:os.system ['echo pwned']\n")
+    with pytest.raises(ProblemFileError, match="invalid YAML"):
+        load_problem(g)
+
+
+def test_npz_is_loaded_without_pickle(tmp_path: Path) -> None:
+    np.save(tmp_path / "obj.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    np.savez(tmp_path / "a.npz", likelihood=np.array([{"a": 1}], dtype=object))
+    f = tmp_path / "p.yaml"
+    f.write_text("arrays: a.npz\nlikelihood: {npz: likelihood}\n")
+    with pytest.raises(ProblemFileError, match=r"p\.yaml: arrays: cannot read"):
+        load_problem(f)
+
+
+BAD = [
+    # (file text, key path, message fragment)
+    (
+        "layout: view-hypothesis-outcome\nlikelihood:\n"
+        + "".join("  - [[0.5, 0.5], [0.5, 0.5]]\n" for _ in range(3))
+        + "  - [[0.5, 0.5], [0.5, 0.2]]\n",
+        "likelihood[3][1]",
+        "probabilities for view 3, hypothesis 1 sum to 0.7, must sum to 1",
+    ),
+    (
+        "likelihood: [[[0.5, 0.5], [0.5, 0.4]]]\n",
+        r"likelihood[0][*][1]",
+        "view 0, hypothesis 1 sum to 0.9",
+    ),
+    ("likelihood: [[[1.1, 0.5], [-0.1, 0.5]]]\n", "likelihood[0][1][0]", "= -0.1"),
+    ("likelihood: [[[.nan, 0.5], [0.5, 0.5]]]\n", "likelihood[0][0][0]", "must be finite"),
+    ("likelihood: [[[1.0, a], [0.0, 1.0]]]\n", "likelihood[0][0][1]", "is not of type 'number'"),
+    ("likelihood: [[[1.0, 0.0], [0.0]]]\n", "likelihood[0][1]", "has 1 entries"),
+    (
+        "likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nhypotheses: [a, b, c]\n",
+        "likelihood[0][0]",
+        "expected 3",
+    ),
+    (
+        "likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nhypotheses: [a, true]\n",
+        "hypotheses[1]",
+        "True is not of type 'string'",
+    ),
+    (
+        "likelihood: [[[1.0], [0.0]], [[1.0], [0.0]]]\nviews: [a, a]\n",
+        "views[1]",
+        "duplicate name 'a'",
+    ),
+    ("likelihood: [[[1.0], [0.0]]]\nviews: [a, b]\n", "views", "has 2 names, expected 1"),
+    ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: [0.5, 0.6]\n", "prior", "sums to 1.1"),
+    ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: [1.0]\n", "prior", "expected 2 entries"),
+    ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: [1.5, -0.5]\n", "prior[1]", ">= 0"),
+    (
+        "likelihood: [[[1.0], [0.0]], [[1.0], [0.0]]]\ncosts: [[0, 1], [-1, 0]]\n",
+        "costs[1][0]",
+        ">= 0",
+    ),
+    (
+        "likelihood: [[[1.0], [0.0]], [[1.0], [0.0]]]\ncosts: [1, 2, 3]\n",
+        "costs",
+        "expected 2 per-view costs or a 2 x 2 matrix",
+    ),
+    (
+        "likelihood: [[[1.0], [0.0]], [[1.0], [0.0]]]\ncosts: [[0, 1], [1]]\n",
+        "costs[1]",
+        "has 1 entries",
+    ),
+    ("likelihood: [[[1.0], [0.0]]]\nstart_costs: [1, 2]\n", "start_costs", "expected 1 entries"),
+    ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nloss: [[0, 1, 2]]\n", "loss", "expected shape"),
+    (
+        "likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nloss: [[0, 1]]\ndecisions: [x, y]\n",
+        "decisions",
+        "has 2 names, expected 1",
+    ),
+    ("likelihood: [[[1.0], [0.0]]]\noutcomes: [x]\n", "outcomes", "has 1 names, expected 2"),
+    ("likelihood: [[[1.0], [0.0]]]\noutcomes: [x, x]\n", "outcomes[1]", "duplicate outcome name"),
+    ("likelihood: [[[1.0], [0.0]]]\ncolour: red\n", None, "'colour' was unexpected"),
+    ("prior: [1.0]\n", None, "'likelihood' is a required property"),
+    ("version: 2\nlikelihood: [[[1.0], [0.0]]]\n", "version", "1 was expected"),
+    ("layout: sideways\nlikelihood: [[[1.0], [0.0]]]\n", "layout", "is not one of"),
+    (
+        "likelihood: [[[1.0], [0.0]]]\nallow_revisit: maybe\n",
+        "allow_revisit",
+        "is not of type 'boolean'",
+    ),
+    ("likelihood: {npz: likelihood}\n", "likelihood.npz", "no 'arrays' key"),
+    ("arrays: missing.npz\nlikelihood: {npz: likelihood}\n", "arrays", "no such file"),
+    ("- 1\n- 2\n", None, "expected a mapping"),
+    (
+        "likelihood: [[[1.0], [0.0]]]\nlikelihood: [[[1.0], [0.0]]]\n",
+        None,
+        "line 2, column 1: invalid YAML: found duplicate key 'likelihood'",
+    ),
+    ("likelihood: [[[1.0], [0.0]]\n", None, "invalid YAML"),
+]
+
+
+@pytest.mark.parametrize(("text", "key", "fragment"), BAD)
+def test_every_error_names_the_file_and_key_path(
+    tmp_path: Path, text: str, key: str | None, fragment: str
+) -> None:
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    with pytest.raises(ProblemFileError) as info:
+        load_problem(f)
+    err = info.value
+    assert isinstance(err, ac.InvalidProblem) and isinstance(err, ValueError)
+    assert err.file == str(f)
+    assert err.key == key
+    msg = str(err)
+    assert msg.startswith(f"{f}: " + (f"{key}: " if key else ""))
+    assert fragment in msg, msg
+    assert "\n" not in msg
+
+
+def test_npz_key_errors(tmp_path: Path) -> None:
+    np.savez(tmp_path / "a.npz", like=np.ones((1, 1, 2)), words=np.array(["x"]))
+    f = tmp_path / "p.yaml"
+    f.write_text("arrays: a.npz\nlikelihood: {npz: likelihood}\n")
+    with pytest.raises(ProblemFileError, match=r"likelihood\.npz: no array 'likelihood' in a\.npz"):
+        load_problem(f)
+    f.write_text("arrays: a.npz\nlikelihood: {npz: words}\n")
+    with pytest.raises(ProblemFileError, match=r"likelihood\.npz: array 'words' has dtype"):
+        load_problem(f)
+    np.savez(tmp_path / "a.npz", like=np.ones((2, 2)))
+    f.write_text("arrays: a.npz\nlikelihood: {npz: like}\n")
+    with pytest.raises(ProblemFileError, match=r"likelihood\.npz: expected a 3-D array"):
+        load_problem(f)
+
+
+def test_json_errors_give_line_and_column(tmp_path: Path) -> None:
+    f = tmp_path / "bad.json"
+    f.write_text('{"likelihood": [[[1.0], [0.0]]],\n "prior": }\n')
+    with pytest.raises(ProblemFileError, match=r"bad\.json: line 2, column 11: invalid JSON"):
+        load_problem(f)
+
+
+def test_missing_file_is_an_os_error_and_unknown_example_is_invalid(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError):
+        load_problem(tmp_path / "nope.yaml")
+    with pytest.raises(ac.InvalidProblem, match="example 'nope': no such shipped example"):
+        load_problem("example:nope")
+
+
+def test_save_rejects_unknown_suffix(tmp_path: Path) -> None:
+    with pytest.raises(ac.InvalidProblem, match=r"path: expected a \.yaml"):
+        save_problem(load_problem("example:mine-or-rock"), tmp_path / "p.txt")
+
+
+def test_every_schema_property_is_documented_in_the_module() -> None:
+    import activeclass.io as io_mod
+
+    doc = io_mod.__doc__ or ""
+    for key in schema()["properties"]:
+        assert re.search(rf"``{key}``", doc), key
+    # and the examples are plain YAML documents (readable without activeclass)
+    for name in EXAMPLES:
+        assert isinstance(yaml.safe_load(example_path(name).read_text()), dict)

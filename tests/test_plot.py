@@ -1,0 +1,116 @@
+"""The performance figure: PNG + SVG, one line per policy, matplotlib imported only when used."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import activeclass as ac
+
+
+def test_importing_plot_does_not_import_matplotlib() -> None:
+    code = (
+        "import sys, activeclass.plot, activeclass.report, activeclass.io; "
+        "print('matplotlib' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.strip() == "False"
+
+
+@pytest.fixture(scope="module")
+def table():
+    p = ac.Problem(
+        [[[0.9, 0.2, 0.5], [0.1, 0.8, 0.5]], [[0.7, 0.7, 0.1], [0.3, 0.3, 0.9]], [[0.5] * 3] * 2]
+    )
+    return ac.evaluate(p, ["random", "ig-adaptive", "ig-nonadaptive"], n_views=3, n_episodes=20)
+
+
+def test_performance_writes_png_and_svg(tmp_path: Path, table) -> None:
+    pytest.importorskip("matplotlib")
+    from activeclass import plot
+
+    fig = plot.performance(table, "correct", title="toy", path=tmp_path / "fig" / "accuracy.png")
+    png, svg = tmp_path / "fig" / "accuracy.png", tmp_path / "fig" / "accuracy.svg"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = svg.read_text()
+    assert text.lstrip().startswith("<?xml") and "<svg" in text
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "random",
+        "ig-adaptive",
+        "ig-nonadaptive",
+    ]
+    assert ax.get_xlabel() == "number of views" and ax.get_ylabel() == "accuracy"
+    assert ax.get_title() == "toy"
+
+
+def test_lines_are_the_curves_means(table) -> None:
+    pytest.importorskip("matplotlib")
+    from activeclass import plot
+    from activeclass.report import curves_from_frame
+
+    fig = plot.performance(table, "expected_loss", policies=["ig-adaptive"], dodge=0.0)
+    (container,) = fig.axes[0].containers
+    line = container.lines[0]
+    (curve,) = [
+        c
+        for c in curves_from_frame(table, "expected_loss", experiment="")
+        if c["policy"] == "ig-adaptive"
+    ]
+    np.testing.assert_allclose(line.get_xdata(), curve["n_views"])
+    np.testing.assert_allclose(np.asarray(line.get_ydata(), dtype=float), curve["mean"])
+
+
+def test_draws_into_a_given_axes_and_sem_bars_are_shorter(table) -> None:
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from activeclass import plot
+
+    fig = Figure()
+    ax1, ax2 = fig.subplots(1, 2)
+    assert plot.performance(table, "entropy", ax=ax1, error="sd") is fig
+    plot.performance(table, "entropy", ax=ax2, error="sem")
+
+    def bar_len(ax):  # vertical extent of the first error bar segment of the first policy
+        segs = ax.collections[0].get_segments()
+        return max(abs(s[1][1] - s[0][1]) for s in segs)
+
+    assert bar_len(ax2) < bar_len(ax1)
+
+
+def test_svg_output_is_reproducible(tmp_path: Path, table) -> None:
+    pytest.importorskip("matplotlib")
+    from activeclass import plot
+
+    plot.performance(table, "correct", path=tmp_path / "a")
+    plot.performance(table, "correct", path=tmp_path / "b")
+    assert (tmp_path / "a.svg").read_bytes() == (tmp_path / "b.svg").read_bytes()
+
+
+def test_bad_arguments(table) -> None:
+    pytest.importorskip("matplotlib")
+    from activeclass import plot
+
+    with pytest.raises(ac.InvalidProblem, match="'gbs' is not in the results"):
+        plot.performance(table, "correct", policies=["gbs"])
+    with pytest.raises(ac.InvalidProblem, match="error = 'iqr'"):
+        plot.performance(table, "correct", error="iqr")
+    with pytest.raises(ac.InvalidProblem, match="nothing to plot"):
+        plot.curves([])
+    with pytest.raises(ac.InvalidProblem, match="no column 'nope'"):
+        plot.performance(table, "nope")
+
+
+def test_policy_styles_are_stable() -> None:
+    from activeclass.plot import policy_style
+
+    assert policy_style("random") == policy_style("random", 5)
+    assert policy_style("ig-adaptive")["color"] != policy_style("random")["color"]
+    assert policy_style("my-policy", 1)["color"] != policy_style("my-policy", 2)["color"]
