@@ -9,15 +9,17 @@ features
 correspondence
     Matching test features to per-view class templates, and the learned observation model.
 policies
-    The paper's view-selection score (expected correct minus false correspondences).
-experiment
-    The end-to-end experiments 4a (two classes) and 4b (five classes), figures and summary.
+    The paper's view-selection score as policies for the harness.
+experiment, cli
+    ``activeclass reproduce polyhedra``: :func:`run` writes figures, ``summary.json`` and
+    ``report.md``.
 
 OpenCV and matplotlib are optional: they are imported only inside the functions that use them.
 """
 
 from __future__ import annotations
 
+from activeclass.polyhedra.experiment import PolyhedraConfig, Summary, run
 from activeclass.polyhedra.geometry import (
     SOLID_NAMES,
     Camera,
@@ -32,10 +34,13 @@ from activeclass.polyhedra.geometry import (
 __all__ = [
     "SOLID_NAMES",
     "Camera",
+    "PolyhedraConfig",
     "Solid",
+    "Summary",
     "Viewpoints",
     "add_noise",
     "platonic_solid",
     "ray_depth",
     "render",
+    "run",
 ]
