@@ -52,7 +52,9 @@ def check_finite(name: str, arr: NDArray[np.float64]) -> None:
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InvalidProblem(f"{name}{format_index(idx)} = {arr[idx]!r}: entries must be finite")
+        raise InvalidProblem(
+            f"{name}{format_index(idx)} = {float(arr[idx])!r}: entries must be finite"
+        )
 
 
 def check_nonnegative(name: str, arr: NDArray[np.float64]) -> None:
@@ -60,7 +62,9 @@ def check_nonnegative(name: str, arr: NDArray[np.float64]) -> None:
     bad = arr < 0
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise InvalidProblem(f"{name}{format_index(idx)} = {arr[idx]!r}: entries must be >= 0")
+        raise InvalidProblem(
+            f"{name}{format_index(idx)} = {float(arr[idx])!r}: entries must be >= 0"
+        )
 
 
 def as_index_array(name: str, value: Any, size: int, *, what: str) -> NDArray[np.intp]:
@@ -69,10 +73,12 @@ def as_index_array(name: str, value: Any, size: int, *, what: str) -> NDArray[np
     ``what`` names the index set in the message ("view", "outcome").
     """
     arr = np.asarray(value)
-    if arr.dtype == bool or not (
-        np.issubdtype(arr.dtype, np.integer)
-        or (np.issubdtype(arr.dtype, np.floating) and np.all(np.mod(arr, 1) == 0))
-    ):
+    if np.issubdtype(arr.dtype, np.floating):
+        # inf and NaN are not indices; np.mod(inf, 1) would also warn
+        integral = bool(np.all(np.isfinite(arr))) and bool(np.all(np.mod(arr, 1) == 0))
+    else:
+        integral = arr.dtype != bool and np.issubdtype(arr.dtype, np.integer)
+    if not integral:
         raise InvalidProblem(f"{name}: expected integer {what} indices, got {value!r:.80}")
     out = arr.astype(np.intp)
     bad = (out < 0) | (out >= size)

@@ -59,7 +59,9 @@ class Belief:
             raise InvalidProblem("log_probs: the hypothesis set is empty")
         if np.isnan(lp).any() or np.isposinf(lp).any():
             idx = tuple(int(i) for i in np.argwhere(np.isnan(lp) | np.isposinf(lp))[0])
-            raise InvalidProblem(f"log_probs{list(idx)} = {lp[idx]!r}: must be finite or -inf")
+            raise InvalidProblem(
+                f"log_probs{list(idx)} = {float(lp[idx])!r}: must be finite or -inf"
+            )
         norm = logsumexp(lp)
         if np.isneginf(norm).any():
             row = int(np.argwhere(np.isneginf(np.atleast_1d(norm)))[0][0])
@@ -215,7 +217,9 @@ def update(problem: Problem, belief: Belief | ArrayLike, view: Any, outcome: Any
             raise InvalidProblem(
                 f"view: a single belief takes one view, got shape {v.shape}; batch the belief"
             )
-        o = model.check_outcomes("outcome", [outcome] if np.ndim(outcome) == 0 else outcome, 1)
+        o = model.check_outcomes("outcome", outcome, 1)
+        if np.ndim(o) == 0:
+            o = np.reshape(o, (1,))
         ll = model.log_likelihood(v.reshape(1), o)[0]
         new = lp + ll
         norm = logsumexp(new)
@@ -243,7 +247,7 @@ def update(problem: Problem, belief: Belief | ArrayLike, view: Any, outcome: Any
     if bad.any():
         row = int(np.argwhere(bad)[0][0])
         raise ImpossibleObservation(
-            f"batch row {row}: outcome {o[row]!r} at view {int(v[row])} has probability 0 under "
+            f"batch row {row}: outcome {o[row]} at view {int(v[row])} has probability 0 under "
             "every hypothesis the belief allows"
         )
     return Belief._trusted(new - norm[:, None])

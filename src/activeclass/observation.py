@@ -10,9 +10,16 @@ Information gain is computed as
 .. math:: I(H; O_m \\mid b) = \\mathbb{H}(O_m \\mid b) - \\sum_h b(h)\\, \\mathbb{H}(O_m \\mid h),
 
 where the second term's per-hypothesis entropies :math:`\\mathbb{H}(O_m \\mid h)` do not depend
-on the belief and are precomputed. They are stored under the likelihood in one contiguous array,
-so one step is one matrix-vector (or, for a batch, one matrix-matrix) product followed by an
-elementwise entropy over ``M * O`` predictive probabilities.
+on the belief and are precomputed. One step is one matrix-vector (or, for a batch, one
+matrix-matrix) product with a precomputed ``(M * O + 1, N)`` block followed by an elementwise
+entropy: the block holds, for every view, the likelihood rows of all outcomes but one, then the
+``M`` rows :math:`\\mathbb{H}(O_m \\mid h)`, then a row of ones (giving :math:`\\sum_h b(h)`). The
+left-out outcome's predictive probability is :math:`\\sum_h b(h)` minus the others', so the
+product reads as many numbers as ``likelihood.reshape(M * O, N) @ b`` itself. Per view the
+left-out outcome is the one with the largest mean likelihood over hypotheses, never a padded
+(zero) outcome. The subtraction leaves an absolute rounding error of a few ulps in that
+probability, so the gain can differ from the outcome-by-outcome sum by a few 1e-15 nats (at
+most 1.1e-15 measured on random problems against the enumerated reference of the tests).
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from activeclass._validation import (
 )
 from activeclass.errors import InvalidProblem
 
-__all__ = ["LIKELIHOOD_TOL", "ObservationModel", "TabularModel"]
+__all__ = ["LIKELIHOOD_TOL", "ObservationModel", "TabularModel", "neg_xlogx"]
 
 #: Tolerance on ``sum_o likelihood[m, o, h] == 1``.
 LIKELIHOOD_TOL = 1e-9
@@ -131,7 +138,7 @@ class TabularModel:
     0.275396
     """
 
-    __slots__ = ("_cond_entropy", "_flat", "_likelihood", "_log_likelihood", "_stacked")
+    __slots__ = ("_cond_entropy", "_flat", "_ig_block", "_likelihood", "_log_likelihood")
 
     def __init__(self, likelihood: ArrayLike | Sequence[ArrayLike]) -> None:
         arr = _pad_likelihood(likelihood)
@@ -154,16 +161,24 @@ class TabularModel:
                 f"{LIKELIHOOD_TOL:g}; this is the worst of {int((err > LIKELIHOOD_TOL).sum())} "
                 "such columns)"
             )
-        # One contiguous block: rows [0, M*O) are the likelihood, rows [M*O, M*O+M) are the
-        # per-hypothesis outcome entropies H(O_m | h). Information gain then reads the block once.
-        stacked = np.empty((m * o + m, n))
-        stacked[: m * o] = arr.reshape(m * o, n)
-        stacked[m * o :] = entr(arr).sum(axis=1)
-        stacked.setflags(write=False)
-        self._stacked = stacked
-        self._flat = stacked[: m * o]
-        self._likelihood = self._flat.reshape(m, o, n)
-        self._cond_entropy = stacked[m * o :]
+        flat = arr.reshape(m * o, n).copy()  # never a view of the caller's array
+        flat.setflags(write=False)
+        self._flat = flat
+        self._likelihood = flat.reshape(m, o, n)
+        # The information-gain block (see the module docstring): rows [0, K), K = M*(O-1), are
+        # the likelihood rows of every outcome but the one with the largest mean likelihood
+        # (view-major, O-1 per view); rows [K, K+M) are H(O_m | h); the last row is all ones.
+        left_out = arr.mean(axis=2).argmax(axis=1)  # (M,)
+        keep = np.ones((m, o), dtype=bool)
+        keep[np.arange(m), left_out] = False
+        k = m * (o - 1)
+        block = np.empty((k + m + 1, n))
+        block[:k] = arr[keep]
+        block[k : k + m] = entr(arr).sum(axis=1)
+        block[-1] = 1.0
+        block.setflags(write=False)
+        self._ig_block = block
+        self._cond_entropy = block[k : k + m]
         with np.errstate(divide="ignore"):
             log_l = np.log(self._likelihood)
         log_l.setflags(write=False)
@@ -202,7 +217,13 @@ class TabularModel:
 
     # -- protocol ----------------------------------------------------------------------------
     def check_outcomes(self, name: str, outcomes: Any, n: int) -> NDArray[np.intp]:
+        """Integer outcome indices: a scalar (one outcome for all ``n``) or shape ``(n,)``."""
         out = as_index_array(name, outcomes, self.n_outcomes, what="outcome")
+        if out.ndim != 0 and out.shape != (n,):
+            raise InvalidProblem(
+                f"{name}: expected one outcome index or an array of shape ({n},), "
+                f"got shape {out.shape}"
+            )
         return out
 
     def log_likelihood(self, views: NDArray[np.intp], outcomes: Any) -> NDArray[np.float64]:
@@ -227,10 +248,23 @@ class TabularModel:
 
     def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
         m, o = self.n_views, self.n_outcomes
-        r = probs @ self._stacked.T  # (..., M*O + M): predictive probs, then sum_h b(h) H(O_m|h)
-        lead = probs.shape[:-1]
-        h_o = entr(r[..., : m * o]).reshape(*lead, m, o).sum(axis=-1)
-        return h_o - r[..., m * o :]
+        k = m * (o - 1)
+        # (..., K + M + 1): predictive probabilities of the kept outcomes, sum_h b(h) H(O_m | h),
+        # and sum_h b(h)
+        r = probs @ self._ig_block.T
+        kept = r[..., :k]
+        terms = neg_xlogx(kept)
+        # The left-out outcome's probability, and the sum of each view's O - 1 kept terms, by
+        # O - 1 strided adds: a reduction over a short last axis (reshape(..., M, O-1).sum(-1))
+        # was 4x slower than the entropy itself at B = 1024.
+        p_left = np.repeat(r[..., -1:], m, axis=-1)
+        h_o = np.zeros_like(p_left)
+        for j in range(o - 1):
+            p_left -= kept[..., j :: o - 1]
+            h_o += terms[..., j :: o - 1]
+        h_o += neg_xlogx(p_left)  # a negative rounding residue counts as 0
+        h_o -= r[..., k : k + m]
+        return h_o
 
     def expected_loss_after(
         self, probs: NDArray[np.float64], loss: NDArray[np.float64]
@@ -254,6 +288,18 @@ class TabularModel:
                 risk = np.matmul(self._flat[None], weighted)  # (b, M*O, D)
                 out[s] = risk.min(-1).reshape(-1, m, o).sum(-1)
         return out[0] if single else out
+
+
+def neg_xlogx(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``-x log x`` elementwise for ``x >= 0``, with ``0 log 0 = 0``; a new array.
+
+    Same values as :func:`scipy.special.entr` on non-negative input, about twice as fast.
+    """
+    out = np.zeros_like(x)
+    np.log(x, out=out, where=x > 0)
+    out *= x
+    np.negative(out, out=out)
+    return out
 
 
 def _chunks(n_batch: int, per_item: int) -> list[slice]:

@@ -20,6 +20,7 @@ from activeclass._validation import (
     check_finite,
     check_names,
     check_nonnegative,
+    format_index,
 )
 from activeclass.errors import InvalidProblem
 from activeclass.observation import ObservationModel, TabularModel
@@ -37,6 +38,30 @@ def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
     arr = np.array(arr, copy=True)
     arr.setflags(write=False)
     return arr
+
+
+def _current_views(current: ArrayLike, n_views: int) -> NDArray[np.intp]:
+    """Validate ``current`` view indices, where ``-1`` means "not at any view yet"."""
+    cur = np.asarray(current)
+    if np.issubdtype(cur.dtype, np.floating):
+        integral = bool(np.all(np.isfinite(cur))) and bool(np.all(np.mod(cur, 1) == 0))
+    else:
+        integral = cur.dtype != bool and np.issubdtype(cur.dtype, np.integer)
+    if not integral:
+        raise InvalidProblem(
+            f"current: expected integer view indices (-1 = not at any view yet), "
+            f"got {current!r:.80}"
+        )
+    out = cur.astype(np.intp)
+    bad = (out < -1) | (out >= n_views)
+    if bad.any():
+        pos = tuple(int(i) for i in np.argwhere(bad)[0]) if out.ndim else ()
+        where = f"current{format_index(pos)}" if pos else "current"
+        raise InvalidProblem(
+            f"{where} = {int(out[pos])}: view index out of range (valid: -1 = not at any view "
+            f"yet, or 0..{n_views - 1})"
+        )
+    return out
 
 
 class Problem:
@@ -109,7 +134,7 @@ class Problem:
         ):
             model: ObservationModel = likelihood
         else:
-            model = TabularModel(likelihood)  # type: ignore[arg-type]
+            model = TabularModel(likelihood)
         self._model = model
         n, m = model.n_hypotheses, model.n_views
         if n < 1:
@@ -294,7 +319,7 @@ class Problem:
 
     def step_cost(self, current: ArrayLike, view: ArrayLike) -> NDArray[np.float64]:
         """Cost of taking ``view`` from ``current`` (``-1`` = not yet at any view), vectorized."""
-        cur = np.asarray(current, dtype=np.intp)
+        cur = _current_views(current, self.n_views)
         nxt = as_index_array("view", view, self.n_views, what="view")
         at_start = cur < 0
         return np.where(

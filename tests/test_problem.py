@@ -1,0 +1,201 @@
+"""The Problem: defaults, costs, names, read-only arrays, pluggable observation models."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+
+import activeclass as ac
+from activeclass.observation import TabularModel
+from strategies import random_problem
+
+LIK = np.array(
+    [
+        [[0.9, 0.2, 0.5], [0.1, 0.8, 0.5]],
+        [[0.6, 0.6, 0.1], [0.4, 0.4, 0.9]],
+    ]
+)
+
+
+def test_defaults() -> None:
+    p = ac.Problem(LIK)
+    assert (p.n_hypotheses, p.n_views, p.n_outcomes, p.n_decisions) == (3, 2, 2, 3)
+    np.testing.assert_allclose(p.prior, np.full(3, 1 / 3))
+    np.testing.assert_array_equal(p.loss, 1.0 - np.eye(3))
+    assert p.is_01_loss
+    assert p.has_unit_costs
+    np.testing.assert_array_equal(p.travel_costs, np.ones((2, 2)))
+    np.testing.assert_array_equal(p.start_costs, np.ones(2))
+    assert p.hypotheses == ("h0", "h1", "h2")
+    assert p.views == ("v0", "v1")
+    assert p.decisions == p.hypotheses
+    assert not p.allow_revisit
+    assert p.is_tabular
+    assert isinstance(p.model, TabularModel)
+    np.testing.assert_array_equal(p.likelihood, LIK)
+    assert "Problem(n_hypotheses=3, n_views=2" in repr(p)
+
+
+def test_names_and_options() -> None:
+    p = ac.Problem(
+        LIK,
+        hypotheses=["cube", "cone", "ball"],
+        views=["north", "east"],
+        allow_revisit=True,
+    )
+    assert p.hypotheses == ("cube", "cone", "ball")
+    assert p.decisions == ("cube", "cone", "ball")
+    assert p.views == ("north", "east")
+    assert p.allow_revisit
+    q = ac.Problem(LIK, loss=[[0, 1, 1], [5, 0, 0]], decisions=["mine", "clear"])
+    assert q.n_decisions == 2
+    assert q.decisions == ("mine", "clear")
+    assert not q.is_01_loss
+    # a non-default loss without names gets d0, d1, ...
+    assert ac.Problem(LIK, loss=np.ones((2, 3))).decisions == ("d0", "d1")
+
+
+def test_vector_costs() -> None:
+    p = ac.Problem(LIK, costs=[2.0, 5.0])
+    assert not p.has_unit_costs
+    # the cost of a view does not depend on where the vehicle comes from
+    np.testing.assert_array_equal(p.travel_costs, [[2.0, 5.0], [2.0, 5.0]])
+    np.testing.assert_array_equal(p.start_costs, [2.0, 5.0])
+    assert p.path_cost([1, 0]) == 7.0
+
+
+def test_matrix_costs_and_start_costs() -> None:
+    costs = [[0.0, 3.0], [4.0, 0.0]]
+    p = ac.Problem(LIK, costs=costs)
+    np.testing.assert_array_equal(p.travel_costs, costs)
+    np.testing.assert_array_equal(p.start_costs, [0.0, 0.0])  # default with a matrix
+    q = ac.Problem(LIK, costs=costs, start_costs=[1.0, 2.0])
+    np.testing.assert_array_equal(q.start_costs, [1.0, 2.0])
+    # path 0 -> 1 -> 0: start 1 + d01 3 + d10 4 = 8
+    assert q.path_cost([0, 1, 0]) == 8.0
+    assert q.path_cost([]) == 0.0
+    # step_cost is vectorized; -1 means "not at any view yet"
+    np.testing.assert_array_equal(q.step_cost([-1, 0, 1, -1], [1, 1, 0, 0]), [2.0, 3.0, 4.0, 1.0])
+
+
+def test_with_prior_keeps_everything_else() -> None:
+    p = ac.Problem(
+        LIK,
+        costs=[[0.0, 3.0], [4.0, 0.0]],
+        start_costs=[1.0, 2.0],
+        loss=[[0, 1, 1], [5, 0, 0]],
+        hypotheses=["a", "b", "c"],
+        decisions=["x", "y"],
+        allow_revisit=True,
+    )
+    q = p.with_prior([0.5, 0.25, 0.25])
+    np.testing.assert_array_equal(q.prior, [0.5, 0.25, 0.25])
+    np.testing.assert_array_equal(q.travel_costs, p.travel_costs)
+    np.testing.assert_array_equal(q.start_costs, p.start_costs)
+    np.testing.assert_array_equal(q.loss, p.loss)
+    assert (q.hypotheses, q.decisions, q.allow_revisit) == (p.hypotheses, p.decisions, True)
+    assert q.model is p.model
+    u = ac.Problem(LIK).with_prior([0.5, 0.25, 0.25])
+    assert u.has_unit_costs
+
+
+def test_arrays_are_read_only() -> None:
+    p = ac.Problem(LIK, costs=[[0.0, 3.0], [4.0, 0.0]], start_costs=[1.0, 2.0])
+    arrays = {
+        "prior": p.prior,
+        "log_prior": p.log_prior,
+        "likelihood": p.likelihood,
+        "loss": p.loss,
+        "travel_costs": p.travel_costs,
+        "start_costs": p.start_costs,
+        "conditional_entropy": p.model.conditional_entropy,
+        "initial_belief": p.initial_belief().log_probs,
+        "initial_batch": p.initial_belief(2).log_probs,
+    }
+    for name, arr in arrays.items():
+        assert not arr.flags.writeable, name
+        with pytest.raises(ValueError, match="read-only"):
+            arr.flat[0] = 0.5
+
+
+def test_inputs_are_copied() -> None:
+    """Mutating the caller's arrays afterwards does not change the problem."""
+    lik = LIK.copy()
+    prior = np.array([0.2, 0.3, 0.5])
+    costs = np.array([1.0, 2.0])
+    loss = 1.0 - np.eye(3)
+    p = ac.Problem(lik, prior=prior, costs=costs, loss=loss)
+    lik[0, 0, 0] = 0.0
+    prior[0] = 0.9
+    costs[0] = 99.0
+    loss[0, 1] = 7.0
+    assert p.likelihood[0, 0, 0] == 0.9
+    assert p.prior[0] == 0.2
+    assert p.start_costs[0] == 1.0
+    assert p.loss[0, 1] == 1.0
+
+
+def test_prior_with_zeros() -> None:
+    p = ac.Problem(LIK, prior=[0.0, 0.5, 0.5])
+    b = p.initial_belief()
+    np.testing.assert_array_equal(b.support, [False, True, True])
+    assert p.log_prior[0] == -np.inf
+
+
+def test_problem_from_observation_model() -> None:
+    model = TabularModel(LIK)
+    p = ac.Problem(model, prior=[0.2, 0.3, 0.5])
+    assert p.model is model
+    np.testing.assert_array_equal(p.likelihood, LIK)
+
+
+class _ConstantModel:
+    """A minimal non-tabular ObservationModel: every view is uninformative, one outcome."""
+
+    n_hypotheses = 2
+    n_views = 3
+    n_outcomes = 0
+
+    def log_likelihood(self, views: np.ndarray, outcomes: object) -> np.ndarray:
+        return np.zeros((len(views), 2))
+
+    def sample(self, views: np.ndarray, hypotheses: np.ndarray, *, rng: np.random.Generator):
+        return np.zeros(np.shape(views))
+
+    def check_outcomes(self, name: str, outcomes: object, n: int) -> object:
+        return np.broadcast_to(np.asarray(outcomes, dtype=float), (n,))
+
+    def information_gain(self, probs: np.ndarray) -> np.ndarray:
+        return np.zeros((*probs.shape[:-1], 3))
+
+    def expected_loss_after(self, probs: np.ndarray, loss: np.ndarray) -> np.ndarray:
+        return np.broadcast_to((probs @ loss.T).min(axis=-1)[..., None], (*probs.shape[:-1], 3))
+
+
+def test_problem_with_a_custom_model_goes_through_the_protocol() -> None:
+    model = _ConstantModel()
+    assert isinstance(model, ac.ObservationModel)
+    p = ac.Problem(model)
+    assert not p.is_tabular
+    assert (p.n_hypotheses, p.n_views) == (2, 3)
+    with pytest.raises(ac.InvalidProblem, match="not a table"):
+        _ = p.likelihood
+    b = p.initial_belief()
+    np.testing.assert_array_equal(ac.information_gain(p, b), np.zeros(3))
+    np.testing.assert_array_equal(ac.expected_loss_after(p, b), np.full(3, 0.5))
+    np.testing.assert_allclose(ac.update(p, b, 2, 0.7).probs, [0.5, 0.5])
+
+
+@given(random_problem())
+def test_random_problems_are_consistent(p: ac.Problem) -> None:
+    n, m, o = p.n_hypotheses, p.n_views, p.n_outcomes
+    assert p.likelihood.shape == (m, o, n)
+    np.testing.assert_allclose(p.likelihood.sum(axis=1), 1.0, atol=1e-9)
+    assert p.prior.shape == (n,)
+    assert p.loss.shape == (p.n_decisions, n)
+    assert p.travel_costs.shape == (m, m)
+    assert p.start_costs.shape == (m,)
+    assert len(p.hypotheses) == n and len(p.views) == m and len(p.decisions) == p.n_decisions
+    np.testing.assert_allclose(p.initial_belief().probs, p.prior, atol=1e-15)
+    assert p.initial_belief(3).shape == (3, n)
