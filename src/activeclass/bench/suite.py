@@ -56,9 +56,9 @@ TARGETS: dict[str, tuple[str, float]] = {
 
 
 def _random_problem(n: int, m: int, o: int, seed: int = 20101001) -> ac.Problem:
-    rng = np.random.default_rng(seed)
-    raw = rng.gamma(1.0, size=(m, o, n)) + 1e-12
-    return ac.Problem(raw / raw.sum(axis=1, keepdims=True))
+    from activeclass.bench.core import random_problem
+
+    return random_problem(n, m, o, rng=np.random.default_rng(seed))
 
 
 def _entropy_rows(p: np.ndarray) -> np.ndarray:
@@ -67,30 +67,19 @@ def _entropy_rows(p: np.ndarray) -> np.ndarray:
 
 
 def row_ig_step(quick: bool) -> dict[str, float]:
-    n = m = 1000
-    o = 2
-    problem = _random_problem(n, m, o)
-    flat = problem.likelihood.reshape(m * o, n)
-    rng = np.random.default_rng(1)
-    b = rng.dirichlet(np.ones(n))
-    belief = ac.Belief.from_probs(b)
-    reps = 30 if quick else 300
-    ours, floor = paired_times(
-        lambda: ac.information_gain(problem, belief), lambda: flat @ b, repeats=reps
-    )
-    bs = rng.dirichlet(np.ones(n), size=1024)
-    beliefs = ac.Belief.from_probs(bs)
-    reps_b = 5 if quick else 25
-    ours_b, gemm = paired_times(
-        lambda: ac.information_gain(problem, beliefs), lambda: bs @ flat.T, repeats=reps_b
-    )
+    from activeclass.bench.core import run
+
+    r = run(quick=quick)
     return {
-        "ig_step_s": ours,
-        "matvec_floor_s": floor,
-        "ig_step_vs_floor": ours / floor,
-        "batched_step_s": ours_b,
-        "gemm_s": gemm,
-        "batched_step_vs_gemm": ours_b / gemm,
+        "ig_step_s": r["ig_single_s"],
+        "matvec_floor_s": r["matvec_s"],
+        "ig_step_vs_floor": r["ig_ratio"],
+        "batched_step_s": r["ig_batch_s"],
+        "gemm_s": r["matmat_s"],
+        "batched_step_vs_gemm": r["ig_batch_ratio"],
+        "update_single_s": r["update_single_s"],
+        "update_batch_s": r["update_batch_s"],
+        "expected_loss_after_single_s": r["expected_loss_after_single_s"],
     }
 
 
