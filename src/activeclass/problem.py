@@ -111,6 +111,7 @@ class Problem:
         "_model",
         "_prior",
         "_start_costs",
+        "_table",
         "_travel_costs",
         "_unit_costs",
         "_views",
@@ -136,6 +137,7 @@ class Problem:
         else:
             model = TabularModel(likelihood)
         self._model = model
+        self._table: TabularModel | None = model if isinstance(model, TabularModel) else None
         n, m = model.n_hypotheses, model.n_views
         if n < 1:
             raise InvalidProblem("likelihood: the hypothesis set is empty")
@@ -256,6 +258,24 @@ class Problem:
                 "compile it first (e.g. FeatureModel.to_problem())"
             )
         return self._model.likelihood
+
+    def tabular(self) -> TabularModel:
+        """The observation model as a table, for planners that enumerate outcomes.
+
+        A tabular model is returned as is; a model with ``to_tabular()`` (e.g. an all-categorical
+        :class:`~activeclass.models.FeatureModel`) is compiled once and cached. Outcome ``o`` of
+        the table is the model's ``o``-th enumerated outcome; planners use the table only to score
+        views from beliefs, so episodes keep the model's own outcomes.
+        """
+        if self._table is None:
+            compile_ = getattr(self._model, "to_tabular", None)
+            if compile_ is None:
+                raise InvalidProblem(
+                    f"this problem's model is a {type(self._model).__name__} without to_tabular(); "
+                    "this planner enumerates outcomes and needs a tabular model"
+                )
+            self._table = compile_()
+        return self._table
 
     @property
     def prior(self) -> NDArray[np.float64]:

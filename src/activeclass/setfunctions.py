@@ -43,7 +43,7 @@ class SetGain:
     Parameters
     ----------
     problem : Problem
-        A tabular problem.
+        A tabular problem, or one whose model compiles to a table (``problem.tabular()``).
     belief : Belief or array-like of shape (N,), optional
         The belief the set is planned from; default the prior.
     max_tuples : int, default 4096
@@ -64,8 +64,9 @@ class SetGain:
         n_samples: int = 2048,
         rng: np.random.Generator | None = None,
     ) -> None:
-        self._lik = problem.likelihood  # (M, O, N); raises for non-tabular models
-        self._cond = problem.model.conditional_entropy  # type: ignore[attr-defined]
+        table = problem.tabular()  # compiles a feature model; raises if it cannot
+        self._lik = table.likelihood  # (M, O, N)
+        self._cond = table.conditional_entropy  # (M, N)
         p = problem.prior if belief is None else as_probs(problem, belief)
         if p.ndim != 1:
             raise InvalidProblem(f"belief: expected one belief of shape (N,), got {p.shape}")

@@ -276,3 +276,26 @@ def test_path_receding_horizon_respects_the_horizon_and_runs_in_the_harness():
 def test_path_receding_horizon_rejects_bad_horizon():
     with pytest.raises(ac.InvalidProblem, match="horizon_cost"):
         PathRecedingHorizon(horizon_cost=-1.0)
+
+
+def test_enumerating_planners_compile_a_feature_model():
+    from activeclass.models import Categorical, FeatureModel
+
+    model = FeatureModel(
+        [Categorical([[0.2, 0.8], [0.6, 0.4]]), Categorical([[0.7, 0.3], [0.1, 0.9]])],
+        visibility=[[[1, 1], [0, 0]], [[0, 0], [1, 1]], [[1, 1], [1, 1]]],
+    )
+    feat, table = ac.Problem(model), model.to_problem()
+    names = ["ig-nonadaptive", "lookahead-2", "path-rh"]
+    # the same recorded worlds, as feature vectors and as table codes
+    rng = np.random.default_rng(0)
+    truth = rng.integers(2, size=15)
+    views = np.tile(np.arange(3), 15)
+    worlds = model.sample(views, np.repeat(truth, 3), rng=rng)  # (45, K)
+    codes = model.encode(views, worlds).reshape(15, 3)
+    kw = dict(n_views=3, hypotheses=truth, seed=4)
+    a = ac.evaluate(feat, names, observations=worlds.reshape(15, 3, -1), **kw)
+    b = ac.evaluate(table, names, observations=codes, **kw)
+    np.testing.assert_array_equal(a.view, b.view)
+    np.testing.assert_allclose(a.expected_loss, b.expected_loss, atol=1e-12)
+    assert feat.tabular() is feat.tabular()  # compiled once

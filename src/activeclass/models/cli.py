@@ -18,7 +18,7 @@ import numpy as np
 
 from activeclass.models.feature import Categorical, FeatureModel
 
-__all__ = ["add_subparser", "main", "mc_check", "run"]
+__all__ = ["add_subparser", "main", "mc_check", "register", "run"]
 
 
 def _random_model(rng: np.random.Generator, **kwargs: Any) -> FeatureModel:
@@ -87,6 +87,11 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     c.add_argument("--batch", type=int, default=256, help="beliefs per call")
     c.add_argument("--seed", type=int, default=0)
     return p
+
+
+def register(subparsers: Any) -> None:
+    """The ``activeclass models`` plug-in (see :mod:`activeclass.cli`)."""
+    add_subparser(subparsers).set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -66,7 +66,7 @@ class Lookahead(Policy):
         self, problem: Problem, post: NDArray[np.float64], avail: NDArray[np.bool_], depth: int
     ) -> NDArray[np.float64]:
         """Q-values ``(K, M)`` of each available first view, ``-inf`` elsewhere."""
-        lik = problem.likelihood
+        lik = problem.tabular().likelihood
         k = post.shape[0]
         m, o = lik.shape[0], lik.shape[1]
         joint = post[:, None, None, :] * lik[None]  # (K, M, O, N)
@@ -92,7 +92,7 @@ class Lookahead(Policy):
         return np.where(avail, q, -np.inf)
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
-        m, o, n = problem.likelihood.shape
+        m, o, n = problem.tabular().likelihood.shape
         leaves = float(m * o) ** self.depth * n
         if leaves > MAX_LEAF_FLOATS:
             raise LimitExceeded(
