@@ -88,16 +88,22 @@ GROUPS: dict[str, str] = {
 COMMANDS: dict[str, str] = {
     "sweep": "run, inspect and plot experiment sweeps (Dask, durable store)",
     "bench": "performance benchmarks of the core operations",
+    "models": "feature-model utilities (Monte Carlo vs exact information gain)",
 }
 
 #: Top-level command -> ``"module:function"`` plug-in entries (see the module docstring).
 PLUGINS: dict[str, tuple[str, ...]] = {
-    "reproduce": ("activeclass.polyhedra.cli:register", "activeclass.sonar.cli:register"),
+    "reproduce": (
+        "activeclass.polyhedra.cli:register",
+        "activeclass.sonar.cli:register",
+        "activeclass.reproduce:register",
+    ),
     "benchmark": ("activeclass.multiview.cli:add_benchmark_parsers",),
     "dataset": ("activeclass.multiview.cli:add_dataset_parsers",),
     "theory": ("activeclass.theory.cli:register",),
     "sweep": ("activeclass.sweep.cli:register",),
     "bench": ("activeclass.bench.cli:register",),
+    "models": ("activeclass.models.cli:register",),
 }
 
 _Func = Callable[[argparse.Namespace], int]
