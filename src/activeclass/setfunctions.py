@@ -11,7 +11,9 @@ one-step gain over what the set could show,
 which is computed over a weighted batch of posteriors ``b_{o_A}``: every joint outcome of ``A``
 while there are at most ``max_tuples`` of them (exact), otherwise ``n_samples`` joint draws of
 (hypothesis, outcomes) from the belief (a seeded Monte Carlo estimate; once switched, the set
-stays on samples). Gains are reduced with elementwise sums along fixed axes, so the gain of a
+stays on samples). A model that cannot be tabulated (continuous features) is sampled from the
+start through the observation-model protocol (``sample``, ``log_likelihood`` and the model's own
+one-step ``information_gain``). Gains are reduced with elementwise sums along fixed axes, so the gain of a
 view does not depend on which other views are evaluated with it: lazy and plain greedy see
 bit-identical numbers and choose identical orders.
 """
@@ -26,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from activeclass.belief import Belief, as_probs
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidProblem, LimitExceeded
 from activeclass.observation import neg_xlogx as entr
 from activeclass.policies.base import TIE_TOL
 from activeclass.problem import Problem
@@ -64,9 +66,13 @@ class SetGain:
         n_samples: int = 2048,
         rng: np.random.Generator | None = None,
     ) -> None:
-        table = problem.tabular()  # compiles a feature model; raises if it cannot
-        self._lik = table.likelihood  # (M, O, N)
-        self._cond = table.conditional_entropy  # (M, N)
+        try:
+            table = problem.tabular()  # compiles an enumerable feature model
+        except (InvalidProblem, LimitExceeded):
+            table = None  # continuous outcomes: Monte Carlo through the model's protocol
+        self._model = problem.model
+        self._lik = None if table is None else table.likelihood  # (M, O, N)
+        self._cond = None if table is None else table.conditional_entropy  # (M, N)
         p = problem.prior if belief is None else as_probs(problem, belief)
         if p.ndim != 1:
             raise InvalidProblem(f"belief: expected one belief of shape (N,), got {p.shape}")
@@ -84,6 +90,8 @@ class SetGain:
         self.views: list[int] = []
         self.value = 0.0
         self.n_evaluations = 0
+        if self._lik is None:
+            self._to_samples()
 
     @property
     def exact(self) -> bool:
@@ -99,6 +107,11 @@ class SetGain:
         """Marginal gains ``I(H; O_m | O_A, b)`` in nats for each of ``views``."""
         v = np.asarray(views, dtype=np.intp).reshape(-1)
         self.n_evaluations += int(v.size)
+        if self._lik is None:
+            # one-step gains of every sampled posterior from the model itself (all views at once,
+            # so a view's value never depends on which others are asked for)
+            per_all = np.asarray(self._model.information_gain(self._post))[:, v]
+            return np.maximum((self._w[:, None] * per_all).sum(axis=0), 0.0)
         s, n = self._post.shape
         o = self._lik.shape[1]
         out = np.empty(v.size)
@@ -115,6 +128,11 @@ class SetGain:
         """Add ``view`` to the set; returns its marginal gain."""
         g = float(self.gains([view])[0])
         self.n_evaluations -= 1  # the gain of the chosen view is bookkeeping, not a search step
+        if self._lik is None:
+            self._model_add(int(view))
+            self.views.append(int(view))
+            self.value += g
+            return g
         lik = self._lik[int(view)]  # (O, N)
         if self._h is None:
             joint = self._post[:, None, :] * lik[None]  # (S, O, N) P(h | o_A) P(o_m | h)
@@ -149,6 +167,16 @@ class SetGain:
         self._post = post
         self._w = np.full(self._n_samples, 1.0 / self._n_samples)
         self._h = h.astype(np.intp)
+
+    def _model_add(self, view: int) -> None:
+        assert self._h is not None and self._rng is not None  # internal invariant
+        views = np.full(self._h.size, view, dtype=np.intp)
+        o = self._model.sample(views, self._h, rng=self._rng)
+        with np.errstate(divide="ignore"):
+            lp = np.log(self._post) + self._model.log_likelihood(views, o)
+        lp -= lp.max(axis=-1, keepdims=True)
+        post = np.exp(lp)
+        self._post = post / post.sum(axis=-1, keepdims=True)
 
     def _sample_add(self, lik: NDArray[np.float64]) -> None:
         assert self._h is not None and self._rng is not None  # internal invariant

@@ -299,3 +299,25 @@ def test_enumerating_planners_compile_a_feature_model():
     np.testing.assert_array_equal(a.view, b.view)
     np.testing.assert_allclose(a.expected_loss, b.expected_loss, atol=1e-12)
     assert feat.tabular() is feat.tabular()  # compiled once
+
+
+def test_offline_greedy_samples_a_continuous_feature_model():
+    from activeclass.models import Categorical, FeatureModel, Gaussian
+    from activeclass.setfunctions import greedy_order
+
+    model = FeatureModel(
+        [Categorical([[0.2, 0.8], [0.6, 0.4]]), Gaussian(mean=[1.0, 1.6], std=[0.3, 0.5])],
+        visibility=[[[1, 1], [0, 0]], [[0, 0], [1, 0.4]], [[1, 1], [1, 1]]],
+    )
+    p = ac.Problem(model)
+    with pytest.raises(ac.InvalidProblem, match="rng"):
+        greedy_order(p, 2)
+    lazy = greedy_order(p, 3, lazy=True, n_samples=400, rng=np.random.default_rng(0))
+    plain = greedy_order(p, 3, lazy=False, n_samples=400, rng=np.random.default_rng(0))
+    assert not lazy.exact and lazy.order == plain.order
+    # the first gain is the model's own one-step IG at the prior, up to Monte Carlo error
+    ig0 = ac.information_gain(p, p.prior)
+    assert lazy.order[0] == int(np.argmax(ig0))
+    assert lazy.gains[0] == pytest.approx(ig0.max(), abs=0.05)
+    df = ac.evaluate(p, ["ig-nonadaptive", "random"], n_views=2, n_episodes=30, seed=0)
+    assert set(df.policy) == {"ig-nonadaptive", "random"}
