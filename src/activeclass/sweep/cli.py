@@ -1,0 +1,188 @@
+"""The ``activeclass sweep`` command.
+
+::
+
+    activeclass sweep SWEEP.yaml --store results.sqlite [--workers K]
+                                 [--scheduler tcp://host:8786 | --dask local]
+    activeclass sweep status --store results.sqlite [SWEEP.yaml]
+    activeclass sweep export --store results.sqlite --out results.parquet|results.csv
+    activeclass sweep plot   --store results.sqlite --out figures/
+
+(``activeclass sweep run SWEEP.yaml ...`` is the same as the first form.) Each handler returns
+an exit code; errors are :class:`activeclass.Error` subclasses, which the top-level CLI prints
+as one line with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from activeclass.errors import Error
+from activeclass.sweep.errors import SweepError
+
+__all__ = ["build_parser", "main", "register", "run"]
+
+_ACTIONS = ("run", "status", "export", "plot")
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``sweep`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run, inspect, export and plot experiment sweeps",
+        description=(
+            "Run a sweep file's trials into a results store (SQLite), resuming where a previous "
+            "run stopped; or show its status, export it, or plot it. "
+            "Forms: 'sweep SWEEP.yaml --store S', 'sweep status --store S [SWEEP.yaml]', "
+            "'sweep export --store S --out FILE', 'sweep plot --store S --out DIR'."
+        ),
+    )
+    p.add_argument(
+        "action",
+        metavar="SWEEP.yaml|status|export|plot",
+        help="a sweep file to run, or one of status, export, plot",
+    )
+    p.add_argument(
+        "sweep_file",
+        nargs="?",
+        metavar="SWEEP.yaml",
+        help="the sweep file (for 'run', and optionally 'status')",
+    )
+    p.add_argument("--store", required=True, help="results store (SQLite file)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes (default 1 = in-process; CPUs with --dask local)",
+    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", metavar="ADDR", help="run on an existing Dask cluster, e.g. tcp://host:8786"
+    )
+    where.add_argument("--dask", choices=["local"], help="run on a Dask LocalCluster")
+    p.add_argument(
+        "--skip-failed", action="store_true", help="do not rerun trials recorded as failed"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", help="output file (export: .parquet or .csv) or directory (plot)")
+    p.add_argument(
+        "--metrics",
+        default=None,
+        help="plot: comma-separated columns (default correct,expected_loss,entropy,cost)",
+    )
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Dispatch ``sweep`` to run / status / export / plot."""
+    action, file = args.action, args.sweep_file
+    if action not in _ACTIONS:
+        if file is not None:
+            raise SweepError(f"sweep: unexpected argument {file!r} after the sweep file")
+        action, file = "run", action
+    if action in ("export", "plot") and not args.out:
+        raise SweepError(f"sweep {action}: --out is required")
+    if action == "run":
+        if file is None:
+            raise SweepError("sweep run: give the sweep file (SWEEP.yaml)")
+        return _run(args, file)
+    if action == "status":
+        return _status(args, file)
+    if action == "export":
+        return _export(args)
+    return _plot(args)
+
+
+def _run(args: argparse.Namespace, file: str) -> int:
+    from activeclass.sweep.run import run_sweep
+    from activeclass.sweep.spec import load_sweep
+    from activeclass.sweep.store import Store
+
+    sweep = load_sweep(file)  # a malformed file stops here: no store touched, no trial run
+    with Store(args.store) as store:
+        rep = run_sweep(
+            sweep,
+            store,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            dask=args.dask,
+            retry_failed=not args.skip_failed,
+            progress=not args.no_progress,
+        )
+        st = store.status(sweep.keys())
+    print(
+        f"sweep {sweep.name}: {rep.done} done, {rep.failed} failed, {rep.skipped} already done "
+        f"of {rep.total} trials on {rep.backend} in {rep.seconds:.2f} s"
+        + (f" ({rep.rate:.1f} trials/s)" if rep.done + rep.failed else "")
+    )
+    print(f"store {args.store}: {st.done} done, {st.failed} failed, {st.pending} pending")
+    return 0
+
+
+def _status(args: argparse.Namespace, file: str | None) -> int:
+    from activeclass.sweep.store import Store
+
+    keys = None
+    if file is not None:
+        from activeclass.sweep.spec import load_sweep
+
+        keys = load_sweep(file).keys()
+    with Store(args.store, readonly=True) as store:
+        st = store.status(keys)
+        fails = store.failures(limit=10)
+        if keys is not None:
+            wanted = set(keys)
+            fails = [f for f in fails if f[0] in wanted]
+    print(f"total {st.total}  done {st.done}  failed {st.failed}  pending {st.pending}")
+    if fails:
+        from activeclass.sweep.spec import trial_labels
+
+        print("failed trials (first 10):")
+        for key, cfg, err in fails:
+            lab = trial_labels(cfg)
+            print(
+                f"  {key[:12]} {lab['problem']} | {lab['policy']} | {lab['stop']} | "
+                f"seed {cfg['seed']}: {err}"
+            )
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from activeclass.sweep.store import Store
+
+    with Store(args.store, readonly=True) as store:
+        path = store.export(args.out)
+    print(f"wrote {path}")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from activeclass.sweep.figures import plot_store
+    from activeclass.sweep.store import Store
+
+    with Store(args.store, readonly=True) as store:
+        metrics = None if args.metrics is None else [m for m in args.metrics.split(",") if m]
+        paths = plot_store(store, args.out, metrics=metrics)
+    print(f"wrote {len(paths)} figures and summary.json to {args.out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """A stand-alone parser with only the ``sweep`` command (``python -m activeclass.sweep``)."""
+    parser = argparse.ArgumentParser(prog="activeclass")
+    register(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``activeclass sweep ...`` on its own: exit 0, or 2 with one line for a user error."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except Error as exc:
+        print(f"activeclass: error: {exc}", file=sys.stderr)
+        return 2

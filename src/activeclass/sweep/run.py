@@ -1,0 +1,366 @@
+"""Running a sweep: in-process, on a local process pool, or on Dask distributed.
+
+Backends (no scheduler of our own):
+
+* ``workers=1``: trials run one after the other in this process;
+* ``workers=K``: a :class:`concurrent.futures.ProcessPoolExecutor` with ``K`` spawned workers;
+* ``dask="local"``: a :class:`distributed.LocalCluster` of ``K`` single-threaded worker
+  processes, started and closed here;
+* ``scheduler="tcp://host:8786"``: a :class:`distributed.Client` on an existing cluster (its
+  workers need ``activeclass`` installed and, for problem files, the same paths).
+
+Every backend runs :func:`activeclass.sweep.trial.run_trial` on the same payloads, so the rows
+are identical. The driver alone writes the store, one transaction per finished trial, so a
+crash loses at most the trials in flight; re-running skips what is done. At most ``window``
+trials are in flight at a time, and a trial is checked against the store just before it is
+submitted, so two sweeps sharing a store also share the remaining work.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from activeclass.sweep.errors import SweepError
+from activeclass.sweep.spec import Sweep, Trial
+from activeclass.sweep.store import Store
+from activeclass.sweep.trial import run_trial
+
+__all__ = ["CONNECT_TIMEOUT", "RunReport", "run_sweep"]
+
+#: How long to wait for an existing Dask scheduler to answer.
+CONNECT_TIMEOUT = "10s"
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """What one call of :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    total : int
+        Trials in the sweep.
+    skipped : int
+        Already done in the store (or finished by another sweep meanwhile).
+    done, failed : int
+        Trials this call ran that succeeded / raised.
+    seconds : float
+        Wall time of the run (after the backend started).
+    backend : str
+        ``"in-process"``, ``"pool(K)"``, ``"dask-local(K)"`` or ``"dask(ADDR)"``.
+    """
+
+    total: int
+    skipped: int
+    done: int
+    failed: int
+    seconds: float
+    backend: str
+
+    @property
+    def rate(self) -> float:
+        """Trials run per second."""
+        n = self.done + self.failed
+        return n / self.seconds if self.seconds > 0 else float("nan")
+
+
+class _Backend:
+    """Submit payloads; collect finished trial results (at least one per call)."""
+
+    name = "in-process"
+    slots = 1
+
+    def submit(self, payloads: list[dict[str, Any]]) -> None:
+        raise NotImplementedError
+
+    def results(self) -> list[dict[str, Any]]:
+        """Block until at least one submitted trial is finished; return all finished ones."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class _InProcess(_Backend):
+    def __init__(self) -> None:
+        self._queue: list[dict[str, Any]] = []
+
+    def submit(self, payloads: list[dict[str, Any]]) -> None:
+        self._queue.extend(payloads)
+
+    def results(self) -> list[dict[str, Any]]:
+        return [run_trial(self._queue.pop(0))]
+
+
+def _warm_up() -> int:
+    """Import what a trial needs, so start-up is not counted as the first trials' time."""
+    import activeclass.evaluation
+    import activeclass.sweep.trial  # noqa: F401
+
+    return os.getpid()
+
+
+class _Pool(_Backend):
+    def __init__(self, workers: int) -> None:
+        # spawn: workers start clean (no state forked from the driver), as Dask workers do
+        self._ex = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        self.name = f"pool({workers})"
+        self.slots = workers
+        self._futures: set[Any] = set()
+        for f in [self._ex.submit(_warm_up) for _ in range(workers)]:
+            f.result()
+
+    def submit(self, payloads: list[dict[str, Any]]) -> None:
+        self._futures.update(self._ex.submit(run_trial, p) for p in payloads)
+
+    def results(self) -> list[dict[str, Any]]:
+        done = wait(self._futures, return_when=FIRST_COMPLETED).done
+        self._futures -= done
+        try:
+            return [f.result() for f in done]
+        except BrokenProcessPool as exc:
+            raise SweepError(
+                "a worker process died (killed or out of memory); the finished trials are in "
+                "the store, run the sweep again to resume"
+            ) from exc
+
+    def close(self) -> None:
+        self._ex.shutdown(wait=True, cancel_futures=True)
+
+
+def _infrastructure_failure(future: Any, exc: BaseException) -> dict[str, Any]:
+    # run_trial returns errors as data; what reaches here is Dask giving up on the trial (e.g.
+    # KilledWorker: workers died running it more than allowed-failures times), recorded
+    # against the trial.
+    return {
+        "key": str(future.key).removeprefix("activeclass-trial-"),
+        "status": "failed",
+        "error": f"{type(exc).__name__}: {exc}",
+        "traceback": None,
+        "result": None,
+        "summary": None,
+        "started": None,
+        "finished": time.time(),
+        "seconds": None,
+        "worker": None,
+        "version": None,
+    }
+
+
+class _Dask(_Backend):
+    def __init__(self, scheduler: str | None, workers: int | None) -> None:
+        try:
+            from distributed import Client, LocalCluster, as_completed
+        except ImportError as exc:
+            raise SweepError(
+                "Dask backends need dask.distributed: pip install 'activeclass[dask]'"
+            ) from exc
+        self._cluster = None
+        try:
+            if scheduler is None:
+                n = workers or os.cpu_count() or 1
+                import dask
+
+                # The statistical profiler only feeds the dashboard; off, it does not steal
+                # worker CPU from small trials.
+                with dask.config.set({"distributed.worker.profile.enabled": False}):
+                    self._cluster = LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=":0",  # any free port: never clash with a running one
+                    )
+                self.name = f"dask-local({n})"
+                self._client = Client(self._cluster)
+            else:
+                self.name = f"dask({scheduler})"
+                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as exc:
+            if self._cluster is not None:
+                self._cluster.close()
+            where = "start a LocalCluster" if scheduler is None else f"connect to {scheduler!r}"
+            raise SweepError(f"cannot {where}: {exc}") from exc
+        self.slots = max(1, sum(self._client.nthreads().values()))
+        self._client.run(_warm_up)
+        # results are gathered in the background as tasks finish (no round trip per result)
+        self._done = as_completed(with_results=True, raise_errors=False)
+
+    def submit(self, payloads: list[dict[str, Any]]) -> None:
+        # pure keys: the same trial submitted twice (e.g. by two sweeps) is computed once
+        futures = self._client.map(
+            run_trial,
+            payloads,
+            key=[f"activeclass-trial-{p['key']}" for p in payloads],
+            pure=True,
+        )
+        self._done.update(futures)
+
+    def results(self) -> list[dict[str, Any]]:
+        out = []
+        for fut, res in self._done.next_batch(block=True):
+            out.append(_infrastructure_failure(fut, res) if isinstance(res, BaseException)
+                       else res)  # fmt: skip
+            fut.release()
+        return out
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def _check_backend(workers: int | None, scheduler: str | None, dask: str | None) -> None:
+    if scheduler is not None and dask is not None:
+        raise SweepError("give either --scheduler ADDR or --dask local, not both")
+    if dask is not None and dask != "local":
+        raise SweepError(f"--dask {dask!r}: the only value is 'local' (use --scheduler ADDR)")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise SweepError(f"workers = {workers!r}: expected a positive integer")
+
+
+def _backend(workers: int | None, scheduler: str | None, dask: str | None) -> _Backend:
+    _check_backend(workers, scheduler, dask)
+    if scheduler is not None or dask is not None:
+        return _Dask(scheduler, workers)
+    if workers is None or workers == 1:
+        return _InProcess()
+    return _Pool(workers)
+
+
+def run_sweep(
+    sweep: Sweep,
+    store: Store | str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    dask: str | None = None,
+    retry_failed: bool = True,
+    progress: bool = True,
+    window: int | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> RunReport:
+    """Run every trial of ``sweep`` that is not done in ``store`` yet.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        From :func:`~activeclass.sweep.spec.load_sweep`.
+    store : Store or path
+        Opened (created when missing) before any trial starts.
+    workers : int, optional
+        Worker processes: default 1 (in-process) locally, the number of CPUs for
+        ``dask="local"``; ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of a running Dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``.
+    dask : {"local"}, optional
+        Start a Dask LocalCluster for this run.
+    retry_failed : bool, default True
+        Run trials recorded as failed again (a ``done`` trial is never rerun).
+    progress : bool, default True
+        Show a tqdm progress bar (rate and ETA) on stderr.
+    window : int, optional
+        Most trials in flight at once; default max(32, 8 per worker slot) (a scheduler round
+        trip is slow next to a small trial, so keep workers fed).
+    on_result : callable, optional
+        Called with each trial result after it is stored.
+
+    Returns
+    -------
+    RunReport
+    """
+    _check_backend(workers, scheduler, dask)  # before the store is touched
+    owns = not isinstance(store, Store)
+    st = Store(store) if not isinstance(store, Store) else store
+    try:
+        st.plan(sweep.trials, sweep.name)
+        finished = st.finished()
+        skip = {"done", "failed"} if not retry_failed else {"done"}
+        todo = [t for t in sweep.trials if finished.get(t.key) not in skip]
+        skipped = len(sweep.trials) - len(todo)
+        if not todo:
+            return RunReport(len(sweep.trials), skipped, 0, 0, 0.0, "none")
+        backend = _backend(workers, scheduler, dask)
+        try:
+            return _drive(sweep, st, backend, todo, skipped, progress, window, on_result)
+        finally:
+            backend.close()
+    finally:
+        if owns:
+            st.close()
+
+
+def _drive(
+    sweep: Sweep,
+    st: Store,
+    backend: _Backend,
+    todo: list[Trial],
+    skipped: int,
+    progress: bool,
+    window: int | None,
+    on_result: Callable[[dict[str, Any]], None] | None,
+) -> RunReport:
+    from tqdm.auto import tqdm
+
+    by_key = {t.key: t for t in todo}
+    limit = window or max(32, 8 * backend.slots)
+    pending: Iterator[Trial] = iter(todo)
+    inflight = 0
+    done = failed = 0
+    t0 = time.perf_counter()
+    bar = tqdm(
+        total=len(todo),
+        desc=f"sweep {sweep.name}",
+        unit="trial",
+        disable=not progress,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
+    try:
+        while True:
+            batch: list[dict[str, Any]] = []
+            while inflight + len(batch) < limit:
+                trial = next(pending, None)
+                if trial is None:
+                    break
+                if st.is_done(trial.key):  # another sweep on this store finished it
+                    skipped += 1
+                    bar.update(1)
+                    continue
+                batch.append(trial.payload())
+            if batch:
+                backend.submit(batch)
+                inflight += len(batch)
+            if not inflight:
+                break
+            for res in backend.results():
+                inflight -= 1
+                st.record(by_key[res["key"]].config, res)
+                if res["status"] == "done":
+                    done += 1
+                else:
+                    failed += 1
+                    bar.set_postfix(failed=failed, refresh=False)
+                bar.update(1)
+                if on_result is not None:
+                    on_result(res)
+    finally:
+        bar.close()
+    return RunReport(
+        total=len(sweep.trials),
+        skipped=skipped,
+        done=done,
+        failed=failed,
+        seconds=time.perf_counter() - t0,
+        backend=backend.name,
+    )

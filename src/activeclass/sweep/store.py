@@ -1,0 +1,469 @@
+"""The results store: one SQLite file in WAL mode, one row per finished trial.
+
+Tables
+------
+``meta``     ``(key, value)``: ``format = activeclass-sweep-store``, ``schema = 1``.
+``planned``  ``(key, config, sweep, added)``: every trial a sweep expanded to (so ``status``
+             works without the sweep file).
+``trials``   ``(key, config, status, error, traceback, result, summary, n_rows, started,
+             finished, seconds, worker, version, recorded)``: one row per finished trial, ``status``
+             ``done`` or ``failed``; ``result`` is the trial's table from
+             :func:`activeclass.sweep.trial.encode_table`.
+
+Safety
+------
+Before anything is written, an existing file must carry the SQLite header, this package's
+``application_id`` and a known ``user_version`` in that header (read as raw bytes, without
+opening it as a database), then pass ``PRAGMA quick_check`` and hold the ``meta`` rows
+(checked through a read-only connection). A corrupt or foreign file is refused with
+:class:`StoreError` and left byte-for-byte unchanged.
+
+Each finished trial is one ``BEGIN IMMEDIATE`` transaction; the primary key on ``key`` with
+``INSERT ... ON CONFLICT`` makes a row unique even when two sweeps write the same trial at once
+(a ``done`` row is never replaced; a ``failed`` row is replaced by a later ``done`` one).
+A row is found again by its configuration alone, not by the code that produced it: after
+changing the library (or a ``module:function`` generator), start a new store; the ``version``
+column records the activeclass version each row came from.
+
+Only the process that runs the sweep writes the file; Dask workers return results to it, so
+the store never needs a shared file system.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from activeclass.sweep.errors import StoreError
+
+__all__ = ["APPLICATION_ID", "SCHEMA_VERSION", "Store", "StoreStatus", "check_store_file"]
+
+#: ``PRAGMA application_id`` of a sweep store: ASCII "ACSW".
+APPLICATION_ID = 0x41435357
+#: ``PRAGMA user_version`` of the current schema.
+SCHEMA_VERSION = 1
+_FORMAT = "activeclass-sweep-store"
+_HEADER = b"SQLite format 3\x00"
+_BUSY_MS = 60_000
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS planned (
+    key TEXT PRIMARY KEY,
+    config TEXT NOT NULL,
+    sweep TEXT,
+    added REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS trials (
+    key TEXT PRIMARY KEY,
+    config TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('done', 'failed')),
+    error TEXT,
+    traceback TEXT,
+    result BLOB,
+    summary TEXT,
+    n_rows INTEGER,
+    started REAL,
+    finished REAL,
+    seconds REAL,
+    worker TEXT,
+    version TEXT,
+    recorded REAL NOT NULL
+);
+CREATE INDEX IF NOT EXISTS trials_status ON trials (status);
+"""
+
+
+@dataclass(frozen=True)
+class StoreStatus:
+    """Counts of trials: ``done + failed + pending == total`` (over the planned trials)."""
+
+    total: int
+    done: int
+    failed: int
+    pending: int
+
+
+def check_store_file(path: str | Path) -> bool:
+    """Check an existing store's header without opening it as a database.
+
+    Returns
+    -------
+    bool
+        ``False`` if there is nothing there yet (no file, or an empty one), ``True`` if the
+        header is a sweep store's.
+
+    Raises
+    ------
+    StoreError
+        The path is a directory, not an SQLite file, another application's SQLite database,
+        or a store of a newer schema.
+    """
+    p = Path(path)
+    if not p.exists():
+        return False
+    if p.is_dir():
+        raise StoreError(f"store {str(p)!r} is a directory, expected an SQLite file")
+    try:
+        with open(p, "rb") as f:
+            head = f.read(100)
+    except OSError as exc:
+        raise StoreError(f"store {str(p)!r}: cannot read it ({exc.strerror})") from exc
+    if not head:
+        return False
+    if len(head) < 100 or not head.startswith(_HEADER):
+        raise StoreError(
+            f"store {str(p)!r} is not an SQLite database (starts with {head[:16]!r}); "
+            "refusing to touch it"
+        )
+    app_id = int.from_bytes(head[68:72], "big")
+    version = int.from_bytes(head[60:64], "big")
+    if app_id != APPLICATION_ID:
+        raise StoreError(
+            f"store {str(p)!r} is an SQLite database but not an activeclass sweep store "
+            f"(application_id {app_id:#x}, expected {APPLICATION_ID:#x}); refusing to touch it"
+        )
+    if version > SCHEMA_VERSION:
+        raise StoreError(
+            f"store {str(p)!r} has schema version {version}, newer than this activeclass "
+            f"supports ({SCHEMA_VERSION}); upgrade activeclass"
+        )
+    return True
+
+
+def _verify_readonly(p: Path) -> None:
+    """quick_check and the meta rows, through a read-only connection."""
+    uri = p.resolve().as_uri() + "?mode=ro"
+    try:
+        con = sqlite3.connect(uri, uri=True, timeout=_BUSY_MS / 1000)
+    except sqlite3.Error as exc:
+        raise StoreError(f"store {str(p)!r}: cannot open it ({exc})") from exc
+    try:
+        con.execute(f"PRAGMA busy_timeout = {_BUSY_MS}")
+        check = con.execute("PRAGMA quick_check").fetchall()
+        if check != [("ok",)]:
+            raise StoreError(
+                f"store {str(p)!r} is corrupt (quick_check: {check[0][0]!s:.200}); "
+                "refusing to write to it"
+            )
+        rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    except sqlite3.DatabaseError as exc:
+        raise StoreError(f"store {str(p)!r} is corrupt or not a sweep store ({exc})") from exc
+    finally:
+        con.close()
+    if rows.get("format") != _FORMAT:
+        raise StoreError(
+            f"store {str(p)!r}: meta.format is {rows.get('format')!r}, expected {_FORMAT!r}"
+        )
+
+
+class Store:
+    """A sweep results store (SQLite, WAL mode).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file. Created when missing (or empty) unless ``readonly``.
+    readonly : bool, default False
+        Open for reading only (``status``, ``export``, ``plot``); the file must exist.
+
+    Raises
+    ------
+    StoreError
+        The file is corrupt, foreign, newer, or (read-only) missing. Nothing is written.
+    """
+
+    def __init__(self, path: str | Path, *, readonly: bool = False) -> None:
+        self.path = Path(path)
+        self.readonly = readonly
+        exists = check_store_file(self.path)
+        if exists:
+            _verify_readonly(self.path)
+        elif readonly:
+            raise StoreError(f"store {str(self.path)!r} does not exist")
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            if readonly:
+                uri = self.path.resolve().as_uri() + "?mode=ro"
+                self._con = sqlite3.connect(
+                    uri,
+                    uri=True,
+                    isolation_level=None,
+                    timeout=_BUSY_MS / 1000,
+                    check_same_thread=False,
+                )
+            else:
+                self._con = sqlite3.connect(
+                    self.path,
+                    isolation_level=None,
+                    timeout=_BUSY_MS / 1000,
+                    check_same_thread=False,
+                )
+            self._con.execute(f"PRAGMA busy_timeout = {_BUSY_MS}")
+            if not readonly:
+                self._initialize()
+        except sqlite3.Error as exc:
+            raise StoreError(f"store {str(self.path)!r}: {exc}") from exc
+
+    def _initialize(self) -> None:
+        con = self._con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            app_id = con.execute("PRAGMA application_id").fetchone()[0]
+            tables = con.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]
+            if app_id == 0 and tables == 0:  # a new file (or another sweep is creating it)
+                con.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                con.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                for stmt in _SCHEMA.split(";"):
+                    if stmt.strip():
+                        con.execute(stmt)
+                con.executemany(
+                    "INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)",
+                    [
+                        ("format", _FORMAT),
+                        ("schema", str(SCHEMA_VERSION)),
+                        ("created", f"{time.time():.3f}"),
+                    ],
+                )
+            elif app_id != APPLICATION_ID:
+                raise StoreError(
+                    f"store {str(self.path)!r} became another application's database "
+                    f"(application_id {app_id:#x}) while opening it"
+                )
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+        # WAL lets readers (status, export) run during a sweep; set after the header is written
+        # so the application_id is in the main file, not only in the log.
+        mode = con.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+        if str(mode).lower() != "wal":  # pragma: no cover - e.g. a file system without mmap
+            raise StoreError(f"store {str(self.path)!r}: cannot switch to WAL mode (got {mode})")
+        con.execute("PRAGMA synchronous = NORMAL")
+
+    # -- context manager ---------------------------------------------------------------------
+    def close(self) -> None:
+        self._con.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _write(self, sql: str, rows: Iterable[Sequence[Any]]) -> int:
+        if self.readonly:
+            raise StoreError(f"store {str(self.path)!r} is open read-only")
+        con = self._con
+        try:
+            con.execute("BEGIN IMMEDIATE")
+            try:
+                cur = con.executemany(sql, rows)
+                n = cur.rowcount
+                con.execute("COMMIT")
+            except BaseException:
+                con.execute("ROLLBACK")
+                raise
+        except sqlite3.Error as exc:
+            raise StoreError(f"store {str(self.path)!r}: write failed ({exc})") from exc
+        return int(n)
+
+    def _read(self, sql: str, args: Sequence[Any] = ()) -> list[Any]:
+        try:
+            return self._con.execute(sql, args).fetchall()
+        except sqlite3.Error as exc:
+            raise StoreError(f"store {str(self.path)!r}: read failed ({exc})") from exc
+
+    # -- writing -----------------------------------------------------------------------------
+    def plan(self, trials: Iterable[Any], sweep: str | None = None) -> int:
+        """Record the expansion of a sweep (idempotent); returns the number of new entries."""
+        now = time.time()
+        rows = [(t.key, json.dumps(t.config, sort_keys=True), sweep, now) for t in trials]
+        return self._write(
+            "INSERT OR IGNORE INTO planned (key, config, sweep, added) VALUES (?, ?, ?, ?)", rows
+        )
+
+    def record(self, config: Mapping[str, Any], result: Mapping[str, Any]) -> bool:
+        """Write one finished trial (a :func:`~activeclass.sweep.trial.run_trial` result).
+
+        A ``done`` row already there is kept; a ``failed`` one is replaced. Returns whether the
+        row was written.
+        """
+        summary = result.get("summary")
+        row = (
+            result["key"],
+            json.dumps(config, sort_keys=True),
+            result["status"],
+            result.get("error"),
+            result.get("traceback"),
+            result.get("result"),
+            None if summary is None else json.dumps(summary, sort_keys=True),
+            None if summary is None else int(summary["n_rows"]),
+            result.get("started"),
+            result.get("finished"),
+            result.get("seconds"),
+            result.get("worker"),
+            result.get("version"),
+            time.time(),
+        )
+        n = self._write(
+            "INSERT INTO trials (key, config, status, error, traceback, result, summary, n_rows,"
+            " started, finished, seconds, worker, version, recorded)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
+            " ON CONFLICT (key) DO UPDATE SET"
+            " config = excluded.config, status = excluded.status, error = excluded.error,"
+            " traceback = excluded.traceback, result = excluded.result,"
+            " summary = excluded.summary, n_rows = excluded.n_rows, started = excluded.started,"
+            " finished = excluded.finished, seconds = excluded.seconds,"
+            " worker = excluded.worker, version = excluded.version,"
+            " recorded = excluded.recorded"
+            " WHERE trials.status = 'failed'",
+            [row],
+        )
+        return n > 0
+
+    # -- reading -----------------------------------------------------------------------------
+    def finished(self, status: str | None = None) -> dict[str, str]:
+        """``{key: status}`` of finished trials (optionally only ``done`` or ``failed``)."""
+        if status is None:
+            rows = self._read("SELECT key, status FROM trials")
+        else:
+            rows = self._read("SELECT key, status FROM trials WHERE status = ?", (status,))
+        return dict(rows)
+
+    def is_done(self, key: str) -> bool:
+        return bool(self._read("SELECT 1 FROM trials WHERE key = ? AND status = 'done'", (key,)))
+
+    def planned_keys(self) -> list[str]:
+        return [r[0] for r in self._read("SELECT key FROM planned ORDER BY rowid")]
+
+    def status(self, keys: Iterable[str] | None = None) -> StoreStatus:
+        """Done / failed / pending counts over ``keys`` (default: every planned trial)."""
+        ks = list(dict.fromkeys(self.planned_keys() if keys is None else keys))
+        fin = self.finished()
+        done = sum(fin.get(k) == "done" for k in ks)
+        failed = sum(fin.get(k) == "failed" for k in ks)
+        return StoreStatus(total=len(ks), done=done, failed=failed, pending=len(ks) - done - failed)
+
+    def failures(self, limit: int | None = None) -> list[tuple[str, dict[str, Any], str]]:
+        """``(key, config, error)`` of failed trials."""
+        sql = "SELECT key, config, error FROM trials WHERE status = 'failed' ORDER BY recorded"
+        rows = self._read(sql + ("" if limit is None else f" LIMIT {int(limit)}"))
+        return [(k, json.loads(c), e) for k, c, e in rows]
+
+    def trials_frame(self) -> pd.DataFrame:
+        """One row per finished trial: key, labels, configuration fields, status, timings."""
+        from activeclass.sweep.spec import trial_labels
+
+        rows = self._read(
+            "SELECT key, config, status, error, summary, n_rows, started, finished, seconds,"
+            " worker, version FROM trials ORDER BY recorded, key"
+        )
+        out = []
+        for row in rows:
+            key, config, status, error, summary, n_rows, started, finished, secs, worker, ver = row
+            cfg = json.loads(config)
+            rec = {
+                "trial": key,
+                **_config_columns(cfg, trial_labels(cfg)),
+                "status": status,
+                "error": error,
+                "n_rows": n_rows,
+                "started": started,
+                "finished": finished,
+                "seconds": secs,
+                "worker": worker,
+                "version": ver,
+            }
+            if summary:
+                rec.update({f"summary_{k}": v for k, v in json.loads(summary).items()})
+            out.append(rec)
+        return pd.DataFrame(out)
+
+    def iter_results(self) -> Iterator[tuple[str, dict[str, Any], pd.DataFrame]]:
+        """``(key, config, table)`` of every done trial, in key order."""
+        from activeclass.sweep.trial import decode_table
+
+        cur = self._con.execute(
+            "SELECT key, config, result FROM trials WHERE status = 'done' ORDER BY key"
+        )
+        for key, config, blob in cur:
+            yield key, json.loads(config), decode_table(blob)
+
+    def results_frame(self) -> pd.DataFrame:
+        """The tidy table of every done trial: trial columns, then the evaluation columns.
+
+        Trial columns: ``trial`` (key), ``problem``, ``policy_label``, ``stop`` (labels),
+        ``seed``, ``episodes``, and ``problem.<param>`` / ``policy.<param>`` for each
+        parameter. The evaluation columns are those of :func:`activeclass.evaluate`.
+        """
+        from activeclass.sweep.spec import trial_labels
+
+        frames = []
+        for key, cfg, df in self.iter_results():
+            cols = {"trial": key, **_config_columns(cfg, trial_labels(cfg))}
+            front = pd.DataFrame({k: [v] * len(df) for k, v in cols.items()}, index=df.index)
+            frames.append(pd.concat([front, df], axis=1))
+        if not frames:
+            return pd.DataFrame()
+        return pd.concat(frames, ignore_index=True)
+
+    def export(self, out: str | Path) -> Path:
+        """Write :meth:`results_frame` to ``.parquet`` (needs pyarrow) or ``.csv``.
+
+        A ``.csv`` export also writes ``<name>.trials.csv`` with :meth:`trials_frame` (status,
+        errors, timings); a Parquet export writes ``<name>.trials.parquet``.
+        """
+        o = Path(out)
+        suffix = o.suffix.lower()
+        if suffix not in (".csv", ".parquet", ".pq"):
+            raise StoreError(f"--out {str(o)!r}: expected a .csv or .parquet file name")
+        df = self.results_frame()
+        trials = self.trials_frame()
+        side = o.with_name(o.stem + ".trials" + o.suffix)
+        if suffix == ".csv":
+            df.to_csv(o, index=False)
+            trials.to_csv(side, index=False)
+            return o
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError as exc:
+            raise StoreError(
+                f"--out {str(o)!r}: Parquet export needs pyarrow (pip install "
+                "'activeclass[parquet]'), or export to .csv"
+            ) from exc
+        for frame in (df, trials):
+            for c in frame.columns:
+                if frame[c].dtype == object:  # mixed or tuple values: keep them readable
+                    frame[c] = frame[c].map(lambda v: v if v is None else str(v)).astype("string")
+        df.to_parquet(o, index=False)
+        trials.to_parquet(side, index=False)
+        return o
+
+
+def _config_columns(cfg: Mapping[str, Any], labels: Mapping[str, str]) -> dict[str, Any]:
+    cols: dict[str, Any] = {
+        "problem": labels["problem"],
+        "policy_label": labels["policy"],
+        "stop": labels["stop"],
+        "seed": cfg["seed"],
+        "episodes": cfg["episodes"],
+    }
+    src = cfg["problem"]
+    if "generator" in src:
+        cols["generator"] = src["generator"]
+        for k, v in src.get("params", {}).items():
+            cols[f"problem.{k}"] = v if not isinstance(v, (list, dict)) else json.dumps(v)
+    for k, v in cfg["policy"]["params"].items():
+        cols[f"policy.{k}"] = v if not isinstance(v, (list, dict)) else json.dumps(v)
+    for k, v in cfg["stop"].items():
+        cols[f"stop.{k}"] = v
+    return cols

@@ -1,0 +1,220 @@
+"""Faults a sweep must survive, with real processes and a real Dask LocalCluster.
+
+* the sweep process SIGKILLed mid-run: the rerun completes, every trial once, same rows;
+* a Dask worker SIGKILLed mid-task: the task runs again elsewhere and the sweep completes;
+* two sweeps writing one store at once: no row lost or duplicated;
+* (corrupt/foreign stores and malformed sweep files: test_sweep_store.py, test_sweep_spec.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from activeclass.sweep import Store, SweepError, parse_sweep, run_sweep
+
+HERE = Path(__file__).resolve().parent
+posix_only = pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL and sessions")
+
+
+def slow_sweep(seeds: list[int], delay: float) -> dict:
+    return {
+        "name": "slow",
+        "problems": [{"generator": "sweep_testlib:slow", "params": {"delay": delay}}],
+        "policies": ["ig-adaptive"],
+        "stop": {"max_views": 2},
+        "episodes": 4,
+        "seeds": seeds,
+    }
+
+
+def env() -> dict[str, str]:
+    e = dict(os.environ)
+    e["PYTHONPATH"] = os.pathsep.join([str(HERE), *filter(None, [e.get("PYTHONPATH")])])
+    return e
+
+
+def start_sweep(sweep: Path, store: Path, *extra: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "activeclass.sweep", str(sweep), "--store", str(store),
+           "--no-progress", *extra]  # fmt: skip
+    # own session: the kill takes the sweep and its pool workers, nothing else
+    return subprocess.Popen(cmd, env=env(), start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+
+
+def count_rows(store: Path) -> int:
+    if not store.exists() or store.stat().st_size == 0:
+        return 0
+    try:
+        con = sqlite3.connect(store.resolve().as_uri() + "?mode=ro", uri=True, timeout=5)
+        try:
+            return int(con.execute("SELECT count(*) FROM trials").fetchone()[0])
+        finally:
+            con.close()
+    except sqlite3.OperationalError:  # not created yet
+        return 0
+
+
+def frame(store: Path) -> pd.DataFrame:
+    with Store(store, readonly=True) as st:
+        return st.results_frame()
+
+
+def rows_per_key(store: Path) -> dict[str, int]:
+    con = sqlite3.connect(store)
+    try:
+        return dict(con.execute("SELECT key, count(*) FROM trials GROUP BY key").fetchall())
+    finally:
+        con.close()
+
+
+@posix_only
+def test_sigkill_mid_run_then_rerun_completes_with_identical_rows(tmp_path):
+    spec = slow_sweep(list(range(24)), delay=0.1)
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(json.dumps(spec))
+    store = tmp_path / "r.sqlite"
+    proc = start_sweep(sweep, store, "--workers", "2")
+    deadline = time.monotonic() + 40
+    while count_rows(store) < 4 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    proc.communicate()
+    assert proc.returncode == -signal.SIGKILL
+    partial = count_rows(store)
+    assert 4 <= partial < 24, partial  # killed mid-run
+
+    sw = parse_sweep(spec)
+    rep = run_sweep(sw, store, progress=False)  # resume in-process
+    assert rep.skipped == partial and rep.done == 24 - partial and rep.failed == 0
+    counts = rows_per_key(store)
+    assert sorted(counts) == sorted(sw.keys()) and set(counts.values()) == {1}
+
+    ref = tmp_path / "ref.sqlite"
+    run_sweep(parse_sweep(spec), ref, progress=False)  # uninterrupted, same seeds
+    pd.testing.assert_frame_equal(frame(store), frame(ref), check_exact=True)
+
+
+def test_two_sweeps_writing_one_store_at_once_lose_and_duplicate_nothing(tmp_path):
+    ready, go = tmp_path / "ready", tmp_path / "go"
+    ready.mkdir()
+
+    def spec(seeds: list[int]) -> dict:
+        src = {"generator": "sweep_testlib:barrier",
+               "params": {"ready_dir": str(ready), "go": str(go), "delay": 0.03}}  # fmt: skip
+        return {**slow_sweep(seeds, 0.0), "problems": [src]}
+
+    (tmp_path / "a.yaml").write_text(json.dumps(spec(list(range(0, 30)))))
+    (tmp_path / "b.yaml").write_text(json.dumps(spec(list(range(15, 45)))))
+    store = tmp_path / "shared.sqlite"  # created by whichever sweep opens it first
+    procs = [start_sweep(tmp_path / "a.yaml", store), start_sweep(tmp_path / "b.yaml", store)]
+    deadline = time.monotonic() + 60
+    while len(list(ready.iterdir())) < 2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    go.touch()  # both are inside their first trial: release them together
+    for p in procs:
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 0, err
+    union = parse_sweep(spec(list(range(45))))
+    counts = rows_per_key(store)
+    assert sorted(counts) == sorted(union.keys())  # none lost
+    assert set(counts.values()) == {1}  # none duplicated
+    with Store(store, readonly=True) as st:
+        assert st.status().done == 45 and st.status().pending == 0
+        writers = st.trials_frame().groupby("worker")["finished"].agg(["min", "max"])
+    assert len(writers) == 2  # both sweeps wrote rows, in overlapping time spans
+    assert writers["min"].max() < writers["max"].min()
+    ref = tmp_path / "ref.sqlite"
+    go.touch()
+    run_sweep(union, ref, progress=False)
+    pd.testing.assert_frame_equal(frame(store), frame(ref), check_exact=True)
+
+
+# -- Dask ------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                 dashboard_address=":0")  # fmt: skip
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+def test_dask_gives_the_same_rows_as_local(tmp_path, cluster):
+    spec = {**slow_sweep([0, 1, 2], 0.0), "policies": ["ig-adaptive", "random"],
+            "random_orderings": 4}  # fmt: skip
+    sw = parse_sweep(spec)
+    run_sweep(sw, tmp_path / "local.sqlite", progress=False)
+    rep = run_sweep(sw, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address,
+                    progress=False)  # fmt: skip
+    assert rep.backend.startswith("dask(") and rep.done == 6
+    pd.testing.assert_frame_equal(frame(tmp_path / "local.sqlite"),
+                                  frame(tmp_path / "dask.sqlite"), check_exact=True)  # fmt: skip
+
+
+@posix_only
+def test_dask_worker_killed_mid_task_is_retried_and_the_sweep_completes(tmp_path, cluster):
+    marker = tmp_path / "killed-pid"
+    spec = slow_sweep([0, 1, 2, 3], 0.05)
+    spec["problems"].append({"generator": "sweep_testlib:crash_once",
+                             "params": {"marker": str(marker)}})  # fmt: skip
+    sw = parse_sweep(spec)
+    store = tmp_path / "r.sqlite"
+    rep = run_sweep(sw, store, scheduler=cluster.scheduler_address, progress=False)
+    assert marker.exists()  # a worker really died running a trial
+    assert (rep.done, rep.failed) == (8, 0)
+    with Store(store, readonly=True) as st:
+        tf = st.trials_frame()
+    crashed = tf[tf["generator"] == "sweep_testlib:crash_once"]
+    assert (crashed["status"] == "done").all()
+    killed_pid = marker.read_text()
+    assert all(not w.endswith(f":{killed_pid}") for w in crashed["worker"])
+    counts = rows_per_key(store)
+    assert sorted(counts) == sorted(sw.keys()) and set(counts.values()) == {1}
+
+
+def test_cli_runs_on_a_running_scheduler(tmp_path, cluster, capsys):
+    from activeclass.sweep.cli import main
+
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(json.dumps(slow_sweep([0, 1], 0.0)))
+    store = str(tmp_path / "r.sqlite")
+    assert main(["sweep", str(sweep), "--store", store, "--scheduler",
+                 cluster.scheduler_address, "--no-progress"]) == 0  # fmt: skip
+    assert "2 done, 0 failed" in capsys.readouterr().out
+
+
+def test_dask_local_starts_and_closes_its_own_cluster(tmp_path):
+    pytest.importorskip("distributed")
+    sw = parse_sweep(slow_sweep([0, 1], 0.0))
+    rep = run_sweep(sw, tmp_path / "r.sqlite", dask="local", workers=1, progress=False)
+    assert rep.backend == "dask-local(1)" and rep.done == 2
+    run_sweep(sw, tmp_path / "ref.sqlite", progress=False)
+    pd.testing.assert_frame_equal(frame(tmp_path / "r.sqlite"), frame(tmp_path / "ref.sqlite"),
+                                  check_exact=True)  # fmt: skip
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
+    pytest.importorskip("distributed")
+    import activeclass.sweep.run as run_mod
+
+    monkeypatch.setattr(run_mod, "CONNECT_TIMEOUT", "1s")
+    sw = parse_sweep(slow_sweep([0], 0.0))
+    with pytest.raises(SweepError, match=r"cannot connect to 'tcp://127\.0\.0\.1:9'"):
+        run_sweep(sw, tmp_path / "r.sqlite", scheduler="tcp://127.0.0.1:9", progress=False)
+    with Store(tmp_path / "r.sqlite", readonly=True) as st:  # planned, nothing run
+        assert st.status().pending == 1 and st.status().done == 0
