@@ -30,7 +30,9 @@ def run(quick: bool = False) -> dict[str, float]:
             fast = ac.evaluate(problem, "ig-adaptive", n_views=m, n_episodes=n_eps, seed=0)
             best_fast = min(best_fast, time.perf_counter() - t0)
         t0 = time.perf_counter()
-        slow = ac.evaluate(problem, "ig-adaptive", n_views=m, n_episodes=n_eps, seed=0, batched=False)
+        slow = ac.evaluate(
+            problem, "ig-adaptive", n_views=m, n_episodes=n_eps, seed=0, batched=False
+        )
         t_slow = time.perf_counter() - t0
     if not fast.equals(slow):
         raise AssertionError("batched and looped tables differ")

@@ -68,7 +68,14 @@ def reset_rng(seed: int, name: str) -> np.random.Generator:
 
 
 def _policies(policies: str | Policy | Sequence[str | Policy]) -> list[Policy]:
-    items = [policies] if isinstance(policies, (str, Policy)) else list(policies)
+    if isinstance(policies, (str, Policy)):
+        items: list[Any] = [policies]
+    elif isinstance(policies, Sequence):
+        items = list(policies)
+    else:
+        raise InvalidProblem(
+            f"policies: expected a policy name, a Policy or a sequence of them, got {policies!r}"
+        )
     if not items:
         raise InvalidProblem("policies: give at least one policy")
     pols = [make(p) for p in items]
@@ -132,8 +139,8 @@ def evaluate(
         Recorded outcomes ``observations[i][view]`` of test instances, replayed instead of
         sampled; episode ``e`` replays instance ``e % n_instances``.
     metrics : mapping of name -> array-like of shape (n_instances, M), or (N, M) when sampling
-        A per-(instance, view) value; the table has its cumulative sum over the views taken
-        (e.g. correct feature correspondences, correctly classified pixels).
+        A per-(instance, view) value; the table has its cumulative sum over the distinct views
+        taken (e.g. correct feature correspondences, correctly classified pixels).
     random_orderings : int, default 100
         Stochastic policies (``policy.stochastic``, e.g. ``random``) run at least this many
         episodes, as the paper averages random orderings over 100 draws.
@@ -158,8 +165,17 @@ def evaluate(
     pols = _policies(policies)
     rule = as_stop(stop, n_views)
     t_max = step_bound(problem, rule)
-    if isinstance(random_orderings, bool) or not isinstance(random_orderings, (int, np.integer)):
-        raise InvalidProblem(f"random_orderings = {random_orderings!r}: expected an integer")
+    for name, value, low in (
+        ("random_orderings", random_orderings, 0),
+        ("batch_size", batch_size, 1),
+        ("seed", seed, 0),
+    ):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise InvalidProblem(f"{name} = {value!r}: expected an integer >= {low}")
+    if metrics is not None and not isinstance(metrics, Mapping):
+        raise InvalidProblem(
+            f"metrics: expected a mapping of name -> array, got {type(metrics).__name__}"
+        )
 
     replay = observations is not None
     if replay:
@@ -190,6 +206,16 @@ def evaluate(
         inst_h = (
             None if hypotheses is None else _hypothesis_indices(problem, "hypotheses", hypotheses)
         )
+        if inst_h is not None and inst_h.size == 0:
+            raise InvalidProblem(
+                "hypotheses: give at least one true hypothesis (or None to draw them)"
+            )
+        if inst_h is not None and (problem.prior[inst_h] == 0).any():
+            bad = int(inst_h[problem.prior[inst_h] == 0][0])
+            raise InvalidProblem(
+                f"hypotheses: hypothesis {bad} ({problem.hypotheses[bad]!r}) has prior 0, so the "
+                "model cannot explain what it shows; give it a positive prior"
+            )
         n_inst = 0
     if n_episodes is None:
         n_episodes = n_inst if replay else 100
@@ -381,9 +407,11 @@ def _episode_frame(
         "entropy": ep.entropies,
         "cost": ep.costs,
     }
+    first_look = np.zeros(ep.views.size, dtype=bool)
+    if ep.views.size:
+        first_look[np.unique(ep.views, return_index=True)[1]] = True
     for k, v in metric_rows.items():
-        cum = np.concatenate([[0.0], np.cumsum(v[ep.views])])
-        cols[k] = cum
+        cols[k] = np.concatenate([[0.0], np.cumsum(np.where(first_look, v[ep.views], 0.0))])
     import pandas as pd
 
     return pd.DataFrame(cols)

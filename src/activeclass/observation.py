@@ -19,7 +19,7 @@ product reads as many numbers as ``likelihood.reshape(M * O, N) @ b`` itself. Pe
 left-out outcome is the one with the largest mean likelihood over hypotheses, never a padded
 (zero) outcome. The subtraction leaves an absolute rounding error of a few ulps in that
 probability, so the gain can differ from the outcome-by-outcome sum by a few 1e-15 nats (at
-most 1.1e-15 measured on random problems against the enumerated reference of the tests).
+most about 2e-15 measured on random problems against the enumerated reference of the tests).
 """
 
 from __future__ import annotations

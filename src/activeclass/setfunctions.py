@@ -11,11 +11,12 @@ one-step gain over what the set could show,
 which is computed over a weighted batch of posteriors ``b_{o_A}``: every joint outcome of ``A``
 while there are at most ``max_tuples`` of them (exact), otherwise ``n_samples`` joint draws of
 (hypothesis, outcomes) from the belief (a seeded Monte Carlo estimate; once switched, the set
-stays on samples). A model that cannot be tabulated (continuous features) is sampled from the
+stays on samples; lazy evaluation then refreshes every candidate each round, because sampled
+gains are not submodular). A model that cannot be tabulated (continuous features) is sampled from the
 start through the observation-model protocol (``sample``, ``log_likelihood`` and the model's own
 one-step ``information_gain``). Gains are reduced with elementwise sums along fixed axes, so the gain of a
 view does not depend on which other views are evaluated with it: lazy and plain greedy see
-bit-identical numbers and choose identical orders.
+bit-identical numbers and choose identical orders, in the exact and in the sampled regime.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._validation import as_index_array
 from activeclass.belief import Belief, as_probs
 from activeclass.errors import InvalidProblem, LimitExceeded
 from activeclass.observation import neg_xlogx as entr
@@ -105,7 +107,7 @@ class SetGain:
 
     def gains(self, views: Sequence[int] | NDArray[np.intp]) -> NDArray[np.float64]:
         """Marginal gains ``I(H; O_m | O_A, b)`` in nats for each of ``views``."""
-        v = np.asarray(views, dtype=np.intp).reshape(-1)
+        v = as_index_array("views", views, self._problem.n_views, what="view").reshape(-1)
         self.n_evaluations += int(v.size)
         if self._lik is None:
             # one-step gains of every sampled posterior from the model itself (all views at once,
@@ -126,6 +128,11 @@ class SetGain:
 
     def add(self, view: int) -> float:
         """Add ``view`` to the set; returns its marginal gain."""
+        view = int(as_index_array("view", view, self._problem.n_views, what="view"))
+        if not self._problem.allow_revisit and view in self.views:
+            raise InvalidProblem(
+                f"view {view} is already in the set and the problem does not allow revisits"
+            )
         g = float(self.gains([view])[0])
         self.n_evaluations -= 1  # the gain of the chosen view is bookkeeping, not a search step
         if self._lik is None:
@@ -214,7 +221,7 @@ def set_information_gain(
     (0.368064, 0.514375)
     """
     sg = SetGain(problem, belief, max_tuples=max_tuples, n_samples=n_samples, rng=rng)
-    for v in views:
+    for v in as_index_array("views", views, problem.n_views, what="view").reshape(-1):
         sg.add(int(v))
     return sg.value
 
@@ -265,13 +272,18 @@ def greedy_order(
     in plain greedy. Revisits follow ``problem.allow_revisit``.
     """
     m = problem.n_views
-    pool = list(range(m)) if candidates is None else [int(c) for c in candidates]
-    if any(c < 0 or c >= m for c in pool):
-        raise InvalidProblem(f"candidates: view indices must lie in 0..{m - 1}, got {pool}")
+    if candidates is None:
+        pool = list(range(m))
+    else:
+        pool = sorted(
+            set(as_index_array("candidates", candidates, m, what="view").reshape(-1).tolist())
+        )
     revisit = problem.allow_revisit
     if k is None:
         k = len(pool)
-    if k < 0 or (not revisit and k > len(pool)):
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
+        raise InvalidProblem(f"k = {k!r}: expected an integer number of views")
+    if k < 0 or (not revisit and k > len(pool)) or (k > 0 and not pool):
         raise InvalidProblem(f"k = {k}: must lie in 0..{len(pool)} (views available)")
     sg = SetGain(problem, belief, max_tuples=max_tuples, n_samples=n_samples, rng=rng)
     order: list[int] = []
@@ -282,6 +294,13 @@ def greedy_order(
         heap = [(-float(g), v, 0) for g, v in zip(init, pool, strict=True)]
         heapq.heapify(heap)
         for rnd in range(k):
+            if not sg.exact:
+                # Monte Carlo gains are not submodular (each add draws new outcomes), so stale
+                # bounds are not upper bounds: refresh every candidate, exactly as plain greedy.
+                cands = sorted({e[1] for e in heap})
+                g = sg.gains(cands)
+                heap = [(-float(x), c, rnd) for x, c in zip(g, cands, strict=True)]
+                heapq.heapify(heap)
             while True:
                 neg, v, when = heapq.heappop(heap)
                 if when == rnd:

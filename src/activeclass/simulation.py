@@ -155,7 +155,8 @@ def run_episodes(
     policy_u : float ndarray of shape (B, T)
         The policy's uniform number per episode and step.
     metrics : mapping of name -> float ndarray of shape (B, M)
-        Per-episode, per-view values; the record holds their cumulative sum over views taken.
+        Per-episode, per-view values; the record holds their cumulative sum over the distinct
+        views taken (a repeated look at a view adds nothing).
     keep_beliefs : bool
         Keep every belief (memory ``(T + 1) * B * N``); off in the harness.
     """
@@ -261,8 +262,9 @@ def run_episodes(
             j = int(np.argmax(~np.isfinite(norm)))
             raise ImpossibleObservation(
                 f"episode {int(idx[j])}: outcome {o[j]!r} at view {int(chosen[j])} (step {t}) has "
-                "probability 0 under every hypothesis still possible; replayed observations "
-                "must be possible under the model (smooth the likelihood)"
+                "probability 0 under every hypothesis still possible (replayed observations must "
+                "be possible under the model: smooth the likelihood; sampled ones come from a "
+                "true hypothesis the prior rules out)"
             )
         lp[idx] = new - norm[:, None]
         cost[idx] += np.where(
@@ -278,8 +280,9 @@ def run_episodes(
         hist_out[idx, t] = o
         views[t + 1, idx] = chosen
         outcomes[t + 1, idx] = o
+        first_look = looks[idx, chosen] == 1  # a view's metric value counts once
         for k, vals in met_vals.items():
-            met_cum[k][idx] += vals[idx, chosen]
+            met_cum[k][idx] += np.where(first_look, vals[idx, chosen], 0.0)
 
     return BatchRecord(
         reached=reached,
@@ -350,7 +353,15 @@ def simulate(
         raise InvalidProblem(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
     pol = make(policy)
     rule = as_stop(stop, n_views)
-    h = int(as_index_array("hypothesis", hypothesis, problem.n_hypotheses, what="hypothesis"))
+    hv = as_index_array("hypothesis", hypothesis, problem.n_hypotheses, what="hypothesis")
+    if hv.ndim != 0:
+        raise InvalidProblem(f"hypothesis: expected one hypothesis index, got shape {hv.shape}")
+    h = int(hv)
+    if problem.prior[h] == 0 and observations is None:
+        raise InvalidProblem(
+            f"hypothesis {h} ({problem.hypotheses[h]!r}) has prior 0; the model cannot explain "
+            "what it shows"
+        )
     t_max = step_bound(problem, rule)
     policy_rng, outcome_rng = _episode_streams(rng)
     if reset:

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from activeclass.belief import Belief
+from activeclass.belief import Belief, as_belief
+from activeclass.errors import InvalidProblem
 from activeclass.problem import Problem
 
 __all__ = ["TIE_TOL", "Policy", "StepContext", "argmax_available", "history_context"]
@@ -109,15 +110,18 @@ def history_context(
     views = np.array([int(v) for v, _ in history], dtype=np.intp)
     if views.size and ((views < 0) | (views >= m)).any():
         bad = int(views[(views < 0) | (views >= m)][0])
-        from activeclass.errors import InvalidProblem
-
         raise InvalidProblem(f"history: view {bad} out of range (there are {m} views)")
     taken = np.zeros((1, m), dtype=bool)
     taken[0, views] = True
     if available is None:
         avail = np.ones((1, m), dtype=bool) if problem.allow_revisit else ~taken
     else:
-        avail = np.asarray(available, dtype=bool).reshape(1, m)
+        arr = np.asarray(available)
+        if arr.dtype != bool or arr.shape != (m,):
+            raise InvalidProblem(
+                f"available: expected a boolean mask of shape ({m},), got {arr.dtype} {arr.shape}"
+            )
+        avail = arr.reshape(1, m)
     current = np.array([views[-1] if views.size else -1], dtype=np.intp)
     outcomes = np.array([o for _, o in history], dtype=object if not history else None)
     cost = np.array([problem.path_cost(views)]) if views.size else np.zeros(1)
@@ -188,8 +192,10 @@ class Policy:
         if type(self).select_batch is Policy.select_batch:
             raise NotImplementedError(f"{type(self).__name__} must override select_batch or select")
         ctx = history_context(problem, history, available=available)
-        lp = belief.log_probs[None]
-        return int(self.select_batch(problem, Belief._trusted(lp), ctx)[0])
+        b = as_belief(problem, belief)
+        if b.is_batched:
+            raise InvalidProblem("belief: select takes one belief; use select_batch for a batch")
+        return int(self.select_batch(problem, Belief._trusted(b.log_probs[None]), ctx)[0])
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r})"

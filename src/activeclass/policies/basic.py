@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from activeclass._validation import as_float_array, as_index_array, check_finite
-from activeclass.belief import Belief
+from activeclass.belief import Belief, as_belief
 from activeclass.errors import InvalidProblem
 from activeclass.policies.base import Policy, StepContext
 from activeclass.problem import Problem
@@ -57,19 +57,28 @@ class Random(Policy):
         if self._rng is None:
             raise InvalidProblem("Random: call reset(problem, rng=...) before select")
         ctx = history_context(problem, history, available=available, u=float(self._rng.random()))
-        return int(self.select_batch(problem, Belief._trusted(belief.log_probs[None]), ctx)[0])
+        b = as_belief(problem, belief)
+        return int(self.select_batch(problem, Belief._trusted(b.log_probs[None]), ctx)[0])
 
 
 class OrderedPolicy(Policy):
     """Takes views in a precomputed order, skipping those not available; stops when none is.
 
-    Subclasses set ``self.order`` in :meth:`reset`.
+    With revisits allowed the order is followed step by step and cyclically
+    (``order[step % len(order)]``; entries may repeat a view), and the episode stops when that
+    entry is not available. Subclasses set ``self.order`` in :meth:`reset`.
     """
 
-    order: NDArray[np.intp]
+    order: NDArray[np.intp] | None = None
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         order = self.order
+        if order is None:
+            raise InvalidProblem(f"{self.name}: call reset(problem, rng=...) before select")
+        if problem.allow_revisit:
+            v = np.full(ctx.n_batch, order[ctx.step % order.size], dtype=np.intp)
+            v[~ctx.available[np.arange(ctx.n_batch), v]] = -1
+            return v
         ok = ctx.available[:, order]  # (B, len(order))
         first = np.argmax(ok, axis=1)
         out = order[first].astype(np.intp)
@@ -98,7 +107,14 @@ class FixedOrder(OrderedPolicy):
         if self._given is None:
             self.order = np.arange(problem.n_views, dtype=np.intp)
         else:
-            self.order = as_index_array("order", self._given, problem.n_views, what="view").ravel()
+            order = as_index_array("order", self._given, problem.n_views, what="view").ravel()
+            if order.size == 0:
+                raise InvalidProblem("order: give at least one view")
+            if not problem.allow_revisit and np.unique(order).size != order.size:
+                raise InvalidProblem(
+                    f"order: {order.tolist()} repeats a view, but the problem does not allow revisits"
+                )
+            self.order = order
 
 
 class SortedBy(OrderedPolicy):

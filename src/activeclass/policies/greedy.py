@@ -66,14 +66,7 @@ class GreedyInformationGain(Policy):
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         if self.adaptive:
             return argmax_available(information_gain(problem, belief), ctx.available)
-        if self.order is None:
-            raise InvalidProblem(f"{self.name}: call reset(problem, rng=...) before select")
-        if problem.allow_revisit:
-            # the offline multiset order is followed step by step
-            t = min(ctx.step, self.order.size - 1)
-            v = np.full(ctx.n_batch, self.order[t], dtype=np.intp)
-            v[~ctx.available[np.arange(ctx.n_batch), v]] = -1
-            return v
+        # the offline (multi)set order, followed like any fixed order
         return OrderedPolicy.select_batch(self, problem, belief, ctx)  # type: ignore[arg-type]
 
 
@@ -90,19 +83,34 @@ class CostAware(Policy):
     """Information gain per unit of travel (``cost-aware``).
 
     Takes the view maximizing ``I(H; O_m | b) / (d(current, m) + epsilon)``, so a vehicle does not
-    cross the hull for a marginally better view. ``epsilon`` keeps a zero-cost move finite.
+    cross the hull for a marginally better view. ``epsilon`` is the cost of a look itself: it keeps
+    a zero-cost move finite and stops a free revisit of the current view from looking infinitely
+    attractive (with a tiny epsilon, a vehicle allowed to look again for free would never move).
 
     Parameters
     ----------
-    epsilon : float, default 1e-3
-        Added to every travel cost (in the problem's cost units).
+    epsilon : float, optional
+        Added to every travel cost (in the problem's cost units). Default: the cheapest positive
+        move of the problem (1 with unit costs, which then leaves the IG ranking unchanged).
     """
 
-    def __init__(self, epsilon: float = 1e-3, *, name: str = "cost-aware") -> None:
-        if not np.isfinite(epsilon) or epsilon <= 0:
-            raise InvalidProblem(f"epsilon = {epsilon!r}: must be a positive finite number")
-        self.epsilon = float(epsilon)
+    def __init__(self, epsilon: float | None = None, *, name: str = "cost-aware") -> None:
+        if epsilon is not None:
+            if isinstance(epsilon, bool) or not isinstance(epsilon, (int, float, np.number)):
+                raise InvalidProblem(f"epsilon = {epsilon!r}: must be a positive finite number")
+            if not np.isfinite(epsilon) or epsilon <= 0:
+                raise InvalidProblem(f"epsilon = {epsilon!r}: must be a positive finite number")
+        self.epsilon = None if epsilon is None else float(epsilon)
         self.name = name
+        self._eps = 1.0
+
+    def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
+        if self.epsilon is not None:
+            self._eps = self.epsilon
+            return
+        costs = np.concatenate([problem.travel_costs.ravel(), problem.start_costs])
+        positive = costs[costs > 0]
+        self._eps = float(positive.min()) if positive.size else 1.0
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         ig = information_gain(problem, belief)
@@ -112,4 +120,4 @@ class CostAware(Policy):
             problem.start_costs[None, :],
             problem.travel_costs[np.maximum(cur, 0)],
         )
-        return argmax_available(ig / (costs + self.epsilon), ctx.available)
+        return argmax_available(ig / (costs + self._eps), ctx.available)

@@ -8,10 +8,13 @@ observing (receding horizon).
 
 Cost: the tree has ``(M * O) ** depth`` leaves before pruning, each costing ``O(N)``; branches
 whose outcome has probability zero, and views already taken, are pruned. Memory is that of the
-deepest level (ties at full depth are broken by the shallower depths, which costs at most
-as much again); rows of a batch are planned in chunks that keep it under about 2^25 floats, and a
-single belief whose tree is larger than :data:`MAX_LEAF_FLOATS` is refused with
-:class:`~activeclass.LimitExceeded`. ``depth=1`` is exactly the corresponding greedy policy.
+deepest level, a few times ``(M * O) ** depth * N`` floats (ties at full depth are broken by
+the shallower depths, which costs at most as much again); rows of a batch are planned in chunks
+that keep it under about 2^22 floats, and a single belief whose tree is larger than
+:data:`MAX_LEAF_FLOATS` (2^24, about 0.5 GB of live temporaries) is refused with
+:class:`~activeclass.LimitExceeded`. The cost is per step: the tree is re-planned after every
+view. A travel :class:`~activeclass.stopping.Budget` restricts the first view only; deeper levels
+ignore it. ``depth=1`` is exactly the corresponding greedy policy.
 """
 
 from __future__ import annotations
@@ -29,8 +32,8 @@ from activeclass.problem import Problem
 __all__ = ["MAX_LEAF_FLOATS", "Lookahead"]
 
 #: Largest tree (leaves x hypotheses) planned for one belief.
-MAX_LEAF_FLOATS = 1 << 28
-_CHUNK_LEAF_FLOATS = 1 << 25
+MAX_LEAF_FLOATS = 1 << 24
+_CHUNK_LEAF_FLOATS = 1 << 22
 
 
 class Lookahead(Policy):
@@ -105,12 +108,14 @@ class Lookahead(Policy):
         for s in range(0, ctx.n_batch, chunk):
             sl = slice(s, s + chunk)
             avail = ctx.available[sl]
+            cand = avail.copy()
             # Ties at the full depth are broken by shorter horizons: otherwise a decisive view
-            # that any depth-d tree can take "later" would be deferred at every re-plan.
+            # that any depth-d tree can take "later" would be deferred at every re-plan. Only
+            # the first view is narrowed; every subtree keeps the full set of available views.
             for d in range(self.depth, 0, -1):
                 q = self._q(problem, probs[sl], avail, d)
-                best = np.where(avail, q, -np.inf).max(axis=1, keepdims=True)
+                best = np.where(cand, q, -np.inf).max(axis=1, keepdims=True)
                 tol = TIE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(best), best, 0.0)))
-                avail = avail & (q >= best - tol)
-            out[sl] = argmax_available(np.zeros(avail.shape), avail)
+                cand &= q >= best - tol
+            out[sl] = argmax_available(np.zeros(cand.shape), cand)
         return out

@@ -33,20 +33,36 @@ class PathRecedingHorizon(Policy):
     horizon_cost : float
         Travel-cost horizon of the planned path (in the problem's cost units, including the
         move to the first view).
+    max_path_len : int, optional
+        Most views on a planned path (default: the number of views). With revisits and a free
+        repeated look (a zero diagonal in the travel costs) the horizon alone would not bound it.
     max_tuples, n_samples : int
         Exact/Monte Carlo switch of the set objective (small defaults keep re-planning cheap).
+
+    The horizon is the only budget the planned path respects; a
+    :class:`~activeclass.stopping.Budget` restricts the view actually taken.
     """
 
     def __init__(
         self,
         horizon_cost: float = 3.0,
         *,
+        max_path_len: int | None = None,
         max_tuples: int = 512,
         n_samples: int = 256,
         name: str = "path-rh",
     ) -> None:
+        if isinstance(horizon_cost, bool) or not isinstance(horizon_cost, (int, float, np.number)):
+            raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be a finite number >= 0")
         if not np.isfinite(horizon_cost) or horizon_cost < 0:
             raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be finite and >= 0")
+        if max_path_len is not None and (
+            isinstance(max_path_len, bool)
+            or not isinstance(max_path_len, (int, np.integer))
+            or max_path_len < 1
+        ):
+            raise InvalidProblem(f"max_path_len = {max_path_len!r}: must be a positive integer")
+        self.max_path_len = max_path_len
         self.horizon_cost = float(horizon_cost)
         self.max_tuples = max_tuples
         self.n_samples = n_samples
@@ -78,7 +94,8 @@ class PathRecedingHorizon(Policy):
             pool[first] = False
         last = first
         travel = problem.travel_costs
-        while True:
+        max_len = self.max_path_len or problem.n_views
+        while len(sg.views) < max_len:
             reach = pool & (travel[last] <= budget)
             cand = np.flatnonzero(reach)
             if cand.size == 0:

@@ -72,5 +72,8 @@ def make(policy: str | Policy, **kwargs: Any) -> Policy:
     for pat, factory in _PATTERNS:
         match = pat.fullmatch(policy)
         if match:
-            return factory(match, kwargs)
+            try:
+                return factory(match, kwargs)
+            except TypeError as exc:
+                raise InvalidProblem(f"policy {policy!r}: {exc}") from exc
     raise InvalidProblem(f"unknown policy {policy!r}; available: {', '.join(available())}")
