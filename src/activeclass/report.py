@@ -110,7 +110,10 @@ def curves_from_frame(
         vals = g[["episode", "step"]].assign(_v=g[metric].astype(float))
         wide = vals.pivot_table(index="episode", columns="step", values="_v", aggfunc="last")
         if carry_forward:
-            wide = wide.reindex(columns=range(int(wide.columns.min()), int(wide.columns.max()) + 1))
+            last = int(wide.columns.max())
+            if steps is not None and len(steps):
+                last = max(last, max(int(x) for x in steps))  # stopped early: carry to the end
+            wide = wide.reindex(columns=range(int(wide.columns.min()), last + 1))
             wide = wide.ffill(axis=1)
         if steps is not None:
             wide = wide.reindex(columns=[int(s) for s in steps])

@@ -56,7 +56,8 @@ def test_tiny_run_writes_documented_outputs(tmp_path: Path) -> None:
             for metric in ("correct_correspondences", "accuracy"):
                 assert {(exp, obj, metric, p) for p in POLICIES} <= seen
     # cumulative counts never decrease; accuracies are fractions; after all views every
-    # policy has seen the same views of the same instances, so totals coincide
+    # policy that looks at every view (EC2 may stop once it has cut every edge) has seen the
+    # same views of the same instances, so totals coincide
     for c in data["curves"]:
         m = np.asarray(c["mean"])
         if c["metric"] == "correct_correspondences":
@@ -70,6 +71,7 @@ def test_tiny_run_writes_documented_outputs(tmp_path: Path) -> None:
             if c["experiment"] == exp
             and c["test_object"] == "cube"
             and c["metric"] == "correct_correspondences"
+            and c["policy"] in POLICIES
         }
         assert max(finals) - min(finals) < 1e-9
     head = data["headline"]

@@ -351,27 +351,17 @@ EXTRAS: tuple[str, ...] = ("ec2", "lookahead-2")
 
 
 def _curves_from(df: Any, experiment: str, test_object: str, metric: str) -> list[dict[str, Any]]:
-    """Mean and sd of ``metric`` per (policy, number of views) from an evaluation table."""
-    curves = []
-    df = df[df["step"] >= 1]  # step 0 is the prior, before any view
-    grouped = df.groupby(["policy", "step"])[metric].agg(["mean", "std", "count"])
-    for policy in dict.fromkeys(df["policy"]):
-        g = grouped.loc[policy].sort_index()
-        n_views = [int(s) for s in g.index]
-        sd = np.nan_to_num(g["std"].to_numpy(dtype=float), nan=0.0)  # one episode: sd 0
-        curves.append(
-            {
-                "experiment": experiment,
-                "test_object": test_object,
-                "policy": str(policy),
-                "metric": metric,
-                "n_views": n_views,
-                "mean": [float(x) for x in g["mean"]],
-                "sd": [float(x) for x in sd],
-                "n_episodes": int(g["count"].min()),
-            }
-        )
-    return curves
+    """Mean and sd of ``metric`` per (policy, number of views) from an evaluation table.
+
+    Step 0 (the prior) is left out; an episode that stopped early (EC2 once every edge is cut)
+    keeps its last value at later view counts.
+    """
+    from activeclass.report import curves_from_frame
+
+    steps = range(1, int(df["step"].max()) + 1)
+    return curves_from_frame(
+        df, metric, experiment=experiment, test_object=test_object, steps=steps
+    )
 
 
 def _evaluate_object(
@@ -444,21 +434,23 @@ def _tie_split_accuracy(df: Any, log_lik: np.ndarray, true_class: int) -> np.nda
     Parameters
     ----------
     df : DataFrame
-        Rows sorted by (policy, episode, step), every episode running to the same last step.
+        Rows sorted by (policy, episode, step); episodes may stop early (e.g. EC2 once every
+        edge is cut).
     log_lik : ndarray of shape (M, O, N)
     true_class : int
     """
-    n_steps = int(df["step"].max()) + 1
-    if len(df) % n_steps:
-        raise InvalidProblem("every episode must run the same number of views")
-    views = df["view"].to_numpy().reshape(-1, n_steps)[:, 1:]  # (E, T); step 0 is the prior
-    outs = df["outcome"].to_numpy().astype(np.intp).reshape(-1, n_steps)[:, 1:]
-    log_post = np.cumsum(log_lik[views, outs], axis=1)  # (E, T, N), up to a constant
-    tied = log_post >= log_post.max(axis=2, keepdims=True) - 1e-9
-    acc = tied[..., true_class] / tied.sum(axis=2)
-    n_hyp = log_lik.shape[2]
-    prior_acc = np.full((acc.shape[0], 1), 1.0 / n_hyp)  # step 0: everything tied
-    return np.concatenate([prior_acc, acc], axis=1).ravel()
+    step = df["step"].to_numpy()
+    views = df["view"].to_numpy().astype(np.intp)
+    outs = df["outcome"].to_numpy().astype(np.intp)
+    contrib = np.where((step > 0)[:, None], log_lik[np.maximum(views, 0), np.maximum(outs, 0)], 0.0)
+    # rows are grouped by episode (each starting at step 0): cumulative sums within groups
+    total = np.cumsum(contrib, axis=0)
+    start = np.flatnonzero(step == 0)
+    group = np.cumsum(step == 0) - 1
+    before = np.vstack([np.zeros((1, log_lik.shape[2])), total[start[1:] - 1]])
+    log_post = total - before[group]  # (R, N), up to a constant
+    tied = log_post >= log_post.max(axis=1, keepdims=True) - 1e-9
+    return tied[:, true_class] / tied.sum(axis=1)
 
 
 # --------------------------------------------------------------------------- headline
