@@ -1,0 +1,646 @@
+"""Labelled multi-view image sets: the manifest format, readers, image loading and splits.
+
+The manifest
+------------
+A manifest is a CSV file with one row per image and the columns
+
+``path``
+    The image file. Relative paths are relative to the manifest's own folder. A row of a
+    MATLAB file of flattened images is written ``file.mat#ROW`` (0-based row of the ``X``
+    array; used for the COIL-20 MAT file).
+``label``
+    The class name (a non-empty string).
+``view_deg``
+    The viewpoint in degrees (yaw of the object relative to the sensor); any finite number,
+    read modulo 360.
+``sequence`` (optional)
+    The recording the image belongs to, e.g. one full turn of one object; unique across the
+    whole set (the turntable reader writes ``<class>/<sequence>``). Default: the label, i.e.
+    one sequence per class.
+``split`` (optional)
+    ``train``, ``test`` or empty; only the ``manifest`` split uses it.
+
+Nothing is ever copied: the manifest points at the images where they are.
+
+Splits
+------
+Every split defines ``M = round(360 / train_spacing)`` views, bins of width ``360 / M``
+centred on the training viewpoints ``0, 360/M, ...``; every image is assigned to the view of
+its nearest centre, so each view has training images.
+
+``sparse`` (default)
+    In every sequence the frame nearest to each view centre is a training image and the frame
+    nearest to the point midway to the next centre is a test image (assigned to the view it
+    follows), the hardest place for a test view and the paper's protocol of training on a fixed
+    set of viewpoints and testing between them.
+``interleaved``
+    Alternate frames (by yaw, within each sequence) for training and test; near-duplicates on a
+    densely sampled turn, so an easy reference point.
+``cross``
+    Training sequences are those whose name (after the last ``/``) starts with
+    ``cross_train`` (default ``object``: the tight turntable crops), the remaining sequences of
+    the same classes are test sequences (e.g. the wide crops with the platform). Frames nearest
+    the view centres are used on both sides, so the only gap is the crop or pose.
+``manifest``
+    The ``split`` column as written.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from activeclass.errors import InvalidProblem
+
+__all__ = [
+    "MANIFEST_COLUMNS",
+    "SPLIT_KINDS",
+    "Manifest",
+    "ReplayInstances",
+    "Split",
+    "group_instances",
+    "load_image",
+    "load_images",
+    "make_split",
+    "read_manifest",
+    "scan_coil",
+    "scan_turntable",
+    "write_manifest",
+]
+
+#: Column order of a written manifest; ``sequence`` and ``split`` are optional on input.
+MANIFEST_COLUMNS = ("path", "label", "view_deg", "sequence", "split")
+#: Names accepted by :func:`make_split`.
+SPLIT_KINDS = ("sparse", "interleaved", "cross", "manifest")
+
+_TURNTABLE_RE = re.compile(r"^(?P<seq>.+)-frame-(?P<frame>\d+)\.png$", re.IGNORECASE)
+_COIL_RE = re.compile(r"^obj(?P<obj>\d+)__(?P<num>\d+)\.png$", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """A validated image manifest.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Columns :data:`MANIFEST_COLUMNS`; ``path`` holds absolute paths (with an optional
+        ``#ROW`` suffix), ``view_deg`` floats in ``[0, 360)``, ``split`` ``""``/``train``/``test``.
+        Rows are in the order given.
+    """
+
+    table: pd.DataFrame
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "table", _validate(self.table, root=None))
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Sorted class names."""
+        return tuple(sorted(self.table["label"].unique()))
+
+    @property
+    def sequences(self) -> tuple[str, ...]:
+        """Sorted sequence names."""
+        return tuple(sorted(self.table["sequence"].unique()))
+
+    def equals(self, other: Manifest) -> bool:
+        """Same rows in the same order (views compared to 1e-9 degrees)."""
+        a, b = self.table, other.table
+        if len(a) != len(b):
+            return False
+        same = all(
+            (a[c].to_numpy() == b[c].to_numpy()).all()
+            for c in ("path", "label", "sequence", "split")
+        )
+        return same and bool(np.allclose(a["view_deg"], b["view_deg"], atol=1e-9, rtol=0))
+
+
+def _validate(table: pd.DataFrame, root: Path | None) -> pd.DataFrame:
+    """Check columns and values; resolve relative paths against ``root``."""
+    if not isinstance(table, pd.DataFrame):
+        raise InvalidProblem(f"manifest: expected a pandas DataFrame, got {type(table).__name__}")
+    missing = [c for c in ("path", "label", "view_deg") if c not in table.columns]
+    if missing:
+        raise InvalidProblem(
+            f"manifest: missing required column(s) {missing}; got columns {list(table.columns)}"
+        )
+    unknown = [c for c in table.columns if c not in MANIFEST_COLUMNS]
+    if unknown:
+        raise InvalidProblem(
+            f"manifest: unknown column(s) {unknown}; allowed {list(MANIFEST_COLUMNS)}"
+        )
+    if len(table) == 0:
+        raise InvalidProblem("manifest: no rows")
+    out = pd.DataFrame(index=pd.RangeIndex(len(table)))
+    paths = []
+    for i, p in enumerate(table["path"].tolist()):
+        if not isinstance(p, str) or not p.strip():
+            raise InvalidProblem(f"manifest row {i}: path must be a non-empty string, got {p!r}")
+        file_part, frag = _split_fragment(p)
+        if root is not None and not os.path.isabs(file_part):
+            file_part = os.path.normpath(os.path.join(root, file_part))
+        paths.append(file_part + (f"#{frag}" if frag is not None else ""))
+    out["path"] = paths
+    labels = []
+    for i, lab in enumerate(table["label"].tolist()):
+        if isinstance(lab, (int, np.integer)):
+            lab = str(lab)
+        if not isinstance(lab, str) or not lab.strip():
+            raise InvalidProblem(f"manifest row {i}: label must be a non-empty string, got {lab!r}")
+        labels.append(lab)
+    out["label"] = labels
+    views = pd.to_numeric(table["view_deg"], errors="coerce").to_numpy(dtype=np.float64)
+    bad = ~np.isfinite(views)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InvalidProblem(
+            f"manifest row {i}: view_deg must be a finite number, got {table['view_deg'].iloc[i]!r}"
+        )
+    out["view_deg"] = np.mod(views, 360.0)
+    if "sequence" in table.columns:
+        seqs = table["sequence"].fillna("").astype(str).tolist()
+        out["sequence"] = [s if s.strip() else lab for s, lab in zip(seqs, labels, strict=True)]
+    else:
+        out["sequence"] = labels
+    if "split" in table.columns:
+        splits = table["split"].fillna("").astype(str).str.strip().str.lower().tolist()
+        for i, s in enumerate(splits):
+            if s not in ("", "train", "test"):
+                raise InvalidProblem(
+                    f"manifest row {i}: split must be 'train', 'test' or empty, got {s!r}"
+                )
+        out["split"] = splits
+    else:
+        out["split"] = [""] * len(out)
+    dup = out["path"].duplicated()
+    if dup.any():
+        i = int(np.flatnonzero(dup.to_numpy())[0])
+        raise InvalidProblem(f"manifest row {i}: duplicate path {out['path'].iloc[i]!r}")
+    # One sequence belongs to one class; a sequence spanning labels is a manifest error.
+    per_seq = out.groupby("sequence")["label"].nunique()
+    if (per_seq > 1).any():
+        s = per_seq.index[per_seq.to_numpy() > 1][0]
+        raise InvalidProblem(f"manifest: sequence {s!r} has more than one label")
+    return out
+
+
+def _split_fragment(p: str) -> tuple[str, int | None]:
+    """``'a/b.mat#12'`` -> ``('a/b.mat', 12)``; other paths -> ``(p, None)``."""
+    if "#" in p:
+        head, _, tail = p.rpartition("#")
+        if head.lower().endswith(".mat"):
+            if not tail.isdigit():
+                raise InvalidProblem(f"manifest: path {p!r}: row after '#' must be an integer")
+            return head, int(tail)
+    return p, None
+
+
+def read_manifest(path: str | os.PathLike[str]) -> Manifest:
+    """Read and validate a manifest CSV; relative image paths resolve against its folder.
+
+    Raises
+    ------
+    InvalidProblem
+        On a missing file, missing columns or a bad value (the message names the row).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidProblem(f"manifest: no such file {str(path)!r}")
+    try:
+        table = pd.read_csv(
+            path,
+            dtype={"path": str, "label": str, "sequence": str, "split": str},
+            keep_default_na=False,
+        )
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InvalidProblem(f"manifest {str(path)!r}: not a readable CSV ({exc})") from exc
+    return Manifest(_validate(table, root=path.resolve().parent))
+
+
+def write_manifest(manifest: Manifest, path: str | os.PathLike[str]) -> Path:
+    """Write ``manifest`` as CSV; paths under the file's folder are written relative to it."""
+    path = Path(path)
+    base = path.resolve().parent
+    rows = []
+    for p in manifest.table["path"]:
+        file_part, frag = _split_fragment(p)
+        try:
+            rel = Path(file_part).resolve().relative_to(base)
+            file_part = rel.as_posix()
+        except ValueError:
+            pass
+        rows.append(file_part + (f"#{frag}" if frag is not None else ""))
+    out = manifest.table.copy()
+    out["path"] = rows
+    out["view_deg"] = out["view_deg"].map(repr)  # repr round-trips a float exactly
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out.to_csv(path, index=False, columns=list(MANIFEST_COLUMNS), quoting=csv.QUOTE_MINIMAL)
+    return path
+
+
+def scan_turntable(root: str | os.PathLike[str]) -> Manifest:
+    """Manifest of a turntable tree ``<root>/<class>/<sequence>-frame-NNN.png``.
+
+    The yaw of frame ``NNN`` is ``NNN * 360 / n`` with ``n`` the number of frames of that
+    sequence (one full turn per sequence); the sequence name is ``<class>/<sequence>``.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise InvalidProblem(f"turntable: no such directory {str(root)!r}")
+    rows: list[tuple[str, str, str, int]] = []
+    for cdir in sorted(p for p in root.iterdir() if p.is_dir()):
+        for f in sorted(cdir.iterdir()):
+            m = _TURNTABLE_RE.match(f.name)
+            if m:
+                rows.append(
+                    (str(f.resolve()), cdir.name, f"{cdir.name}/{m['seq']}", int(m["frame"]))
+                )
+    if not rows:
+        raise InvalidProblem(
+            f"turntable: no '<class>/<sequence>-frame-NNN.png' images under {str(root)!r}"
+        )
+    table = pd.DataFrame(rows, columns=["path", "label", "sequence", "frame"])
+    n = table.groupby("sequence")["frame"].transform("count").to_numpy()
+    table["view_deg"] = table["frame"].to_numpy() * 360.0 / n
+    return Manifest(table[["path", "label", "view_deg", "sequence"]])
+
+
+def scan_coil(path: str | os.PathLike[str], *, units: str = "auto") -> Manifest:
+    """Manifest of a COIL-style set: a folder of ``obj<K>__<N>.png`` or a COIL-20 MAT file.
+
+    Parameters
+    ----------
+    path : path
+        A directory (searched recursively for ``obj<K>__<N>.png``) or a ``.mat`` file with
+        ``X`` (n_images, n_pixels) and ``Y`` (n_images,) labels, rows in view order per object.
+    units : {"auto", "deg", "index"}
+        Meaning of ``N`` in file names: degrees (COIL-100 style ``0, 5, ..., 355``) or a frame
+        index over one turn (COIL-20 style ``0 .. 71``, yaw ``N * 360 / n``). ``auto`` takes
+        indices when an object's numbers are exactly ``0 .. n-1``, degrees otherwise.
+    """
+    if units not in ("auto", "deg", "index"):
+        raise InvalidProblem(f"units: expected 'auto', 'deg' or 'index', got {units!r}")
+    p = Path(path)
+    if p.is_file() and p.suffix.lower() == ".mat":
+        return _scan_coil_mat(p)
+    if not p.is_dir():
+        raise InvalidProblem(f"coil: {str(p)!r} is neither a directory nor a .mat file")
+    rows = []
+    for f in sorted(p.rglob("*.png")):
+        m = _COIL_RE.match(f.name)
+        if m:
+            rows.append((str(f.resolve()), f"obj{int(m['obj'])}", int(m["num"])))
+    if not rows:
+        raise InvalidProblem(f"coil: no 'obj<K>__<N>.png' images under {str(p)!r}")
+    table = pd.DataFrame(rows, columns=["path", "label", "num"])
+    view = np.empty(len(table))
+    for _, idx in table.groupby("label").indices.items():
+        nums = table["num"].to_numpy()[idx]
+        as_index = units == "index" or (
+            units == "auto" and np.array_equal(np.sort(nums), np.arange(len(nums)))
+        )
+        view[idx] = nums * 360.0 / len(nums) if as_index else nums.astype(float)
+    table["view_deg"] = view
+    table["sequence"] = table["label"]
+    return Manifest(table[["path", "label", "view_deg", "sequence"]])
+
+
+def _scan_coil_mat(path: Path) -> Manifest:
+    from scipy.io import loadmat
+
+    data = loadmat(str(path), variable_names=["Y"])
+    if "Y" not in data:
+        raise InvalidProblem(f"coil: {str(path)!r} has no 'Y' label array")
+    y = np.asarray(data["Y"]).ravel().astype(int)
+    rows: list[str] = []
+    labels: list[str] = []
+    views: list[float] = []
+    for lab in np.unique(y):
+        idx = np.flatnonzero(y == lab)
+        n = len(idx)
+        rows.extend(f"{path.resolve()}#{i}" for i in idx)
+        labels.extend([f"obj{lab}"] * n)
+        views.extend(np.arange(n) * 360.0 / n)
+    order = np.argsort([int(r.rpartition("#")[2]) for r in rows], kind="stable")
+    table = pd.DataFrame({"path": rows, "label": labels, "view_deg": views})
+    table = table.iloc[order].reset_index(drop=True)
+    table["sequence"] = table["label"]
+    return Manifest(table)
+
+
+# -- images ---------------------------------------------------------------------------------
+
+
+def load_image(path: str) -> NDArray[np.float64]:
+    """One image as a grayscale float array of shape (height, width) in ``[0, 1]``.
+
+    ``path`` is a PNG/JPEG file (read with Pillow, falling back to OpenCV) or ``file.mat#ROW``
+    (row ``ROW`` of ``X``, a square image stored column-major as MATLAB writes it).
+    """
+    return load_images([path])[0]
+
+
+def load_images(paths: Iterable[str]) -> list[NDArray[np.float64]]:
+    """Load many images (see :func:`load_image`); a MAT file is read once per call."""
+    mats: dict[str, NDArray[np.float64]] = {}
+    out = []
+    for p in paths:
+        file_part, frag = _split_fragment(p)
+        if frag is not None:
+            if file_part not in mats:
+                mats[file_part] = _read_mat_images(file_part)
+            x = mats[file_part]
+            if not 0 <= frag < len(x):
+                raise InvalidProblem(f"image {p!r}: row {frag} outside 0..{len(x) - 1}")
+            out.append(x[frag])
+        else:
+            out.append(_read_picture(file_part))
+    return out
+
+
+def _read_mat_images(path: str) -> NDArray[np.float64]:
+    from scipy.io import loadmat
+
+    try:
+        x = np.asarray(loadmat(path, variable_names=["X"])["X"], dtype=np.float64)
+    except (OSError, KeyError, ValueError) as exc:
+        raise InvalidProblem(f"image file {path!r}: cannot read an 'X' array ({exc})") from exc
+    side = round(np.sqrt(x.shape[1]))
+    if side * side != x.shape[1]:
+        raise InvalidProblem(f"image file {path!r}: rows of {x.shape[1]} pixels are not square")
+    scale = 255.0 if x.max() > 1.0 else 1.0
+    return x.reshape(len(x), side, side).transpose(0, 2, 1) / scale  # MATLAB is column-major
+
+
+def _read_picture(path: str) -> NDArray[np.float64]:
+    if not os.path.isfile(path):
+        raise InvalidProblem(f"image {path!r}: no such file")
+    try:
+        from PIL import Image
+
+        with Image.open(path) as im:
+            arr = np.asarray(im.convert("L"), dtype=np.float64)
+    except ImportError:  # pragma: no cover - Pillow ships with matplotlib
+        import cv2
+
+        raw = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+        if raw is None:
+            raise InvalidProblem(f"image {path!r}: not a readable image") from None
+        arr = raw.astype(np.float64)
+    except OSError as exc:
+        raise InvalidProblem(f"image {path!r}: not a readable image ({exc})") from exc
+    return arr / 255.0
+
+
+# -- splits ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Split:
+    """Training and test images and the view each belongs to.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`SPLIT_KINDS`.
+    view_deg : ndarray of shape (n_views,)
+        Centres of the view bins (the training viewpoints), degrees.
+    spacing : float
+        Bin width ``360 / n_views`` in degrees (the requested spacing rounded to divide 360).
+    train, test : ndarray of int
+        Manifest row indices; disjoint.
+    train_view, test_view : ndarray of int
+        View bin of each training / test image.
+    notes : tuple of str
+        Everything dropped or adjusted, in words, for the report.
+    """
+
+    kind: str
+    view_deg: NDArray[np.float64]
+    spacing: float
+    train: NDArray[np.intp]
+    train_view: NDArray[np.intp]
+    test: NDArray[np.intp]
+    test_view: NDArray[np.intp]
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def n_views(self) -> int:
+        return len(self.view_deg)
+
+
+def _circ(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Absolute circular difference in degrees, broadcast."""
+    return np.abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def make_split(
+    manifest: Manifest,
+    kind: str = "sparse",
+    *,
+    train_spacing: float = 30.0,
+    cross_train: str = "object",
+) -> Split:
+    """Split a manifest into training and test images (see the module docstring).
+
+    Parameters
+    ----------
+    manifest : Manifest
+    kind : {"sparse", "interleaved", "cross", "manifest"}
+    train_spacing : float, default 30
+        Degrees between training viewpoints; rounded so that ``360 / spacing`` is an integer.
+    cross_train : str, default "object"
+        For ``cross``: prefix of the (short) names of the training sequences.
+
+    Raises
+    ------
+    InvalidProblem
+        On an unknown kind, a spacing outside ``(0, 180]``, or a split with no training or no
+        test images.
+    """
+    if kind not in SPLIT_KINDS:
+        raise InvalidProblem(f"split: expected one of {list(SPLIT_KINDS)}, got {kind!r}")
+    if not np.isfinite(train_spacing) or not 0 < train_spacing <= 180:
+        raise InvalidProblem(f"train_spacing: must be in (0, 180] degrees, got {train_spacing!r}")
+    n_views = max(2, round(360.0 / train_spacing))
+    spacing = 360.0 / n_views
+    centres = np.arange(n_views, dtype=np.float64) * spacing
+    t = manifest.table
+    yaw = t["view_deg"].to_numpy()
+    seqs = t["sequence"].to_numpy()
+    nearest_view = np.argmin(_circ(yaw[:, None], centres[None, :]), axis=1)
+    notes: list[str] = []
+    if abs(spacing - train_spacing) > 1e-9:
+        notes.append(
+            f"train spacing {train_spacing:g} deg rounded to {spacing:g} deg ({n_views} views)"
+        )
+    train: list[int] = []
+    train_view: list[int] = []
+    test: list[int] = []
+    test_view: list[int] = []
+    groups = pd.Series(np.arange(len(t))).groupby(seqs).indices
+
+    def pick(
+        idx: NDArray[np.intp], targets: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+        d = _circ(yaw[idx][:, None], targets[None, :])  # (frames, views)
+        best = np.argmin(d, axis=0)
+        ok = d[best, np.arange(len(targets))] <= spacing / 4.0
+        return idx[best], ok
+
+    if kind == "sparse":
+        for s in sorted(groups):
+            idx = np.asarray(groups[s])
+            tr, ok_tr = pick(idx, centres)
+            te, ok_te = pick(idx, centres + spacing / 2.0)
+            ok_te &= ~np.isin(te, tr[ok_tr])
+            if len(np.unique(tr[ok_tr])) < ok_tr.sum():
+                raise InvalidProblem(
+                    f"train_spacing: {spacing:g} deg is finer than the frames of sequence {s!r}"
+                )
+            if (~ok_tr).any() or (~ok_te).any():
+                notes.append(
+                    f"sequence {s}: no frame near {int((~ok_tr).sum())} training and "
+                    f"{int((~ok_te).sum())} test viewpoints"
+                )
+            train += tr[ok_tr].tolist()
+            train_view += np.flatnonzero(ok_tr).tolist()
+            test += te[ok_te].tolist()
+            test_view += np.flatnonzero(ok_te).tolist()
+    elif kind == "interleaved":
+        for s in sorted(groups):
+            idx = np.asarray(groups[s])
+            idx = idx[np.argsort(yaw[idx], kind="stable")]
+            train += idx[0::2].tolist()
+            test += idx[1::2].tolist()
+        train_view = nearest_view[train].tolist()
+        test_view = nearest_view[test].tolist()
+    elif kind == "cross":
+        short = np.array([str(s).rsplit("/", 1)[-1] for s in seqs])
+        is_train_seq = np.char.startswith(short.astype(str), cross_train)
+        labels = t["label"].to_numpy()
+        train_labels = set(labels[is_train_seq])
+        dropped = sorted(set(labels) - train_labels)
+        if dropped:
+            notes.append(f"cross: classes without a '{cross_train}*' sequence dropped: {dropped}")
+        for s in sorted(groups):
+            idx = np.asarray(groups[s])
+            if labels[idx[0]] not in train_labels:
+                continue
+            rows, ok = pick(idx, centres)
+            if is_train_seq[idx[0]]:
+                train += rows[ok].tolist()
+                train_view += np.flatnonzero(ok).tolist()
+            else:
+                test += rows[ok].tolist()
+                test_view += np.flatnonzero(ok).tolist()
+    else:  # manifest
+        sp = t["split"].to_numpy()
+        train = np.flatnonzero(sp == "train").tolist()
+        test = np.flatnonzero(sp == "test").tolist()
+        train_view = nearest_view[train].tolist()
+        test_view = nearest_view[test].tolist()
+    if not train:
+        raise InvalidProblem(f"split {kind!r}: no training images")
+    if not test:
+        raise InvalidProblem(f"split {kind!r}: no test images")
+    tr_a = np.asarray(train, dtype=np.intp)
+    te_a = np.asarray(test, dtype=np.intp)
+    if np.isin(te_a, tr_a).any():
+        raise InvalidProblem(f"split {kind!r}: an image is in both the training and test sets")
+    tv = np.asarray(train_view, dtype=np.intp)
+    empty = np.setdiff1d(np.arange(n_views), tv)
+    if empty.size:
+        raise InvalidProblem(
+            f"split {kind!r}: views {centres[empty].tolist()} (deg) have no training images; "
+            f"use a train_spacing above {spacing:g} deg"
+        )
+    test_labels = set(t["label"].to_numpy()[te_a])
+    unseen = sorted(test_labels - set(t["label"].to_numpy()[tr_a]))
+    if unseen:
+        raise InvalidProblem(f"split {kind!r}: test classes without training images: {unseen}")
+    return Split(
+        kind=kind,
+        view_deg=centres,
+        spacing=spacing,
+        train=tr_a,
+        train_view=np.asarray(train_view, dtype=np.intp),
+        test=te_a,
+        test_view=np.asarray(test_view, dtype=np.intp),
+        notes=tuple(notes),
+    )
+
+
+@dataclass(frozen=True)
+class ReplayInstances:
+    """Test objects to replay: one image per view for each instance.
+
+    Attributes
+    ----------
+    rows : ndarray of shape (n_instances, n_views)
+        Index into ``split.test`` of the image seen at each view.
+    label : ndarray of shape (n_instances,)
+        Class name of each instance.
+    sequence : ndarray of shape (n_instances,)
+        Sequence of each instance.
+    notes : tuple of str
+    """
+
+    rows: NDArray[np.intp]
+    label: NDArray[np.str_]
+    sequence: NDArray[np.str_]
+    notes: tuple[str, ...] = field(default=())
+
+
+def group_instances(manifest: Manifest, split: Split) -> ReplayInstances:
+    """Group the test images into instances: a test sequence seen once at every view.
+
+    A sequence with ``R`` test images in its fullest view bin gives ``R`` instances; instance
+    ``r`` sees the ``r``-th image (by yaw, cycling) of every bin. Sequences with an empty view
+    bin are left out and named in ``notes``.
+    """
+    t = manifest.table
+    seq = t["sequence"].to_numpy()[split.test]
+    yaw = t["view_deg"].to_numpy()[split.test]
+    lab = t["label"].to_numpy()[split.test]
+    m = split.n_views
+    rows: list[NDArray[np.intp]] = []
+    labels: list[str] = []
+    seqs: list[str] = []
+    notes: list[str] = []
+    for s, idx in sorted(pd.Series(np.arange(len(seq))).groupby(seq).indices.items()):
+        idx = np.asarray(idx)
+        idx = idx[np.argsort(yaw[idx], kind="stable")]
+        per_view = [idx[split.test_view[idx] == k] for k in range(m)]
+        counts = np.array([len(v) for v in per_view])
+        if (counts == 0).any():
+            notes.append(
+                f"test sequence {s}: no test image in {int((counts == 0).sum())} of "
+                f"{m} views; left out"
+            )
+            continue
+        reps = int(counts.max())
+        grid = np.stack([v[np.arange(reps) % len(v)] for v in per_view], axis=1)
+        rows.append(grid)
+        labels += [str(lab[idx[0]])] * reps
+        seqs += [str(s)] * reps
+    if not rows:
+        raise InvalidProblem("test instances: no test sequence has an image in every view")
+    return ReplayInstances(
+        rows=np.concatenate(rows, axis=0).astype(np.intp),
+        label=np.asarray(labels),
+        sequence=np.asarray(seqs),
+        notes=tuple(notes),
+    )
