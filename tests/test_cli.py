@@ -399,7 +399,7 @@ def fake_plugins(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         "PLUGINS",
         {
             "reproduce": ("fakeplug.cli:register", "fakeplug.nothere:register"),
-            "theory": ("fakeplug.legacy:register",),
+            "benchmark": ("fakeplug.legacy:register",),
             "dataset": ("fakeplug.broken:register",),
             "bench": ("fakeplug.nothere:register",),
         },
@@ -411,7 +411,7 @@ def test_plugins_register_into_groups(capsys: pytest.CaptureFixture[str], fake_p
     assert capsys.readouterr().out.strip() == "hello from a plug-in"
     assert cli.main(["reproduce", "hello", "--fail"]) == 2
     assert "hello: asked to fail" in _one_line_error(capsys.readouterr().err)
-    assert cli.main(["theory", "legacy", "--n", "3"]) == 0  # add_arguments/run_from_args form
+    assert cli.main(["benchmark", "legacy", "--n", "3"]) == 0  # add_arguments/run_from_args form
     assert capsys.readouterr().out.strip() == "legacy 3"
     assert cli.main(["reproduce"]) == 2  # a group without a sub-command prints its help
 

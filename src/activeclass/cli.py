@@ -33,10 +33,9 @@ top-level command to ``"module:function"`` entries. Each ``function`` is
 ``parser.set_defaults(func=run)``, where ``run(args: argparse.Namespace) -> int`` returns the exit
 code (raise :class:`activeclass.Error` for a user error; the CLI prints it and exits 2).
 
-* For a command *group* (a key of :data:`GROUPS`: ``reproduce``, ``benchmark``, ``dataset``,
-  ``theory``) ``subparsers`` belongs to the group, so ``register`` adds e.g. ``polyhedra`` and the
+* For a command *group* (a key of :data:`GROUPS`: ``reproduce``, ``benchmark``, ``dataset``) ``subparsers`` belongs to the group, so ``register`` adds e.g. ``polyhedra`` and the
   user types ``activeclass reproduce polyhedra``. Several modules may add to one group.
-* For a plain command (``sweep``, ``bench``) ``subparsers`` is the top level, and ``register``
+* For a plain command (``theory``, ``sweep``, ``bench``, ``models``) ``subparsers`` is the top level, and ``register``
   adds the parser named like the key (``activeclass bench``), with its own sub-commands if it
   wants them (``activeclass sweep status``).
 
@@ -78,14 +77,14 @@ __all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status"]
 
 #: Command groups whose sub-commands come from plug-ins, with their one-line help.
 GROUPS: dict[str, str] = {
-    "reproduce": "reproduce an experiment of the paper (polyhedra, sonar)",
+    "reproduce": "reproduce the paper's experiments (polyhedra, sonar, all)",
     "benchmark": "benchmark active classification on multi-view image data",
     "dataset": "describe and index image data sets (manifests)",
-    "theory": "executable theory: exact optimal policies, the adaptivity gap",
 }
 
 #: Plain plug-in commands and their one-line help (shown by ``--help`` without importing them).
 COMMANDS: dict[str, str] = {
+    "theory": "executable theory: exact optimal policies, the adaptivity gap",
     "sweep": "run, inspect and plot experiment sweeps (Dask, durable store)",
     "bench": "performance benchmarks of the core operations",
     "models": "feature-model utilities (Monte Carlo vs exact information gain)",

@@ -1,0 +1,279 @@
+"""``activeclass theory ...``: exact optima, the adaptivity gap, the paper-claim checks, figures.
+
+Wire into the top-level parser with ``register(subparsers)``; every subcommand's ``func(args)``
+returns an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["register"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``theory gap | optimal | checks | limits | figures`` to ``subparsers``."""
+    top = subparsers.add_parser("theory", help="exact optimal policies and the paper's theory")
+    sub = top.add_subparsers(dest="theory_command", metavar="THEORY_COMMAND")
+    top.set_defaults(func=lambda args: (top.print_help(), 2)[1])
+
+    gap = sub.add_parser("gap", help="adaptivity gap on the theorem's instance (or a problem)")
+    gap.add_argument("--n", type=int, default=16, help="number of hypotheses (a power of two)")
+    gap.add_argument("--problem", default=None, help="a problem file instead of the instance")
+    gap.add_argument("--tau", type=float, default=0.0)
+    gap.set_defaults(func=_gap)
+
+    opt = sub.add_parser("optimal", help="exact optimal policy of a problem file")
+    opt.add_argument("problem", help="problem file (YAML/JSON) or example:NAME")
+    opt.add_argument("--tau", type=float, default=0.0, help="per-path Bayes-risk target")
+    opt.add_argument("--budget", type=float, default=None, help="min loss within this budget")
+    opt.add_argument("--fixed", action="store_true", help="best fixed set (and ordering)")
+    opt.add_argument("--max-lines", type=int, default=200, help="lines of the tree to print")
+    opt.set_defaults(func=_optimal)
+
+    chk = sub.add_parser("checks", help="run the paper-claim checks on random instances")
+    chk.add_argument("--seed", type=int, default=0)
+    chk.add_argument("--n", type=int, default=200, help="instances per check (cheap checks)")
+    chk.set_defaults(func=_checks)
+
+    lim = sub.add_parser("limits", help="largest instances the exact solvers finish in time")
+    lim.add_argument("--seconds", type=float, default=10.0)
+    lim.add_argument("--seed", type=int, default=0)
+    lim.set_defaults(func=_limits)
+
+    fig = sub.add_parser("figures", help="write the theory figures, tables and summary.json")
+    fig.add_argument("--out", required=True, help="output folder")
+    fig.add_argument("--n-instances", type=int, default=30, help="instances per gap setting")
+    fig.add_argument("--max-n", type=int, default=16, help="largest N of the theorem figure")
+    fig.add_argument("--seed", type=int, default=0)
+    fig.set_defaults(func=_figures)
+    return top
+
+
+def _load(spec: str):
+    """A problem from a file path or a bundled example name (``activeclass.io``)."""
+    from activeclass import io
+    from activeclass.errors import InvalidProblem
+
+    resolve = getattr(io, "resolve_problem_path", None)
+    path = Path(resolve(spec) if resolve is not None else spec)
+    if not path.exists():
+        raise InvalidProblem(f"problem: no such file {str(path)!r} (or use example:NAME)")
+    return io.load_problem(path)
+
+
+def _gap(args: argparse.Namespace) -> int:
+    from activeclass.theory.instances import binary_search_instance
+    from activeclass.theory.optimal import adaptivity_gap, optimal_policy
+
+    if args.problem:
+        problem = _load(args.problem)
+        print(f"problem: {args.problem} ({problem!r})")
+    else:
+        problem = binary_search_instance(args.n)
+        print(f"binary_search_instance({args.n}): the adaptivity-gap theorem's construction")
+        print(f"theorem: adaptive log2 N = {np.log2(args.n):g}, non-adaptive N - 1 = {args.n - 1}")
+    print(adaptivity_gap(problem, tau=args.tau))
+    print("optimal adaptive policy tree:")
+    print(optimal_policy(problem, tau=args.tau).tree.format(problem))  # type: ignore[union-attr]
+    return 0
+
+
+def _optimal(args: argparse.Namespace) -> int:
+    from activeclass.theory.optimal import optimal_policy
+
+    problem = _load(args.problem)
+    t0 = time.perf_counter()
+    res = optimal_policy(problem, tau=args.tau, adaptive=not args.fixed, budget=args.budget)
+    dt = time.perf_counter() - t0
+    print(res.summary())
+    if res.tree is not None:
+        print(res.tree.format(problem, max_lines=args.max_lines))
+    print(f"({res.n_states} states, {dt:.2f} s)")
+    return 0
+
+
+def _checks(args: argparse.Namespace) -> int:
+    from activeclass.theory import checks
+    from activeclass.theory.submodularity import check_adaptive, issue_counterexample_problem
+
+    ss = np.random.SeedSequence(args.seed)
+    streams = [np.random.default_rng(s) for s in ss.spawn(12)]
+    n = int(args.n)
+    print("== submodularity (issue's noiseless counterexample) ==")
+    p = issue_counterexample_problem()
+    for obj in ("information-gain", "version-space", "ec2", "expected-loss"):
+        print(check_adaptive(p, obj))
+    print("== paper claim: IG equals Bayes-risk reduction (2 hypotheses, 0/1 loss) ==")
+    print(checks.ig_vs_bayes_risk(n * 5, rng=streams[0]))
+    print("== paper claim: non-adaptive greedy within 1 - 1/e of the best set ==")
+    print(checks.greedy_bound_check(n, rng=streams[1]))
+    print("== GBS bound c(GBS) <= c(opt)(ln 1/p_min + 1), and IG against the same bound ==")
+    for k, (outc, costs) in enumerate(((2, "unit"), (3, "unit"), (2, "random"), (4, "random"))):
+        print(
+            checks.gbs_bound_check(max(n // 4, 5), n_outcomes=outc, costs=costs, rng=streams[2 + k])
+        )
+    print("== IG vs GBS per-step choice on random version spaces ==")
+    for k, (outc, costs) in enumerate(((2, "unit"), (3, "unit"), (2, "random"))):
+        print(checks.ig_gbs_agreement(n * 5, n_outcomes=outc, costs=costs, rng=streams[6 + k]))
+    print("== adaptivity gap on random instances ==")
+    df = checks.gap_study(max(n // 20, 3), rng=streams[9])
+    print(checks.gap_summary(df).to_string(float_format=lambda x: f"{x:.3f}"))
+    return 0
+
+
+def _timed(fn: object) -> float:
+    t0 = time.perf_counter()
+    fn()  # type: ignore[operator]
+    return time.perf_counter() - t0
+
+
+def _limits(args: argparse.Namespace) -> int:
+    """Grow each kind of instance until one solve takes longer than ``--seconds``."""
+    from activeclass.errors import LimitExceeded
+    from activeclass.theory.instances import (
+        all_subsets_instance,
+        binary_search_instance,
+        random_noiseless_instance,
+        random_noisy_instance,
+    )
+    from activeclass.theory.optimal import optimal_ordering, optimal_policy
+
+    limit = float(args.seconds)
+
+    def grow(label: str, sizes: list[object], make, solve) -> None:
+        best = None
+        for s in sizes:
+            rng = np.random.default_rng(args.seed)
+            try:
+                p = make(s, rng)
+                dt = _timed(lambda p=p: solve(p))
+            except LimitExceeded as exc:
+                print(f"  {label} {s}: refused ({exc})")
+                break
+            print(f"  {label} {s}: {dt:.2f} s")
+            if dt > limit:
+                break
+            best = s
+        print(f"{label}: largest solved within {limit:g} s: {best}")
+
+    print("== adaptive, tau = 0, theorem instance (N) ==")
+    grow(
+        "theorem N",
+        [4, 8, 16, 32, 64],
+        lambda n, r: binary_search_instance(n),
+        lambda p: optimal_policy(p),
+    )
+    print("== fixed set (MILP), theorem instance (N) ==")
+    grow(
+        "theorem fixed-set N",
+        [4, 8, 16, 32, 64],
+        lambda n, r: binary_search_instance(n),
+        lambda p: optimal_policy(p, adaptive=False, ordering=False),
+    )
+    print("== fixed ordering (DP over subsets), theorem instance (N) ==")
+    grow(
+        "theorem fixed-order N",
+        [4, 8, 16, 32],
+        lambda n, r: binary_search_instance(n),
+        lambda p: optimal_ordering(p),
+    )
+    print("== adaptive, noiseless binary, 200 views (N) ==")
+    grow(
+        "noiseless N x 200",
+        [12, 16, 24, 32, 40, 48, 63],
+        lambda n, r: random_noiseless_instance(n, 200, rng=r),
+        lambda p: optimal_policy(p),
+    )
+    print("== adaptive, noiseless binary, as many views as hypotheses (N) ==")
+    grow(
+        "noiseless N x N",
+        [8, 12, 16, 20, 24, 32],
+        lambda n, r: random_noiseless_instance(n, n, rng=r),
+        lambda p: optimal_policy(p),
+    )
+    print("== fixed set (MILP), noiseless binary, 200 views (N) ==")
+    grow(
+        "noiseless fixed N x 200",
+        [12, 16, 24, 32, 40, 48],
+        lambda n, r: random_noiseless_instance(n, 200, rng=r),
+        lambda p: optimal_policy(p, adaptive=False, ordering=False, time_limit=4 * limit),
+    )
+    print("== adaptive, all-subsets views (N; 2^N - 2 views) ==")
+    grow(
+        "all-subsets N",
+        [4, 6, 8, 9, 10],
+        lambda n, r: all_subsets_instance(n),
+        lambda p: optimal_policy(p),
+    )
+    print("== adaptive, noisy 3 hypotheses x 2 outcomes, budget = M / 2 (M views) ==")
+    grow(
+        "noisy budget M",
+        [6, 8, 10, 12, 14],
+        lambda m, r: random_noisy_instance(3, m, rng=r),
+        lambda p: optimal_policy(p, budget=p.n_views / 2),
+    )
+    print("== fixed set, noisy 3 hypotheses x 2 outcomes, budget = M / 2 (M views) ==")
+    grow(
+        "noisy fixed budget M",
+        [6, 8, 10, 12, 14, 16, 18],
+        lambda m, r: random_noisy_instance(3, m, rng=r),
+        lambda p: optimal_policy(p, budget=p.n_views / 2, adaptive=False),
+    )
+    return 0
+
+
+def _figures(args: argparse.Namespace) -> int:
+    from activeclass.report import write_summary
+    from activeclass.theory import checks, figures
+    from activeclass.theory.instances import class_pose_instance
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(args.seed)
+    ns = tuple(2**k for k in range(1, 10) if 2**k <= args.max_n)
+    table = figures.theorem_table(ns)
+    table.to_csv(out / "theorem_costs.csv", index=False)
+    figures.theorem_figure(table, out / "theorem_gap.png")
+    print(table.to_string(index=False))
+    df = checks.gap_study(args.n_instances, rng=rng)
+    df.to_csv(out / "gap_study.csv", index=False)
+    summ = checks.gap_summary(df)
+    summ.to_csv(out / "gap_summary.csv")
+    figures.gap_figure(df, out / "gap_study.png")
+    print(summ.to_string(float_format=lambda x: f"{x:.3f}"))
+    cp = class_pose_instance()
+    _, curves = figures.ec2_figure(cp, out / "ec2_vs_ig.png")
+    print(
+        "class x pose expected risk by views:",
+        {k: [round(x, 4) for x in v] for k, v in curves.items()},
+    )
+    headline = {
+        "theorem_adaptive_cost": dict(
+            zip(table.N.astype(int).astype(str), table.adaptive, strict=True)
+        ),
+        "theorem_fixed_set_cost": dict(
+            zip(table.N.astype(int).astype(str), table.fixed_set, strict=True)
+        ),
+        "gap_order_mean_by_setting": summ.gap_order_mean.to_dict(),
+        "gap_set_mean_by_setting": summ.gap_set_mean.to_dict(),
+    }
+    curve_list = [
+        {
+            "experiment": "theory-ec2",
+            "test_object": "class-pose",
+            "policy": k,
+            "metric": "expected_loss",
+            "n_views": list(range(len(v))),
+            "mean": v,
+            "sd": [0.0] * len(v),
+        }
+        for k, v in curves.items()
+    ]
+    write_summary(out / "summary.json", curve_list, headline, seed=args.seed)
+    print(f"wrote {out}")
+    return 0

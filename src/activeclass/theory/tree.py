@@ -1,0 +1,346 @@
+"""Policy trees: printing them, running them in the harness, and evaluating any deterministic
+policy exactly by expanding its tree over every outcome.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from activeclass.belief import Belief
+from activeclass.errors import InvalidProblem, LimitExceeded
+from activeclass.policies.base import Policy, StepContext
+from activeclass.problem import Problem
+from activeclass.theory._target import Target
+
+__all__ = [
+    "ExactEvaluation",
+    "FixedSequencePolicy",
+    "OptimalTreePolicy",
+    "PolicyNode",
+    "evaluate_exactly",
+]
+
+
+@dataclass(frozen=True)
+class PolicyNode:
+    """One node of a policy tree.
+
+    Attributes
+    ----------
+    view : int
+        The view taken here, ``-1`` at a leaf (stop and decide).
+    probability : float
+        Probability of reaching this node.
+    risk : float
+        Posterior Bayes risk at this node.
+    decision : int
+        Bayes decision at this node.
+    children : tuple of (outcome, PolicyNode)
+        One child per outcome of ``view`` with positive probability.
+    """
+
+    view: int
+    probability: float
+    risk: float
+    decision: int
+    children: tuple[tuple[int, PolicyNode], ...] = ()
+
+    @property
+    def is_leaf(self) -> bool:
+        return self.view < 0
+
+    def n_nodes(self) -> int:
+        return 1 + sum(c.n_nodes() for _, c in self.children)
+
+    def depth(self) -> int:
+        return 0 if not self.children else 1 + max(c.depth() for _, c in self.children)
+
+    def format(self, problem: Problem | None = None, *, max_lines: int = 200) -> str:
+        """An indented text rendering, one node per line (at most ``max_lines`` lines)."""
+        lines: list[str] = []
+
+        def vname(v: int) -> str:
+            return problem.views[v] if problem is not None else f"v{v}"
+
+        def dname(d: int) -> str:
+            return problem.decisions[d] if problem is not None else f"d{d}"
+
+        def walk(node: PolicyNode, prefix: str, label: str) -> None:
+            if len(lines) >= max_lines:
+                return
+            if node.is_leaf:
+                what = f"decide {dname(node.decision)} (risk {node.risk:.4g})"
+            else:
+                what = f"take {vname(node.view)}"
+            lines.append(f"{prefix}{label}{what}  [p={node.probability:.4g}]")
+            for o, child in node.children:
+                walk(child, prefix + "  ", f"{o} -> ")
+
+        walk(self, "", "")
+        if len(lines) >= max_lines:
+            lines.append(f"... ({self.n_nodes()} nodes in all)")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.format()
+
+    def paths(self) -> dict[tuple[int, ...], int]:
+        """Map from the outcome sequence leading to each node to the view taken there."""
+        out: dict[tuple[int, ...], int] = {}
+        stack: list[tuple[tuple[int, ...], PolicyNode]] = [((), self)]
+        while stack:
+            key, node = stack.pop()
+            out[key] = node.view
+            for o, child in node.children:
+                stack.append(((*key, int(o)), child))
+        return out
+
+
+class OptimalTreePolicy(Policy):
+    """Runs a :class:`PolicyNode` tree in the harness (``ac.evaluate`` / ``ac.simulate``).
+
+    At each step the episode's outcomes so far locate its node; the node's view is returned, or
+    ``-1`` (stop) at a leaf or off the tree. Lookups are grouped by outcome code, so a batch
+    costs one dictionary lookup per distinct node, not per episode.
+    """
+
+    def __init__(self, tree: PolicyNode, *, name: str = "optimal") -> None:
+        self.tree = tree
+        self.name = name
+        by_depth: dict[int, dict[tuple[int, ...], int]] = {}
+        for key, view in tree.paths().items():
+            by_depth.setdefault(len(key), {})[key] = view
+        self._by_depth = by_depth
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        table = self._by_depth.get(ctx.step, {})
+        out = np.full(ctx.n_batch, -1, dtype=np.intp)
+        if not table:
+            return out
+        outs = np.asarray(ctx.outcomes, dtype=np.int64).reshape(ctx.n_batch, ctx.step)
+        uniq, inv = np.unique(outs, axis=0, return_inverse=True)
+        inv = np.asarray(inv).reshape(-1)
+        views = np.array([table.get(tuple(int(x) for x in row), -1) for row in uniq], dtype=np.intp)
+        out[:] = views[inv] if uniq.shape[0] else -1
+        ok = out >= 0
+        if ok.any():
+            # a leaf or an unavailable view (should not happen on the tree's own paths) stops
+            avail = ctx.available[np.flatnonzero(ok), out[ok]]
+            out[np.flatnonzero(ok)[~avail]] = -1
+        return out
+
+
+class FixedSequencePolicy(Policy):
+    """Takes ``views`` in order; with ``tau`` given, stops as soon as the target is met.
+
+    ``tau=None`` is the fixed-set policy (every view of the set is taken); a number is the
+    fixed-ordering variant that stops once the posterior risk is at most ``tau`` (or, noiseless
+    and ``tau = 0``, once the version space cannot shrink).
+    """
+
+    def __init__(
+        self, views: tuple[int, ...], *, tau: float | None = None, name: str = "fixed-set"
+    ) -> None:
+        self.views = np.asarray(views, dtype=np.intp)
+        self.tau = tau
+        self.name = name
+        self._target: Target | None = None
+
+    def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
+        self._target = None if self.tau is None else Target(problem, self.tau)
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        out = np.full(ctx.n_batch, -1, dtype=np.intp)
+        if ctx.step < self.views.size:
+            out[:] = self.views[ctx.step]
+            out[~ctx.available[np.arange(ctx.n_batch), out]] = -1
+        if self.tau is not None:
+            if self._target is None:
+                self._target = Target(problem, self.tau)
+            out[self._target.met_batch(belief.probs)] = -1
+        return out
+
+
+@dataclass(frozen=True)
+class ExactEvaluation:
+    """Expected cost and loss of a deterministic policy, computed over every outcome path.
+
+    Attributes
+    ----------
+    expected_cost, expected_loss : float
+    target_probability : float
+        Probability that the path ends with the target met (1 for a policy that always meets
+        it; relevant when the policy stops on its own).
+    tree : PolicyNode
+    """
+
+    expected_cost: float
+    expected_loss: float
+    target_probability: float
+    tree: PolicyNode
+
+
+def evaluate_exactly(
+    problem: Problem,
+    policy: Policy | str,
+    *,
+    tau: float | None = 0.0,
+    budget: float | None = None,
+    max_nodes: int = 200_000,
+    rng: np.random.Generator | None = None,
+) -> ExactEvaluation:
+    """Expand a deterministic policy over every outcome and sum cost and loss exactly.
+
+    The tree is expanded one depth at a time, each depth as one batched ``select_batch`` call.
+    A path stops when the target is met (``tau``; see :class:`activeclass.theory.optimal`'s
+    target), when the policy returns ``-1``, or when no view is available (under ``budget``:
+    none affordable). With ``tau=None`` only the policy, the views and the budget stop a path.
+
+    Parameters
+    ----------
+    problem : Problem
+    policy : Policy or registry name
+        Must not depend on ``ctx.u`` (a stochastic policy has no single tree).
+    tau : float or None, default 0.0
+    budget : float, optional
+        Travel budget; views that do not fit are unavailable.
+    max_nodes : int
+        Refuse (``LimitExceeded``) trees with more nodes.
+    rng : numpy.random.Generator, optional
+        Passed to ``policy.reset``; default a fixed seed.
+    """
+    from activeclass.policies import make
+
+    pol = make(policy)
+    if pol.stochastic:
+        raise InvalidProblem(f"policy {pol.name!r} is stochastic; exact evaluation needs a tree")
+    target = None if tau is None else Target(problem, tau)
+    lik = problem.likelihood
+    m = lik.shape[0]
+    pol.reset(problem, rng=np.random.default_rng(0) if rng is None else rng)
+
+    # level arrays: S nodes at the current depth
+    b = problem.prior[None, :].copy()
+    prob = np.ones(1)
+    taken = np.zeros((1, m), dtype=bool)
+    current = np.full(1, -1, dtype=np.intp)
+    cost = np.zeros(1)
+    hist_v = np.zeros((1, 0), dtype=np.intp)
+    hist_o = np.zeros((1, 0), dtype=np.intp)
+    parent = np.full(1, -1, dtype=np.intp)
+    outcome_in = np.full(1, -1, dtype=np.intp)
+    levels: list[dict[str, NDArray]] = []
+    total = 0
+    exp_cost = exp_loss = met_p = 0.0
+    for step in range(m + 1):
+        s = b.shape[0]
+        total += s
+        if total > max_nodes:
+            raise LimitExceeded(
+                f"max_nodes = {max_nodes}: the policy tree has more nodes; evaluate by sampling "
+                "(ac.evaluate) instead"
+            )
+        risks = b @ problem.loss.T
+        risk = risks.min(axis=1)
+        dec = risks.argmin(axis=1)
+        met = np.zeros(s, dtype=bool) if target is None else target.met_batch(b)
+        avail = ~taken
+        if budget is not None:
+            step_c = np.where(
+                (current < 0)[:, None],
+                problem.start_costs[None, :],
+                problem.travel_costs[np.maximum(current, 0)],
+            )
+            avail &= step_c <= (budget - cost)[:, None] + 1e-9
+        go = ~met & avail.any(axis=1)
+        chosen = np.full(s, -1, dtype=np.intp)
+        idx = np.flatnonzero(go)
+        if idx.size:
+            ctx = StepContext(
+                available=avail[idx],
+                current=current[idx],
+                step=step,
+                taken=taken[idx],
+                cost=cost[idx],
+                u=np.zeros(idx.size),
+                views=hist_v[idx],
+                outcomes=hist_o[idx],
+                budget=None if budget is None else (budget - cost[idx]),
+            )
+            with np.errstate(divide="ignore"):
+                bel = Belief._trusted(np.log(b[idx]))
+            ch = np.asarray(pol.select_batch(problem, bel, ctx), dtype=np.intp)
+            bad = (ch >= 0) & ~avail[idx, np.maximum(ch, 0)]
+            if bad.any():
+                raise InvalidProblem(
+                    f"policy {pol.name!r} chose unavailable view {int(ch[bad][0])} at depth {step}"
+                )
+            chosen[idx] = ch
+        leaf = chosen < 0
+        exp_loss += float((prob[leaf] * risk[leaf]).sum())
+        met_p += float((prob[leaf & met]).sum())
+        exp_cost += float((prob[leaf] * cost[leaf]).sum())
+        levels.append(
+            dict(
+                parent=parent,
+                outcome=outcome_in,
+                view=chosen,
+                prob=prob,
+                risk=risk,
+                dec=dec,
+            )
+        )
+        kids = np.flatnonzero(~leaf)
+        if kids.size == 0:
+            break
+        v = chosen[kids]
+        joint = b[kids, None, :] * lik[v]  # (K, O, N)
+        po = joint.sum(-1)  # (K, O)
+        ki, oi = np.nonzero(po > 0)
+        node = kids[ki]
+        newb = joint[ki, oi] / po[ki, oi][:, None]
+        step_c = np.where(
+            current[node] < 0,
+            problem.start_costs[v[ki]],
+            problem.travel_costs[np.maximum(current[node], 0), v[ki]],
+        )
+        b = newb
+        prob = prob[node] * po[ki, oi]
+        taken = taken[node].copy()
+        taken[np.arange(node.size), v[ki]] = True
+        cost = cost[node] + step_c
+        current = v[ki].astype(np.intp)
+        hist_v = np.concatenate([hist_v[node], v[ki][:, None]], axis=1)
+        hist_o = np.concatenate([hist_o[node], oi[:, None].astype(np.intp)], axis=1)
+        parent = node.astype(np.intp)
+        outcome_in = oi.astype(np.intp)
+
+    tree = _build_tree(levels)
+    return ExactEvaluation(exp_cost, exp_loss, met_p, tree)
+
+
+def _build_tree(levels: list[dict[str, NDArray]]) -> PolicyNode:
+    below: list[PolicyNode] = []
+    for depth in range(len(levels) - 1, -1, -1):
+        lv = levels[depth]
+        kids: dict[int, list[tuple[int, PolicyNode]]] = {}
+        if depth + 1 < len(levels):
+            nxt = levels[depth + 1]
+            for i, node in enumerate(below):
+                kids.setdefault(int(nxt["parent"][i]), []).append((int(nxt["outcome"][i]), node))
+        nodes = []
+        for i in range(lv["view"].size):
+            nodes.append(
+                PolicyNode(
+                    view=int(lv["view"][i]),
+                    probability=float(lv["prob"][i]),
+                    risk=float(lv["risk"][i]),
+                    decision=int(lv["dec"][i]),
+                    children=tuple(sorted(kids.get(i, []))),
+                )
+            )
+        below = nodes
+    return below[0]
