@@ -97,17 +97,29 @@ def naive_information_gain(lik: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def pure_python_information_gain(lik: list[list[list[float]]], b: list[float]) -> list[float]:
-    """Triple Python loops over views, outcomes and hypotheses."""
-    h_b = -sum(x * math.log(x) for x in b if x > 0)
+    """Triple Python loops over views, outcomes and hypotheses: the predictive probability of
+    each outcome, then the entropy of its posterior, ``IG = H(b) - sum_o p(o) H(b | o)``."""
+    n = len(b)
+    h_b = 0.0
+    for h in range(n):
+        if b[h] > 0:
+            h_b -= b[h] * math.log(b[h])
     out = []
-    for lm in lik:
-        total = 0.0
-        for lo in lm:
-            joint = [lo[h] * b[h] for h in range(len(b))]
-            p = sum(joint)
-            if p > 0:
-                total += p * -sum((j / p) * math.log(j / p) for j in joint if j > 0)
-        out.append(h_b - total)
+    for m in range(len(lik)):
+        expected = 0.0
+        for o in range(len(lik[m])):
+            p = 0.0
+            for h in range(n):
+                p += lik[m][o][h] * b[h]
+            if p <= 0:
+                continue
+            h_post = 0.0
+            for h in range(n):
+                q = lik[m][o][h] * b[h] / p
+                if q > 0:
+                    h_post -= q * math.log(q)
+            expected += p * h_post
+        out.append(h_b - expected)
     return out
 
 
