@@ -178,12 +178,13 @@ def evaluate(
         )
 
     replay = observations is not None
+    inst_h: NDArray[np.intp] | None
     if replay:
         if problem.allow_revisit:
             raise InvalidProblem(
                 "observations: replaying recorded outcomes needs allow_revisit=False"
             )
-        obs = np.asarray(observations)
+        obs: NDArray[Any] = np.asarray(observations)
         if obs.ndim < 2 or obs.shape[1] != problem.n_views:
             raise InvalidProblem(
                 f"observations: expected shape (n_instances, {problem.n_views}, ...), got {obs.shape}"
@@ -197,10 +198,11 @@ def evaluate(
             raise InvalidProblem(
                 f"hypotheses: {inst_h.size} given for {obs.shape[0]} observed instances"
             )
+        n_flat = int(obs.shape[0]) * int(obs.shape[1])
         flat = problem.model.check_outcomes(
-            "observations", obs.reshape(-1, *obs.shape[2:]), obs.shape[0] * obs.shape[1]
+            "observations", obs.reshape(n_flat, *obs.shape[2:]), n_flat
         )
-        obs = np.asarray(flat).reshape(obs.shape)
+        obs = np.asarray(flat).reshape(tuple(obs.shape))
         n_inst = obs.shape[0]
     else:
         inst_h = (

@@ -114,14 +114,16 @@ class SetGain:
             # so a view's value never depends on which others are asked for)
             per_all = np.asarray(self._model.information_gain(self._post))[:, v]
             return np.maximum((self._w[:, None] * per_all).sum(axis=0), 0.0)
+        lik, cond_h = self._lik, self._cond
+        assert lik is not None and cond_h is not None  # internal: the tabular branch
         s, n = self._post.shape
-        o = self._lik.shape[1]
+        o = lik.shape[1]
         out = np.empty(v.size)
         step = max(1, _CHUNK_FLOATS // max(1, s * o * n))
         for i in range(0, v.size, step):
             vv = v[i : i + step]
-            pred = (self._post[:, None, None, :] * self._lik[vv][None]).sum(axis=-1)  # (S,V,O)
-            cond = (self._post[:, None, :] * self._cond[vv][None]).sum(axis=-1)  # (S, V)
+            pred = (self._post[:, None, None, :] * lik[vv][None]).sum(axis=-1)  # (S,V,O)
+            cond = (self._post[:, None, :] * cond_h[vv][None]).sum(axis=-1)  # (S, V)
             per = entr(pred).sum(axis=-1) - cond  # (S, V) one-step IG of each posterior
             out[i : i + step] = (self._w[:, None] * per).sum(axis=0)
         return np.maximum(out, 0.0)
@@ -298,8 +300,8 @@ def greedy_order(
                 # Monte Carlo gains are not submodular (each add draws new outcomes), so stale
                 # bounds are not upper bounds: refresh every candidate, exactly as plain greedy.
                 cands = sorted({e[1] for e in heap})
-                g = sg.gains(cands)
-                heap = [(-float(x), c, rnd) for x, c in zip(g, cands, strict=True)]
+                fresh = sg.gains(cands)
+                heap = [(-float(x), c, rnd) for x, c in zip(fresh, cands, strict=True)]
                 heapq.heapify(heap)
             while True:
                 neg, v, when = heapq.heappop(heap)
@@ -328,14 +330,14 @@ def greedy_order(
             order.append(v)
             gains.append(sg.add(v))
             if revisit:
-                heapq.heappush(heap, (-sg.gains([v])[0], v, rnd + 1))
+                heapq.heappush(heap, (-float(sg.gains([v])[0]), v, rnd + 1))
     else:
         remaining = list(pool)
         for _ in range(k):
-            g = sg.gains(remaining)
-            best = g.max()
+            all_g = sg.gains(remaining)
+            best = float(all_g.max())
             tol = TIE_TOL * max(1.0, abs(best))
-            v = min(c for c, gc in zip(remaining, g, strict=True) if gc >= best - tol)
+            v = min(c for c, gc in zip(remaining, all_g, strict=True) if gc >= best - tol)
             order.append(v)
             gains.append(sg.add(v))
             if not revisit:

@@ -55,8 +55,10 @@ class MaxViews(StopRule):
         if isinstance(self.k, bool) or not isinstance(self.k, (int, np.integer)) or self.k < 0:
             raise InvalidProblem(f"MaxViews: k = {self.k!r} must be a non-negative integer")
 
-    def should_stop(self, problem, n_taken, expected_loss):  # type: ignore[no-untyped-def]
-        return n_taken >= self.k
+    def should_stop(
+        self, problem: Problem, n_taken: NDArray[np.intp], expected_loss: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        return np.asarray(n_taken >= self.k)
 
     def max_views(self) -> int | None:
         return int(self.k)
@@ -72,8 +74,10 @@ class ExpectedLossBelow(StopRule):
         if not np.isfinite(_number("ExpectedLossBelow", "tau", self.tau)) or self.tau < 0:
             raise InvalidProblem(f"ExpectedLossBelow: tau = {self.tau!r} must be finite and >= 0")
 
-    def should_stop(self, problem, n_taken, expected_loss):  # type: ignore[no-untyped-def]
-        return expected_loss <= self.tau
+    def should_stop(
+        self, problem: Problem, n_taken: NDArray[np.intp], expected_loss: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        return np.asarray(expected_loss <= self.tau)
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,9 @@ class AnyOf(StopRule):
 
     rules: tuple[StopRule, ...]
 
-    def should_stop(self, problem, n_taken, expected_loss):  # type: ignore[no-untyped-def]
+    def should_stop(
+        self, problem: Problem, n_taken: NDArray[np.intp], expected_loss: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
         out = np.zeros(n_taken.shape, dtype=bool)
         for r in self.rules:
             out |= r.should_stop(problem, n_taken, expected_loss)

@@ -42,7 +42,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
     lik = problem.likelihood
     m_views, n_out = lik.shape[0], lik.shape[1]
 
-    class State(pomdp_py.State):  # type: ignore[misc]
+    class State(pomdp_py.State):
         def __init__(self, h: int, taken: tuple[int, ...], done: bool = False) -> None:
             self.h, self.taken, self.done = h, taken, done
 
@@ -56,7 +56,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
                 other.done,
             )
 
-    class View(pomdp_py.Action):  # type: ignore[misc]
+    class View(pomdp_py.Action):
         def __init__(self, m: int) -> None:
             self.m = m
 
@@ -66,7 +66,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
         def __eq__(self, other: object) -> bool:
             return isinstance(other, View) and other.m == self.m
 
-    class Declare(pomdp_py.Action):  # type: ignore[misc]
+    class Declare(pomdp_py.Action):
         def __init__(self, h: int) -> None:
             self.h = h
 
@@ -76,7 +76,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
         def __eq__(self, other: object) -> bool:
             return isinstance(other, Declare) and other.h == self.h
 
-    class Obs(pomdp_py.Observation):  # type: ignore[misc]
+    class Obs(pomdp_py.Observation):
         def __init__(self, o: int | None) -> None:
             self.o = o
 
@@ -91,7 +91,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
     none_obs = Obs(None)
     obs_by_o = [Obs(o) for o in range(n_out)]
 
-    class Transition(pomdp_py.TransitionModel):  # type: ignore[misc]
+    class Transition(pomdp_py.TransitionModel):
         def sample(self, state: State, action: Any) -> State:
             if state.done:
                 return state
@@ -102,7 +102,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
         def probability(self, next_state: State, state: State, action: Any) -> float:
             return 1.0 if next_state == self.sample(state, action) else 0.0
 
-    class Observation(pomdp_py.ObservationModel):  # type: ignore[misc]
+    class Observation(pomdp_py.ObservationModel):
         def probability(self, observation: Obs, next_state: State, action: Any) -> float:
             if isinstance(action, View):
                 if observation.o is None:
@@ -121,7 +121,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
                 return obs_by_o[n_out - 1]
             return none_obs
 
-    class Reward(pomdp_py.RewardModel):  # type: ignore[misc]
+    class Reward(pomdp_py.RewardModel):
         def sample(self, state: State, action: Any, next_state: State) -> float:
             if state.done:
                 return 0.0
@@ -129,7 +129,7 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
                 return -0.01
             return 1.0 if action.h == state.h else 0.0
 
-    class PolicyModel(pomdp_py.RolloutPolicy):  # type: ignore[misc]
+    class PolicyModel(pomdp_py.RolloutPolicy):
         def get_all_actions(self, state: State | None = None, history: Any = None) -> list[Any]:
             if state is not None:
                 if state.done:

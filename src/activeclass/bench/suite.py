@@ -22,6 +22,7 @@ Rows (keys of the JSON output):
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import platform
@@ -240,9 +241,8 @@ def row_scaling(quick: bool) -> dict[str, Any]:
             for o in os_:
                 problem = _random_problem(n, m, o, seed=n + m + o)
                 b = ac.Belief.from_probs(np.full(n, 1.0 / n))
-                t = median_time(
-                    lambda p=problem, b=b: ac.information_gain(p, b), repeats=5 if quick else 15
-                )
+                step = functools.partial(ac.information_gain, problem, b)
+                t = median_time(step, repeats=5 if quick else 15)
                 rows.append({"N": n, "M": m, "O": o, "s": t, "ns_per_NMO": 1e9 * t / (n * m * o)})
                 if n == ns[-1] and m == ms[-1] and o == os_[-1]:
                     tracemalloc.start()

@@ -43,7 +43,7 @@ def demo_problem() -> Problem:
     return Problem(likelihood, hypotheses=["cube", "tetrahedron", "sphere"])
 
 
-class ActiveClassificationEnv(gym.Env):  # type: ignore[type-arg]
+class ActiveClassificationEnv(gym.Env):
     """Active classification as an episodic Gymnasium environment.
 
     Parameters
@@ -188,8 +188,9 @@ class ActiveClassificationEnv(gym.Env):  # type: ignore[type-arg]
             raise InvalidProblem("step() called on a finished episode; call reset() first")
         a = int(action)
         p = self.problem
-        if not self.action_space.contains(a):
-            raise InvalidProblem(f"action = {action!r}: expected 0..{self.action_space.n - 1}")
+        n_actions = p.n_views + (p.n_decisions if self.decide_mode == "action" else 0)
+        if not 0 <= a < n_actions:
+            raise InvalidProblem(f"action = {action!r}: expected 0..{n_actions - 1}")
         if a >= p.n_views:
             reward, info = self._finish(a - p.n_views, forced=False)
             return self._obs(), reward, True, False, info

@@ -1,0 +1,36 @@
+"""The numbers in the README's API tour, recomputed (the README quotes them for hand checks)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import activeclass as ac
+
+
+def _problem(**kw) -> ac.Problem:
+    likelihood = np.array([[[0.9, 0.1], [0.1, 0.9]], [[0.5, 0.5], [0.5, 0.5]]])
+    return ac.Problem(likelihood, **kw)
+
+
+def test_api_tour_values():
+    problem = _problem(hypotheses=["mine", "rock"])
+    b = problem.initial_belief()
+    assert ac.entropy(b) == pytest.approx(np.log(2))
+    np.testing.assert_allclose(ac.information_gain(problem, b), [0.368064, 0.0], atol=5e-7)
+    assert ac.expected_loss(problem, b) == pytest.approx(0.5)
+    np.testing.assert_allclose(ac.expected_loss_after(problem, b), [0.1, 0.5])
+    b = ac.update(problem, b, view=0, outcome=0)
+    np.testing.assert_allclose(b.probs, [0.9, 0.1])
+    assert ac.decide(problem, b) == 0
+    p = _problem(prior=[0.1, 0.9], loss=[[0, 1], [100, 0]])
+    assert ac.decide(p, p.initial_belief()) == 0
+
+
+def test_api_tour_harness_values():
+    problem = _problem(hypotheses=["mine", "rock"])
+    df = ac.evaluate(problem, ["random", "ig-adaptive", "lookahead-2"], n_views=2, n_episodes=1000, seed=0)
+    acc = df[df.step == 1].groupby("policy").correct.mean()
+    assert acc.to_dict() == pytest.approx({"ig-adaptive": 0.908, "lookahead-2": 0.908, "random": 0.728})
+    ep = ac.simulate(problem, "ig-adaptive", hypothesis=0, n_views=1, rng=np.random.default_rng(0))
+    assert ep.views.tolist() == [0] and ep.decision == 0
