@@ -191,11 +191,16 @@ class Policy:
         """The next view for one episode given its belief and (view, outcome) history."""
         if type(self).select_batch is Policy.select_batch:
             raise NotImplementedError(f"{type(self).__name__} must override select_batch or select")
-        ctx = history_context(problem, history, available=available)
+        ctx = history_context(problem, history, available=available, u=self._single_u())
         b = as_belief(problem, belief)
         if b.is_batched:
             raise InvalidProblem("belief: select takes one belief; use select_batch for a batch")
         return int(self.select_batch(problem, Belief._trusted(b.log_probs[None]), ctx)[0])
+
+    def _single_u(self) -> float:
+        """The step's uniform number when :meth:`select` runs one episode outside the harness
+        (stochastic policies draw it from the generator given to :meth:`reset`)."""
+        return 0.0
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r})"

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from activeclass._validation import as_float_array, as_index_array, check_finite
-from activeclass.belief import Belief, as_belief
+from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
 from activeclass.policies.base import Policy, StepContext
 from activeclass.problem import Problem
@@ -44,21 +43,10 @@ class Random(Policy):
         out[count == 0] = -1
         return out
 
-    def select(
-        self,
-        problem: Problem,
-        belief: Belief,
-        history: Sequence[tuple[int, Any]],
-        *,
-        available: NDArray[np.bool_] | None = None,
-    ) -> int:
-        from activeclass.policies.base import history_context
-
+    def _single_u(self) -> float:
         if self._rng is None:
             raise InvalidProblem("Random: call reset(problem, rng=...) before select")
-        ctx = history_context(problem, history, available=available, u=float(self._rng.random()))
-        b = as_belief(problem, belief)
-        return int(self.select_batch(problem, Belief._trusted(b.log_probs[None]), ctx)[0])
+        return float(self._rng.random())
 
 
 class OrderedPolicy(Policy):
