@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from activeclass.errors import InvalidProblem
 from activeclass.models.learn import check_training_data
+from activeclass.observation import neg_xlogx
 
 __all__ = [
     "DependentFeatures",
@@ -65,7 +66,7 @@ def _entropy_counts(c: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
     tot = c.sum(axis=axis, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
         p = np.where(c > 0, c / tot, 0.0)
-        return -(np.where(p > 0, p * np.log(np.where(p > 0, p, 1.0)), 0.0)).sum(axis=axis)
+    return neg_xlogx(p).sum(axis=axis)
 
 
 def _cmi_pair(

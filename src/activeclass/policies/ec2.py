@@ -115,11 +115,15 @@ class EC2(Policy):
             self.mode == "auto" and count <= self.max_realizations
         )
         self._problem = problem
+        with np.errstate(divide="ignore"):
+            log_l = np.log(lik)  # (M, O, N)
         if not self.exact:
+            self._log_l = log_l
+            cdf_l = np.cumsum(lik, axis=1)  # (M, O, N)
+            self._cdf_l = cdf_l / cdf_l[:, -1:, :]
             return
         x = np.array(list(product(*outs)), dtype=np.intp)  # (R, M)
         with np.errstate(divide="ignore"):
-            log_l = np.log(lik)  # (M, O, N)
             joint = np.log(problem.prior)[None, :] + log_l[np.arange(m)[None, :], x].sum(axis=1)
         top = joint.max(axis=1, keepdims=True)
         keep = np.isfinite(top[:, 0])
@@ -131,8 +135,8 @@ class EC2(Policy):
         self._x = x
         self._w = w / w.sum()
         self._dec_onehot = (dec[:, None] == np.arange(problem.n_decisions)[None, :]).astype(float)
-        self._x_onehot = (x[:, :, None] == np.arange(o)[None, None, :]).reshape(x.shape[0], -1)
-        self._x_onehot = self._x_onehot.astype(np.float64)  # (R, M*O)
+        onehot = x[:, :, None] == np.arange(o)[None, None, :]
+        self._x_onehot = onehot.reshape(x.shape[0], -1).astype(np.float64)  # (R, M*O)
 
     # -- the greedy score ----------------------------------------------------------------------
     def class_masses(
@@ -172,10 +176,7 @@ class EC2(Policy):
         k = self.n_samples
         probs = belief.probs
         out = np.zeros((ctx.n_batch, m, o, d))
-        with np.errstate(divide="ignore"):
-            log_l = np.log(lik)
-        cdf_l = np.cumsum(lik, axis=1)  # (M, O, N)
-        cdf_l /= cdf_l[:, -1:, :]
+        log_l, cdf_l = self._log_l, self._cdf_l  # (M, O, N) each, from reset
         for b in range(ctx.n_batch):
             rng = np.random.default_rng(int(ctx.u[b] * 2**53))
             p = probs[b]
@@ -215,11 +216,7 @@ class EC2(Policy):
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         gain, w_now = self.gains(problem, belief, ctx)
         cur = ctx.current
-        costs = np.where(
-            (cur < 0)[:, None],
-            problem.start_costs[None, :],
-            problem.travel_costs[np.maximum(cur, 0)],
-        )
+        costs = problem.step_costs_from(cur)
         positive = gain > 1e-12 * np.maximum(w_now, 1e-300)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             score = np.where(costs > 0, gain / costs, np.where(positive, 1e300 * gain, 0.0))

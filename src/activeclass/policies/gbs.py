@@ -81,11 +81,7 @@ class GeneralizedBinarySearch(Policy):
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         gain = expected_mass_removed(problem, belief)  # (B, M)
         cur = ctx.current
-        costs = np.where(
-            (cur < 0)[:, None],
-            problem.start_costs[None, :],
-            problem.travel_costs[np.maximum(cur, 0)],
-        )
+        costs = problem.step_costs_from(cur)
         positive = gain > 1e-15
         with np.errstate(divide="ignore", invalid="ignore"):
             score = np.where(costs > 0, gain / costs, np.where(positive, np.inf, 0.0))

@@ -229,7 +229,7 @@ def _check_backend(workers: int | None, scheduler: str | None, dask: str | None)
 
 
 def _backend(workers: int | None, scheduler: str | None, dask: str | None) -> _Backend:
-    _check_backend(workers, scheduler, dask)
+    """The backend for checked arguments (see :func:`_check_backend`)."""
     if scheduler is not None or dask is not None:
         return _Dask(scheduler, workers)
     if workers is None or workers == 1:

@@ -62,30 +62,19 @@ class Target:
         r = (b @ self.loss_t).min(axis=-1)
         return float(r) if np.ndim(r) == 0 else r
 
-    def informative(self, b: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """Views whose outcome could change belief ``b`` of shape ``(N,)``: shape ``(M,)``.
+    def informative_batch(self, b: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Views whose outcome could change each belief of ``b`` (shape ``(S, N)``): ``(S, M)``.
 
-        A view leaves the belief unchanged under every outcome exactly when its likelihood
+        A view leaves a belief unchanged under every outcome exactly when its likelihood
         columns agree on every hypothesis the belief allows.
         """
-        sub = self.lik[:, :, b > 0]
-        return np.asarray((np.abs(sub - sub[:, :, :1]) > 0).any(axis=(1, 2)), dtype=bool)
-
-    def informative_batch(self, b: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """:meth:`informative` for beliefs of shape ``(S, N)``: shape ``(S, M)``."""
         sup = (b > 0)[:, None, None, :]
         hi = np.where(sup, self.lik[None], -np.inf).max(axis=-1)
         lo = np.where(sup, self.lik[None], np.inf).min(axis=-1)
         return (hi > lo).any(axis=-1)
 
-    def met(self, b: NDArray[np.float64]) -> bool:
-        """Whether a normalized belief of shape ``(N,)`` meets the target."""
-        if float(self.risk(b)) <= self.tau + RISK_EPS:
-            return True
-        return self.vs_mode and not bool(self.informative(b).any())
-
     def met_batch(self, b: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """:meth:`met` for beliefs of shape ``(S, N)``: shape ``(S,)``."""
+        """Whether each normalized belief of ``b`` (shape ``(S, N)``) meets the target: ``(S,)``."""
         ok = np.asarray(np.asarray(self.risk(b)) <= self.tau + RISK_EPS, dtype=bool)
         if self.vs_mode and not ok.all():
             rest = ~ok

@@ -21,15 +21,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
+from activeclass.belief import Belief
 from activeclass.errors import InfeasibleTarget, InvalidProblem, LimitExceeded
 from activeclass.objectives import expected_loss_after, information_gain
+from activeclass.policies.base import Policy, StepContext, argmax_available
 from activeclass.problem import Problem
 from activeclass.theory.instances import (
+    _positive_int,
     random_noiseless_instance,
     random_noisy_instance,
     random_ordered_instance,
@@ -48,12 +51,6 @@ __all__ = [
 ]
 
 _TIE = 1e-10
-
-
-def _check_n(name: str, value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidProblem(f"{name} = {value!r}: expected a positive integer")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -97,7 +94,7 @@ def ig_vs_bayes_risk(
     random belief ``(q, 1 - q)``, ``q ~ U(0, 1)``. Regret is the excess expected Bayes risk of
     the IG view over the best view.
     """
-    n = _check_n("n_instances", n_instances)
+    n = _positive_int("n_instances", n_instances)
     same = 0
     regrets = np.empty(n)
     for i in range(n):
@@ -165,10 +162,10 @@ def greedy_bound_check(
     from activeclass.setfunctions import greedy_order
     from activeclass.theory.submodularity import set_function_values
 
-    n = _check_n("n_instances", n_instances)
+    n = _positive_int("n_instances", n_instances)
     ratios = []
     masks = np.arange(1 << n_views)
-    size = np.array([bin(int(x)).count("1") for x in masks])
+    size = ((masks[:, None] >> np.arange(n_views)) & 1).sum(axis=1)  # |A| of each mask
     for _ in range(n):
         p = random_noisy_instance(
             n_hypotheses, n_views, n_outcomes=n_outcomes, concentration=concentration, rng=rng
@@ -181,27 +178,16 @@ def greedy_bound_check(
     return GreedyBound(k, tuple(ratios))
 
 
-class _IGPerCost:
+class _IGPerCost(Policy):
     """Information gain per unit travel cost (exact, no epsilon), for the bound study."""
 
-    @staticmethod
-    def make() -> object:
-        from activeclass.policies.base import Policy, argmax_available
+    name = "ig-per-cost"
 
-        class IGPerCost(Policy):
-            name = "ig-per-cost"
-
-            def select_batch(self, problem, belief, ctx):
-                ig = information_gain(problem, belief)
-                cur = ctx.current
-                c = np.where(
-                    (cur < 0)[:, None],
-                    problem.start_costs[None, :],
-                    problem.travel_costs[np.maximum(cur, 0)],
-                )
-                return argmax_available(ig / np.maximum(c, 1e-12), ctx.available & (ig > 1e-12))
-
-        return IGPerCost()
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        ig = information_gain(problem, belief)
+        cur = ctx.current
+        c = problem.step_costs_from(cur)
+        return argmax_available(ig / np.maximum(c, 1e-12), ctx.available & (ig > 1e-12))
 
 
 @dataclass(frozen=True)
@@ -257,8 +243,8 @@ def gbs_bound_check(
     from activeclass.theory.optimal import optimal_policy
     from activeclass.theory.tree import evaluate_exactly
 
-    n = _check_n("n_instances", n_instances)
-    ig_pol = _IGPerCost.make()
+    n = _positive_int("n_instances", n_instances)
+    ig_pol = _IGPerCost()
     rows = []
     for i in range(n):
         p = random_noiseless_instance(
@@ -272,7 +258,7 @@ def gbs_bound_check(
         )
         opt = optimal_policy(p, tau=0.0).expected_cost
         gbs = evaluate_exactly(p, GeneralizedBinarySearch(), tau=0.0).expected_cost
-        ig = evaluate_exactly(p, ig_pol, tau=0.0).expected_cost  # type: ignore[arg-type]
+        ig = evaluate_exactly(p, ig_pol, tau=0.0).expected_cost
         pmin = float(p.prior[p.prior > 0].min())
         rows.append(
             dict(
@@ -300,10 +286,9 @@ def ig_gbs_agreement(
     """On random noiseless problems and random version spaces (random subsets of at least two
     hypotheses, Dirichlet prior), how often IG (per unit cost) picks a view GBS rates best.
     Regret is in GBS's score (expected prior mass removed per unit cost)."""
-    from activeclass.belief import Belief
     from activeclass.policies.gbs import expected_mass_removed
 
-    n = _check_n("n_cases", n_cases)
+    n = _positive_int("n_cases", n_cases)
     same = 0
     reg = np.empty(n)
     for i in range(n):
@@ -356,13 +341,6 @@ GAP_SETTINGS: dict[str, tuple[str, int, int]] = {
 }
 
 
-def _all_views_worst(problem: Problem) -> float:
-    from activeclass.theory.optimal import _rows_after
-
-    rows, _ = _rows_after(problem, range(problem.n_views))
-    return float((rows @ problem.loss.T).min(axis=1).max())
-
-
 def gap_study(
     n_instances: int = 30,
     *,
@@ -377,9 +355,9 @@ def gap_study(
     ``setting, instance, tau, adaptive, fixed_set, fixed_order, gap_set, gap_order``, plus the
     budget dual at budget 2: ``loss_adaptive_b2, loss_fixed_b2``.
     """
-    from activeclass.theory.optimal import optimal_policy
+    from activeclass.theory.optimal import _all_views_worst, optimal_policy
 
-    n = _check_n("n_instances", n_instances)
+    n = _positive_int("n_instances", n_instances)
     rows = []
     for name, (kind, nh, nv) in (settings or GAP_SETTINGS).items():
         for i in range(n):
@@ -442,8 +420,3 @@ def gap_summary(df: pd.DataFrame) -> pd.DataFrame:
         }
     )
     return out
-
-
-def combinations_count(m: int, k: int) -> int:
-    """Number of ``k``-subsets of ``m`` views (used to size brute force)."""
-    return sum(1 for _ in combinations(range(m), k))

@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from activeclass.errors import InfeasibleTarget, InvalidProblem, LimitExceeded
+from activeclass.observation import neg_xlogx
 from activeclass.policies.base import Policy
 from activeclass.problem import Problem
 from activeclass.theory._target import RISK_EPS, Target, cost_structure
@@ -269,7 +270,7 @@ class _LowerBound:
         if not self.useful:
             return np.zeros(b.shape[0])
         q = b @ self.onehot
-        h = -(q * np.log(np.where(q > 0, q, 1.0))).sum(axis=1)
+        h = neg_xlogx(q).sum(axis=1)
         return self.unit * np.maximum(h, 0.0) * (1.0 - 1e-9)
 
 
@@ -358,7 +359,27 @@ def _bnb(
     return float(lbj.min()), math.nan, -1, False
 
 
-class _NoiselessSolver:
+class _Solver:
+    """What both adaptive solvers share: the problem, target, budget, state limit, the cost
+    structure and the lower bound."""
+
+    def __init__(
+        self, problem: Problem, target: Target, budget: float | None, max_states: int
+    ) -> None:
+        self.problem = problem
+        self.target = target
+        self.budget = budget
+        self.max_states = max_states
+        self.matrix, self.per_view = cost_structure(problem)
+        self.lb = _LowerBound(problem, target, budget)
+
+    def step_costs(self, cur: int) -> NDArray[np.float64]:
+        if not self.matrix:
+            return self.per_view
+        return self.problem.start_costs if cur < 0 else self.problem.travel_costs[cur]
+
+
+class _NoiselessSolver(_Solver):
     def __init__(
         self,
         problem: Problem,
@@ -372,27 +393,17 @@ class _NoiselessSolver:
                 f"n_hypotheses = {n}: the noiseless solver uses 64-bit version spaces "
                 f"(at most {MAX_NOISELESS_HYPOTHESES} hypotheses)"
             )
-        self.problem = problem
-        self.target = target
-        self.budget = budget
-        self.max_states = max_states
+        super().__init__(problem, target, budget, max_states)
         table = np.argmax(problem.likelihood, axis=1)  # (M, N)
         o = problem.n_outcomes
         onehot = table[:, None, :] == np.arange(o)[None, :, None]  # (M, O, N)
         self.bits = (onehot.astype(np.int64) << np.arange(n, dtype=np.int64)).sum(-1)  # (M, O)
         self.mt = _MaskTables(problem)
-        self.matrix, self.per_view = cost_structure(problem)
         self.memo: dict[tuple[int, int, float | None], tuple[float, float, int, bool]] = {}
-        self.lb = _LowerBound(problem, target, budget)
         root = 0
         for h in np.flatnonzero(problem.prior > 0):
             root |= 1 << int(h)
         self.root = root
-
-    def step_costs(self, cur: int) -> NDArray[np.float64]:
-        if not self.matrix:
-            return self.per_view
-        return self.problem.start_costs if cur < 0 else self.problem.travel_costs[cur]
 
     def _met(self, s: int, mass: float, split: bool) -> bool:
         if self.budget is not None:
@@ -530,7 +541,7 @@ def _choose(
 # --------------------------------------------------------------------------------------------
 
 
-class _GeneralSolver:
+class _GeneralSolver(_Solver):
     """DP over posteriors. A state is (posterior, views still available that could change it,
     current view under a travel matrix, remaining budget). Children are generated in one
     vectorized step per state; their memo keys hash the rounded posterior with two fixed
@@ -544,22 +555,12 @@ class _GeneralSolver:
             raise LimitExceeded(
                 f"n_views = {m}: the noisy DP keeps available views in a 64-bit mask (at most 62)"
             )
-        self.problem = problem
-        self.target = target
-        self.budget = budget
-        self.max_states = max_states
+        super().__init__(problem, target, budget, max_states)
         self.lik = problem.likelihood
         self.loss_t = problem.loss.T
-        self.matrix, self.per_view = cost_structure(problem)
         self.memo: dict[tuple[Any, ...], tuple[float, float, int, bool]] = {}
         self.pow2 = 1 << np.arange(m, dtype=np.int64)
         self.weights = _hash_weights(problem.n_hypotheses)
-        self.lb = _LowerBound(problem, target, budget)
-
-    def step_costs(self, cur: int) -> NDArray[np.float64]:
-        if not self.matrix:
-            return self.per_view
-        return self.problem.start_costs if cur < 0 else self.problem.travel_costs[cur]
 
     def informative_bits(self, b: NDArray[np.float64]) -> NDArray[np.int64]:
         """Bit mask of the views that could change each belief of shape (K, N)."""
@@ -723,11 +724,17 @@ def _infeasible(problem: Problem, target: Target) -> InfeasibleTarget:
     )
 
 
+def _all_views_worst(problem: Problem) -> float:
+    """The largest Bayes risk left on any path after every view (the smallest ``tau`` that
+    every path can meet)."""
+    rows, _ = _rows_after(problem, range(problem.n_views))
+    return float((rows @ problem.loss.T).min(axis=1).max())
+
+
 def _all_views_worst_risk(problem: Problem) -> float | None:
     if problem.n_outcomes**problem.n_views > 1 << 18:
         return None
-    rows, _ = _rows_after(problem, range(problem.n_views))
-    return float((rows @ problem.loss.T).min(axis=1).max())
+    return _all_views_worst(problem)
 
 
 def _adaptive(

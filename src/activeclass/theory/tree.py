@@ -249,11 +249,7 @@ def evaluate_exactly(
         met = np.zeros(s, dtype=bool) if target is None else target.met_batch(b)
         avail = ~taken
         if budget is not None:
-            step_c = np.where(
-                (current < 0)[:, None],
-                problem.start_costs[None, :],
-                problem.travel_costs[np.maximum(current, 0)],
-            )
+            step_c = problem.step_costs_from(current)
             avail &= step_c <= (budget - cost)[:, None] + 1e-9
         go = ~met & avail.any(axis=1)
         chosen = np.full(s, -1, dtype=np.intp)
@@ -302,16 +298,11 @@ def evaluate_exactly(
         ki, oi = np.nonzero(po > 0)
         node = kids[ki]
         newb = joint[ki, oi] / po[ki, oi][:, None]
-        step_c = np.where(
-            current[node] < 0,
-            problem.start_costs[v[ki]],
-            problem.travel_costs[np.maximum(current[node], 0), v[ki]],
-        )
         b = newb
         prob = prob[node] * po[ki, oi]
         taken = taken[node].copy()
         taken[np.arange(node.size), v[ki]] = True
-        cost = cost[node] + step_c
+        cost = cost[node] + problem.step_cost(current[node], v[ki])
         current = v[ki].astype(np.intp)
         hist_v = np.concatenate([hist_v[node], v[ki][:, None]], axis=1)
         hist_o = np.concatenate([hist_o[node], oi[:, None].astype(np.intp)], axis=1)
