@@ -199,3 +199,12 @@ def test_random_problems_are_consistent(p: ac.Problem) -> None:
     assert len(p.hypotheses) == n and len(p.views) == m and len(p.decisions) == p.n_decisions
     np.testing.assert_allclose(p.initial_belief().probs, p.prior, atol=1e-15)
     assert p.initial_belief(3).shape == (3, n)
+
+
+def test_step_costs_from_rows_are_start_or_travel_costs():
+    costs = np.array([[0.0, 2.0, 5.0], [2.0, 0.0, 1.0], [5.0, 1.0, 0.0]])
+    p = ac.Problem(np.full((3, 2, 2), 0.5), costs=costs, start_costs=[1.0, 3.0, 4.0])
+    out = p.step_costs_from([-1, 2, 0])
+    np.testing.assert_array_equal(out, [[1.0, 3.0, 4.0], costs[2], costs[0]])
+    for cur, row in zip([-1, 2, 0], out, strict=True):
+        np.testing.assert_array_equal(row, [p.step_cost(cur, v) for v in range(3)])

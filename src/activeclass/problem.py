@@ -346,6 +346,20 @@ class Problem:
             at_start, self._start_costs[nxt], self._travel_costs[np.maximum(cur, 0), nxt]
         )
 
+    def step_costs_from(self, current: ArrayLike) -> NDArray[np.float64]:
+        """Cost of every view from each of ``B`` current views (``-1`` = not yet at any view).
+
+        Returns
+        -------
+        ndarray of shape (B, M)
+            Row ``b`` is ``start_costs`` when ``current[b] == -1``, else
+            ``travel_costs[current[b]]``.
+        """
+        cur = np.asarray(current, dtype=np.intp).reshape(-1)
+        return np.where(
+            (cur < 0)[:, None], self._start_costs[None, :], self._travel_costs[np.maximum(cur, 0)]
+        )
+
     def path_cost(self, views: Sequence[int] | ArrayLike) -> float:
         """Total cost of taking ``views`` in order from the start."""
         v = as_index_array("views", views, self.n_views, what="view").ravel()

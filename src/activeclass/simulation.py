@@ -209,11 +209,7 @@ def run_episodes(
         remaining = None
         if budget is not None:
             cur = current[idx]
-            step_c = np.where(
-                (cur < 0)[:, None],
-                problem.start_costs[None, :],
-                problem.travel_costs[np.maximum(cur, 0)],
-            )
+            step_c = problem.step_costs_from(cur)
             remaining = budget - cost[idx]
             avail &= step_c <= remaining[:, None] + _BUDGET_EPS
         stopping |= ~avail.any(axis=1)

@@ -115,9 +115,5 @@ class CostAware(Policy):
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         ig = information_gain(problem, belief)
         cur = ctx.current
-        costs = np.where(
-            (cur < 0)[:, None],
-            problem.start_costs[None, :],
-            problem.travel_costs[np.maximum(cur, 0)],
-        )
+        costs = problem.step_costs_from(cur)
         return argmax_available(ig / (costs + self._eps), ctx.available)
