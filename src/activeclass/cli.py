@@ -73,7 +73,7 @@ from typing import Any
 
 import activeclass as ac
 
-__all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status"]
+__all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status", "standalone_main"]
 
 #: Command groups whose sub-commands come from plug-ins, with their one-line help.
 GROUPS: dict[str, str] = {
@@ -710,6 +710,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("activeclass: interrupted", file=sys.stderr)
         return 130
     return 2
+
+
+def standalone_main(
+    prog: str,
+    description: str,
+    add_arguments: Callable[[argparse.ArgumentParser], None],
+    run_from_args: _Func,
+    argv: Sequence[str] | None = None,
+) -> int:
+    """Run one plug-in sub-command on its own (``python -m activeclass.polyhedra.cli ...``).
+
+    Parses ``argv`` with a parser built by ``add_arguments`` and calls ``run_from_args``; a user
+    error (:class:`activeclass.Error`) prints one line on stderr and returns 2.
+    """
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return int(run_from_args(args))
+    except ac.Error as exc:
+        print(f"activeclass: error: {exc}", file=sys.stderr)
+        return 2
 
 
 def _error(message: str) -> None:

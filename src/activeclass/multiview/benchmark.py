@@ -522,27 +522,12 @@ def run_benchmark(cfg: BenchmarkConfig) -> dict[str, Any]:
     from activeclass.report import write_summary
 
     extra = {k: v for k, v in summary.items() if k not in ("curves", "headline")}
+    # write_summary makes numpy scalars JSON types and NaN/inf null (report.to_jsonable)
     write_summary(
-        out / "summary.json",
-        summary["curves"],
-        summary["headline"],
-        seed=cfg.seed,
-        **_jsonable(extra),
+        out / "summary.json", summary["curves"], summary["headline"], seed=cfg.seed, **extra
     )
     (out / "report.md").write_text(_report(summary, per_class, conf_mat, fit))
     return summary
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
 
 
 def _fmt(x: float | None, digits: int = 3) -> str:

@@ -441,6 +441,16 @@ class Split:
         return len(self.view_deg)
 
 
+def _by_yaw(sequence: NDArray[np.str_], yaw: NDArray[np.float64]) -> dict[str, NDArray[np.intp]]:
+    """Sequence -> its row indices sorted by yaw (stable), in the order of the sorted names."""
+    groups = pd.Series(np.arange(len(yaw))).groupby(sequence).indices
+    out = {}
+    for s in sorted(groups):
+        idx = np.asarray(groups[s])
+        out[s] = idx[np.argsort(yaw[idx], kind="stable")]
+    return out
+
+
 def _circ(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """Absolute circular difference in degrees, broadcast."""
     return np.abs((a - b + 180.0) % 360.0 - 180.0)
@@ -520,9 +530,7 @@ def make_split(
             test += te[ok_te].tolist()
             test_view += np.flatnonzero(ok_te).tolist()
     elif kind == "interleaved":
-        for s in sorted(groups):
-            idx = np.asarray(groups[s])
-            idx = idx[np.argsort(yaw[idx], kind="stable")]
+        for idx in _by_yaw(seqs, yaw).values():
             train += idx[0::2].tolist()
             test += idx[1::2].tolist()
         train_view = nearest_view[train].tolist()
@@ -576,7 +584,7 @@ def make_split(
         view_deg=centres,
         spacing=spacing,
         train=tr_a,
-        train_view=np.asarray(train_view, dtype=np.intp),
+        train_view=tv,
         test=te_a,
         test_view=np.asarray(test_view, dtype=np.intp),
         notes=tuple(notes),
@@ -620,9 +628,7 @@ def group_instances(manifest: Manifest, split: Split) -> ReplayInstances:
     labels: list[str] = []
     seqs: list[str] = []
     notes: list[str] = []
-    for s, idx in sorted(pd.Series(np.arange(len(seq))).groupby(seq).indices.items()):
-        idx = np.asarray(idx)
-        idx = idx[np.argsort(yaw[idx], kind="stable")]
+    for s, idx in _by_yaw(seq, yaw).items():
         per_view = [idx[split.test_view[idx] == k] for k in range(m)]
         counts = np.array([len(v) for v in per_view])
         if (counts == 0).any():

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 
 import activeclass as ac
 from activeclass.errors import InvalidProblem
+from activeclass.multiview.datasets import _by_yaw
 
 __all__ = [
     "MODELS",
@@ -148,9 +149,8 @@ class CVRecords:
 def _folds(sequence: NDArray[np.str_], yaw: NDArray[np.float64]) -> NDArray[np.intp]:
     """Alternate 0/1 by yaw rank within each sequence."""
     fold = np.zeros(len(yaw), dtype=np.intp)
-    for idx in pd.Series(np.arange(len(yaw))).groupby(sequence).indices.values():
-        idx = np.asarray(idx)
-        fold[idx[np.argsort(yaw[idx], kind="stable")]] = np.arange(len(idx)) % 2
+    for idx in _by_yaw(sequence, yaw).values():
+        fold[idx] = np.arange(len(idx)) % 2
     return fold
 
 
@@ -174,11 +174,9 @@ def view_spread(
     ndarray of shape (n_classes, n_views)
     """
     step = np.full(len(yaw), np.nan)
-    for idx in pd.Series(np.arange(len(yaw))).groupby(sequence).indices.values():
-        idx = np.asarray(idx)
+    for idx in _by_yaw(sequence, yaw).values():
         if len(idx) < 2:
             continue
-        idx = idx[np.argsort(yaw[idx], kind="stable")]
         f = features[idx]
         nxt = np.linalg.norm(f - np.roll(f, -1, axis=0), axis=1)
         step[idx] = 0.5 * (nxt + np.roll(nxt, 1))
@@ -333,7 +331,13 @@ def reliability(
         ``log_likelihood`` is the mean ``log P(outcome | class, view)`` in nats; ``map_accuracy``
         the accuracy of the single-view MAP class.
     """
-    rows = table[view, outcome, :]  # (n, C)
+    return _reliability_of_rows(table[view, outcome, :], label, n_bins=n_bins)
+
+
+def _reliability_of_rows(
+    rows: NDArray[np.float64], label: NDArray[np.intp], *, n_bins: int = 10
+) -> tuple[Reliability, float, float]:
+    """:func:`reliability` from the likelihood rows ``P(outcome_i | c)``, shape (n, C)."""
     loglik = float(np.mean(np.log(rows[np.arange(len(label)), label])))
     post = rows / rows.sum(axis=1, keepdims=True)
     conf = post.max(axis=1)
@@ -395,10 +399,7 @@ def _cross_fold_score(
         ev = rec.fold != f
         rows[ev] = tab[rec.view[ev], rec.pred[ev], :]
     loglik = float(np.mean(np.log(rows[np.arange(n), rec.label])))
-    # Reliability from the same held-out rows: build a one-off table lookup.
-    post = rows / rows.sum(axis=1, keepdims=True)
-    fake = post[None, :, :]  # (1, n, C): "view" 0, "outcome" = record index
-    rel, _, acc = reliability(fake, np.zeros(n, dtype=np.intp), np.arange(n), rec.label)
+    rel, _, acc = _reliability_of_rows(rows / rows.sum(axis=1, keepdims=True), rec.label)
     return loglik, rel, acc
 
 
@@ -407,24 +408,24 @@ def fit_model(kind: str, rec: CVRecords, *, n_classes: int, n_views: int) -> Mod
     if kind not in MODELS:
         raise InvalidProblem(f"model: expected one of {list(MODELS)}, got {kind!r}")
     grid = _GRID[kind]
-    scored = []
-    for a, bw, be in itertools.product(grid["alpha"], grid["bandwidth"], grid["beta"]):
-        params = {"alpha": a, "bandwidth": bw, "beta": be}
-        ll, _, _ = _cross_fold_score(kind, rec, n_classes, n_views, params)
-        scored.append((params, ll))
-    best = max(scored, key=lambda t: t[1])[0]
-    ll, rel, acc = _cross_fold_score(kind, rec, n_classes, n_views, best)
+    scored = [
+        (params, _cross_fold_score(kind, rec, n_classes, n_views, params))
+        for params in (
+            {"alpha": a, "bandwidth": bw, "beta": be}
+            for a, bw, be in itertools.product(grid["alpha"], grid["bandwidth"], grid["beta"])
+        )
+    ]
+    best, (ll, rel, acc) = max(scored, key=lambda t: t[1][0])
     table = likelihood_table(
         kind,
         rec,
         n_classes=n_classes,
         n_views=n_views,
-        iso_spread=float(np.median(rec.spread)),
         alpha=best["alpha"],
         bandwidth=best["bandwidth"],
         beta=best["beta"],
     )
-    return ModelFit(kind, best, table, ll, rel, acc, tuple(scored))
+    return ModelFit(kind, best, table, ll, rel, acc, tuple((p, s[0]) for p, s in scored))
 
 
 def informativeness(

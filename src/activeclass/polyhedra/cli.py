@@ -16,8 +16,6 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from activeclass.errors import Error
-
 __all__ = ["HELP", "add_arguments", "main", "run_from_args"]
 
 HELP = "Section 5.1: platonic solids in noisy depth maps (experiments 4a and 4b)"
@@ -103,14 +101,11 @@ def run_from_args(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Standalone entry point; returns the exit code (2 on a user error)."""
-    parser = argparse.ArgumentParser(prog="activeclass reproduce polyhedra", description=HELP)
-    add_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return run_from_args(args)
-    except Error as exc:
-        print(f"activeclass: error: {exc}", file=sys.stderr)
-        return 2
+    from activeclass.cli import standalone_main
+
+    return standalone_main(
+        "activeclass reproduce polyhedra", HELP, add_arguments, run_from_args, argv
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -244,8 +244,9 @@ def _clean_depths(cfg: PolyhedraConfig, cache: _Cache) -> np.ndarray:
     if hit is not None:
         return hit["depth"]
     depth = np.stack([render(platonic_solid(n), cfg.camera, cfg.views) for n in SOLID_NAMES])
-    cache.save("render", params, {"depth": depth.astype(np.float32)})
-    return depth.astype(np.float32).astype(np.float64)
+    stored = depth.astype(np.float32)  # the cached precision: a later hit gives the same values
+    cache.save("render", params, {"depth": stored})
+    return stored.astype(np.float64)
 
 
 def _templates(
@@ -463,6 +464,12 @@ def _curve(curves: list[dict[str, Any]], **match: str) -> dict[str, Any] | None:
     return None
 
 
+def _at_3_and_6_views(c: dict[str, Any]) -> dict[str, float]:
+    """``{"3_views": mean, "6_views": mean}`` of a curve (the view counts it has)."""
+    nv = c["n_views"]
+    return {f"{k}_views": float(c["mean"][nv.index(k)]) for k in (3, 6) if k in nv}
+
+
 def _headline(curves: list[dict[str, Any]], cfg: PolyhedraConfig, detector: str) -> dict[str, Any]:
     head: dict[str, Any] = {
         "detector": detector,
@@ -519,17 +526,13 @@ def _headline(curves: list[dict[str, Any]], cfg: PolyhedraConfig, detector: str)
                 for c in curves:
                     if (c["experiment"], c["test_object"], c["metric"]) != (exp, obj, metric):
                         continue
-                    nv = c["n_views"]
-                    acc[exp][obj][c["policy"]] = {
-                        f"{k}_views": float(c["mean"][nv.index(k)]) for k in (3, 6) if k in nv
-                    }
+                    acc[exp][obj][c["policy"]] = _at_3_and_6_views(c)
         head[key] = acc
     at_prior: dict[str, Any] = {}
     for c in curves:
         if c["metric"] != "belief_at_prior":
             continue
-        nv = c["n_views"]
-        vals = {f"{k}_views": float(c["mean"][nv.index(k)]) for k in (3, 6) if k in nv}
+        vals = _at_3_and_6_views(c)
         if any(v > 0 for v in vals.values()):
             at_prior.setdefault(c["experiment"], {}).setdefault(c["test_object"], {})[
                 c["policy"]

@@ -17,6 +17,8 @@ real planner can run.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -83,12 +85,12 @@ class CorrespondenceScore(Policy):
         self._prior_score = self.net @ problem.prior
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
-        if self._prior_score is None:
+        if self._prior_score is None:  # used without reset: check the tables first
             self.reset(problem, rng=np.random.default_rng(0))
-        prior_score = self.net @ problem.prior if self._prior_score is None else self._prior_score
         if self.adaptive:
             scores = np.atleast_2d(belief.probs) @ self.net.T  # (B, M)
         else:
+            prior_score = cast(NDArray[np.float64], self._prior_score)  # set by reset
             scores = np.broadcast_to(prior_score, ctx.available.shape)
         return argmax_available(scores, ctx.available)
 

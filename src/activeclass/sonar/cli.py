@@ -8,11 +8,8 @@ standalone: ``python -m activeclass.sonar.cli --quick --out results``.
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Sequence
 from typing import Any
-
-from activeclass.errors import Error
 
 __all__ = ["HELP", "add_arguments", "main", "register", "run_from_args"]
 
@@ -92,14 +89,9 @@ def register(subparsers: Any) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Standalone entry point; returns the exit code (2 on a user error)."""
-    parser = argparse.ArgumentParser(prog="activeclass reproduce sonar", description=HELP)
-    add_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return run_from_args(args)
-    except Error as exc:
-        print(f"activeclass: error: {exc}", file=sys.stderr)
-        return 2
+    from activeclass.cli import standalone_main
+
+    return standalone_main("activeclass reproduce sonar", HELP, add_arguments, run_from_args, argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -247,6 +247,15 @@ def outcome_bins(images: np.ndarray, threshold: float, edges: tuple[int, ...]) -
     return np.searchsorted(np.asarray(edges), n, side="right").astype(np.intp)
 
 
+def _train_counts(train: SonarDataset, threshold: float, count: str) -> np.ndarray:
+    """Per training frame, its ``count`` (``"labelled"`` or ``"correct"``) target pixels (float)."""
+    if train.masks is None:
+        raise InvalidProblem("train.masks: needed to count the target pixels, got None")
+    if count == "labelled":
+        return train.masks.sum(axis=(1, 2)).astype(float)
+    return correct_target_pixels(train.images, train.masks, threshold).astype(float)
+
+
 def _target_position(data: SonarExperimentData) -> np.ndarray | None:
     if data.target_position is not None:
         return np.asarray(data.target_position, dtype=float)
@@ -354,9 +363,7 @@ def run_orderings(
     if data.train.masks is None or data.test.masks is None:
         raise InvalidProblem("the ordering experiment needs masks on train and test frames")
     thr = learn_threshold(data.train.images, data.train.masks)
-    train_labelled = data.train.masks.sum(axis=(1, 2)).astype(float)
-    train_correct = correct_target_pixels(data.train.images, data.train.masks, thr.threshold)
-    values = train_labelled if settings.count == "labelled" else train_correct.astype(float)
+    values = _train_counts(data.train, thr.threshold, settings.count)
     reg = PoseKernelRegressor.fit(data.train.poses, values)
     predicted = reg.predict(data.test.poses)
     correct = correct_target_pixels(data.test.images, data.test.masks, thr.threshold)
@@ -523,11 +530,8 @@ def _alternative_count(
     other = "correct" if settings.count == "labelled" else "labelled"
     if data.train.masks is None:
         return {}
-    if other == "correct":
-        vals = correct_target_pixels(data.train.images, data.train.masks, res.threshold.threshold)
-    else:
-        vals = data.train.masks.sum(axis=(1, 2))
-    reg = PoseKernelRegressor.fit(data.train.poses, vals.astype(float))
+    vals = _train_counts(data.train, res.threshold.threshold, other)
+    reg = PoseKernelRegressor.fit(data.train.poses, vals)
     return {"count": other, **_views_for(reg.predict(data.test.poses), res)}
 
 
@@ -543,12 +547,7 @@ def _models_predictor(
         return {}
     if data.train.masks is None:
         return {}
-    if settings.count == "labelled":
-        vals = data.train.masks.sum(axis=(1, 2)).astype(float)
-    else:
-        vals = correct_target_pixels(
-            data.train.images, data.train.masks, res.threshold.threshold
-        ).astype(float)
+    vals = _train_counts(data.train, res.threshold.threshold, settings.count)
     nw = NadarayaWatson(circular=[3]).fit(data.train.poses, vals)
     pred = np.asarray(nw.predict(data.test.poses))
     return {

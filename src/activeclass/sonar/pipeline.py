@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +28,6 @@ __all__ = [
     "ThresholdResult",
     "correct_target_pixels",
     "cumulative_curves",
-    "headline",
     "learn_threshold",
     "orderings",
     "pose_sq_distances",
@@ -159,20 +157,25 @@ def pose_sq_distances(
     -------
     ndarray of shape (n_a, n_b)
     """
+    dp2, dh2 = _pose_sq_parts(a, b)
+    return dp2 / position_scale**2 + dh2 / heading_scale**2
+
+
+def _pose_sq_parts(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unscaled squared position and wrapped heading differences, each of shape (n_a, n_b)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     dp = a[:, None, :3] - b[None, :, :3]
-    dh = _wrap(a[:, None, 3] - b[None, :, 3])
-    return np.einsum("ijk,ijk->ij", dp, dp) / position_scale**2 + dh**2 / heading_scale**2
+    return np.einsum("ijk,ijk->ij", dp, dp), _wrap(a[:, None, 3] - b[None, :, 3]) ** 2
 
 
 def _nw(sq: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Nadaraya-Watson average with weights exp(-sq / 2), stabilized per row."""
+    """Nadaraya-Watson average over the last axis with weights exp(-sq / 2), stabilized."""
     logw = -0.5 * sq
-    m = np.max(logw, axis=1, keepdims=True)
+    m = np.max(logw, axis=-1, keepdims=True)
     m = np.where(np.isfinite(m), m, 0.0)
     w = np.exp(logw - m)
-    return (w @ values) / w.sum(axis=1)
+    return (w @ values) / w.sum(axis=-1)
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare by identity
@@ -234,18 +237,12 @@ class PoseKernelRegressor:
             if heading_scales is None
             else np.asarray(heading_scales)
         )
-        dp = poses[:, None, :3] - poses[None, :, :3]
-        dp2 = np.einsum("ijk,ijk->ij", dp, dp)
-        dh2 = _wrap(poses[:, None, 3] - poses[None, :, 3]) ** 2
+        dp2, dh2 = _pose_sq_parts(poses, poses)
         # All (ps, hs) pairs at once: (P, H, n, n); the diagonal is excluded (leave-one-out).
         sq = dp2 / ps[:, None, None, None] ** 2 + dh2 / hs[None, :, None, None] ** 2
         n = poses.shape[0]
         sq[..., np.arange(n), np.arange(n)] = np.inf
-        logw = -0.5 * sq
-        m = logw.max(axis=-1, keepdims=True)
-        w = np.exp(logw - m)
-        pred = (w @ values) / w.sum(axis=-1)
-        err = ((pred - values) ** 2).mean(axis=-1)  # (P, H)
+        err = ((_nw(sq, values) - values) ** 2).mean(axis=-1)  # (P, H)
         i, j = np.unravel_index(int(np.argmin(err)), err.shape)
         return cls(
             poses=poses,
@@ -341,20 +338,3 @@ def views_to_reach(curves: np.ndarray, target: float) -> np.ndarray:
     reached = curves >= target
     first = np.argmax(reached, axis=1) + 1.0
     return np.where(reached.any(axis=1), first, np.nan)
-
-
-def headline(
-    curves: Mapping[str, np.ndarray], targets: Mapping[str, float]
-) -> dict[str, dict[str, float | None]]:
-    """Views to reach each target per ordering, from the mean curve of each ordering.
-
-    Returns ``{target_name: {ordering: views or None}}``.
-    """
-    out: dict[str, dict[str, float | None]] = {}
-    for tname, tval in targets.items():
-        row: dict[str, float | None] = {}
-        for name, c in curves.items():
-            v = float(views_to_reach(np.mean(c, axis=0), tval)[0])
-            row[name] = None if np.isnan(v) else v
-        out[tname] = row
-    return out
