@@ -94,3 +94,12 @@ def test_check_names() -> None:
         check_names("h", [None, "a"], 2, "h")
     with pytest.raises(InvalidProblem, match="h: expected a sequence of 2 names, got the string"):
         check_names("h", "ab", 2, "h")
+
+
+def test_check_int_accepts_integers_at_or_above_the_minimum_only():
+    from activeclass._validation import check_int
+
+    assert check_int("k", np.int64(3), minimum=1) == 3
+    for bad in (0, -1, 1.5, "2", True, None):
+        with pytest.raises(InvalidProblem, match=r"k = .*: expected an integer >= 1"):
+            check_int("k", bad, minimum=1)

@@ -18,6 +18,7 @@ __all__ = [
     "as_float_array",
     "as_index_array",
     "check_finite",
+    "check_int",
     "check_names",
     "check_nonnegative",
     "format_index",
@@ -91,6 +92,13 @@ def as_index_array(name: str, value: Any, size: int, *, what: str) -> NDArray[np
             f"valid indices 0..{size - 1})"
         )
     return out
+
+
+def check_int(name: str, value: Any, *, minimum: int = 0) -> int:
+    """An integer (not a bool) of at least ``minimum``, naming ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise InvalidProblem(f"{name} = {value!r}: expected an integer >= {minimum}")
+    return int(value)
 
 
 def check_names(name: str, value: Sequence[str] | None, size: int, prefix: str) -> tuple[str, ...]:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass._validation import as_float_array, as_index_array, check_finite
+from activeclass._validation import as_float_array, as_index_array, check_finite, check_int
 from activeclass.errors import InvalidProblem
 from activeclass.policies import Policy, make
 from activeclass.problem import Problem
@@ -165,13 +165,9 @@ def evaluate(
     pols = _policies(policies)
     rule = as_stop(stop, n_views)
     t_max = step_bound(problem, rule)
-    for name, value, low in (
-        ("random_orderings", random_orderings, 0),
-        ("batch_size", batch_size, 1),
-        ("seed", seed, 0),
-    ):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise InvalidProblem(f"{name} = {value!r}: expected an integer >= {low}")
+    check_int("random_orderings", random_orderings, minimum=0)
+    check_int("batch_size", batch_size, minimum=1)
+    check_int("seed", seed, minimum=0)
     if metrics is not None and not isinstance(metrics, Mapping):
         raise InvalidProblem(
             f"metrics: expected a mapping of name -> array, got {type(metrics).__name__}"
@@ -221,12 +217,7 @@ def evaluate(
         n_inst = 0
     if n_episodes is None:
         n_episodes = n_inst if replay else 100
-    if (
-        isinstance(n_episodes, bool)
-        or not isinstance(n_episodes, (int, np.integer))
-        or n_episodes < 1
-    ):
-        raise InvalidProblem(f"n_episodes = {n_episodes!r}: expected a positive integer")
+    check_int("n_episodes", n_episodes, minimum=1)
 
     met: dict[str, NDArray[np.float64]] = {}
     for k, v in (metrics or {}).items():

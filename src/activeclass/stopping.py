@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from activeclass._validation import check_int
 from activeclass.errors import InvalidProblem
 from activeclass.problem import Problem
 
@@ -52,8 +53,7 @@ class MaxViews(StopRule):
     k: int
 
     def __post_init__(self) -> None:
-        if isinstance(self.k, bool) or not isinstance(self.k, (int, np.integer)) or self.k < 0:
-            raise InvalidProblem(f"MaxViews: k = {self.k!r} must be a non-negative integer")
+        check_int("MaxViews: k", self.k, minimum=0)
 
     def should_stop(
         self, problem: Problem, n_taken: NDArray[np.intp], expected_loss: NDArray[np.float64]

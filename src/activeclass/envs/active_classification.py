@@ -21,6 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from activeclass._validation import check_int
 from activeclass.belief import Belief, update
 from activeclass.errors import InvalidProblem
 from activeclass.objectives import decide as bayes_decide
@@ -88,12 +89,7 @@ class ActiveClassificationEnv(gym.Env):
             raise InvalidProblem(f"decide = {decide!r}: expected 'action' or 'auto'")
         if max_views is None:
             max_views = 10 if p.allow_revisit else p.n_views
-        if (
-            isinstance(max_views, bool)
-            or not isinstance(max_views, (int, np.integer))
-            or max_views < 1
-        ):
-            raise InvalidProblem(f"max_views = {max_views!r}: expected a positive integer")
+        check_int("max_views", max_views, minimum=1)
         if not np.isfinite(invalid_penalty) or invalid_penalty < 0:
             raise InvalidProblem(f"invalid_penalty = {invalid_penalty!r}: must be finite and >= 0")
         if observe_last and p.n_outcomes < 1:

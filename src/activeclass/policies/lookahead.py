@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from activeclass._validation import check_int
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem, LimitExceeded
 from activeclass.objectives import bayes_risks
@@ -48,8 +49,7 @@ class Lookahead(Policy):
     """
 
     def __init__(self, depth: int = 2, objective: str = "loss", *, name: str | None = None) -> None:
-        if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or depth < 1:
-            raise InvalidProblem(f"depth = {depth!r}: must be an integer >= 1")
+        check_int("depth", depth, minimum=1)
         if objective not in ("loss", "ig"):
             raise InvalidProblem(f"objective = {objective!r}: expected 'loss' or 'ig'")
         self.depth = int(depth)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from activeclass._validation import check_int
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
 from activeclass.objectives import information_gain
@@ -56,12 +57,8 @@ class PathRecedingHorizon(Policy):
             raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be a finite number >= 0")
         if not np.isfinite(horizon_cost) or horizon_cost < 0:
             raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be finite and >= 0")
-        if max_path_len is not None and (
-            isinstance(max_path_len, bool)
-            or not isinstance(max_path_len, (int, np.integer))
-            or max_path_len < 1
-        ):
-            raise InvalidProblem(f"max_path_len = {max_path_len!r}: must be a positive integer")
+        if max_path_len is not None:
+            check_int("max_path_len", max_path_len, minimum=1)
         self.max_path_len = max_path_len
         self.horizon_cost = float(horizon_cost)
         self.max_tuples = max_tuples
