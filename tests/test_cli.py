@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 import activeclass as ac
-from activeclass import cli
+from activeclass.cli import app as cli
 from activeclass.io import load_problem
 
 

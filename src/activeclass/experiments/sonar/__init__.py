@@ -1,0 +1,65 @@
+"""The ship-hull imaging-sonar experiment (paper Section 5.2).
+
+* :mod:`.simulator`: a vectorized forward-looking imaging-sonar simulator (DIDSON/ARIS kind)
+  of a hull section with weld seams and an attached target.
+* :mod:`.data`: the paper's passes (100 training, 75 test frames at 2 fps, DVL poses), clean
+  hull passes, and the real-log directory format (reader and writer).
+* :mod:`.pipeline`: the learned brightness threshold, pose-kernel prediction of the
+  informativeness of a frame, the view orderings and their curves.
+* :mod:`.experiment`: everything through :func:`activeclass.evaluate`, plus the "explosive
+  present?" decision problem with travel costs; :func:`run` writes ``OUT/sonar/``.
+* :mod:`.cli`: ``activeclass reproduce sonar``.
+
+Figures (:mod:`.figures`) need matplotlib and import it only when called.
+"""
+
+from __future__ import annotations
+
+from activeclass.experiments.sonar.data import (
+    SonarDataset,
+    SonarExperimentData,
+    make_experiment_data,
+    read_log_dir,
+    write_log_dir,
+)
+from activeclass.experiments.sonar.experiment import SonarSettings, run
+from activeclass.experiments.sonar.pipeline import (
+    PoseKernelRegressor,
+    ThresholdResult,
+    correct_target_pixels,
+    learn_threshold,
+    orderings,
+)
+from activeclass.experiments.sonar.simulator import (
+    HullConfig,
+    Pose,
+    SonarConfig,
+    SonarFrame,
+    SonarScene,
+    TargetConfig,
+    render,
+    render_many,
+)
+
+__all__ = [
+    "HullConfig",
+    "Pose",
+    "PoseKernelRegressor",
+    "SonarConfig",
+    "SonarDataset",
+    "SonarExperimentData",
+    "SonarFrame",
+    "SonarScene",
+    "SonarSettings",
+    "TargetConfig",
+    "ThresholdResult",
+    "correct_target_pixels",
+    "learn_threshold",
+    "make_experiment_data",
+    "orderings",
+    "read_log_dir",
+    "render",
+    "render_many",
+    "run",
+    "write_log_dir",
+]

@@ -1,0 +1,390 @@
+"""``activeclass reproduce all``: the stage runner, the page and its rendering in Chromium.
+
+The experiments themselves are tested in their own packages; here the stages are small fakes
+(plus the real, fast theory stage), so the page's properties are checked in seconds: valid
+HTML, every ``src``/``href`` an existing file, data escaped, a failing stage reported while the
+others run, and every figure loaded in headless Chromium.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+import shutil
+import struct
+import subprocess
+import zlib
+from html.parser import HTMLParser
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote, urlsplit
+
+import pytest
+
+from activeclass.cli import main as cli_main
+from activeclass.errors import InvalidProblem
+from activeclass.experiments import reproduce as rp
+
+EVIL = '<script>alert("x")</script> & <b>bold</b>'
+
+# -- helpers ---------------------------------------------------------------------------------
+
+
+def _png(path: Path, width: int = 40, height: int = 24, rgb: tuple[int, int, int] = (30, 90, 200)):
+    """Write a valid RGB PNG (no matplotlib needed)."""
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+
+    row = b"\x00" + bytes(rgb) * width
+    raw = zlib.compress(row * height)
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", raw) + chunk(b"IEND", b"")
+    )
+    return path
+
+
+def _alpha(ctx: rp.StageContext) -> str:
+    out = ctx.out / "alpha"
+    _png(out / "fig_a.png")
+    _png(out / "sub dir" / "fig #2.png", rgb=(200, 60, 30))  # space and '#': URL quoting
+    (out / "sub dir" / "summary.json").write_text(json.dumps({"headline": {"k": 1}}))
+    (out / "report.md").write_text("# alpha\n")
+    head = {
+        "evil": EVIL,
+        "nested": {"x": 0.123456, "list": [1, 2, 3]},
+        "none": None,
+        "nan": float("nan"),
+    }
+    (out / "summary.json").write_text(json.dumps({"headline": head, "figures": ["fig_a.png"]}))
+    return f"note {EVIL}"
+
+
+def _boom(ctx: rp.StageContext) -> None:
+    raise RuntimeError(f"kaboom {EVIL}")
+
+
+def _later(ctx: rp.StageContext) -> None:
+    _png(ctx.out / "later" / "fig.png", rgb=(20, 160, 60))
+    (ctx.out / "later" / "summary.json").write_text(json.dumps({"headline": {"n": 3}}))
+
+
+def _nodata(ctx: rp.StageContext) -> None:
+    raise rp.StageSkipped("no data here")
+
+
+def _missing(ctx: rp.StageContext) -> None:
+    rp._import("activeclass.no_such_experiment")
+
+
+def _claims(summary: dict[str, Any]) -> list[dict[str, str]]:
+    return [{"claim": "evil claim", "paper": EVIL, "ours": str(summary["headline"].get("evil"))}]
+
+
+FAKE = (
+    rp.Stage("alpha", "Alpha <stage>", _alpha, _claims),
+    rp.Stage("boom", "Boom", _boom),
+    rp.Stage("later", "Later", _later),
+    rp.Stage("nodata", "No data", _nodata),
+    rp.Stage("missing", "Missing", _missing),
+)
+
+VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
+        "track", "wbr"}  # fmt: skip
+
+
+class _Strict(HTMLParser):
+    """Tag balance, attributes and text of a page (html.parser is lenient; we are not)."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.stack: list[str] = []
+        self.errors: list[str] = []
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+        self.text: list[str] = []
+        self.doctype = ""
+
+    def handle_decl(self, decl: str) -> None:
+        self.doctype = decl
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append((tag, dict(attrs)))
+        if tag not in VOID:
+            self.stack.append(tag)
+
+    def handle_startendtag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append((tag, dict(attrs)))
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in VOID:
+            self.errors.append(f"end tag of void element {tag}")
+        elif not self.stack or self.stack[-1] != tag:
+            self.errors.append(f"</{tag}> closes {self.stack[-1] if self.stack else 'nothing'}")
+        else:
+            self.stack.pop()
+
+    def handle_data(self, data: str) -> None:
+        self.text.append(data)
+
+
+def _parse(path: Path) -> _Strict:
+    p = _Strict()
+    p.feed(path.read_text(encoding="utf-8"))
+    p.close()
+    return p
+
+
+@pytest.fixture
+def fake_run(tmp_path: Path) -> rp.Reproduction:
+    return rp.run_all(tmp_path / "out", stages=FAKE, seed=7, command=["activeclass", EVIL])
+
+
+# -- the page --------------------------------------------------------------------------------
+
+
+def test_page_is_valid_html_with_data_escaped(fake_run: rp.Reproduction) -> None:
+    p = _parse(fake_run.index_html)
+    assert p.doctype.lower() == "doctype html"
+    assert p.errors == [] and p.stack == []
+    names = [t for t, _ in p.tags]
+    assert names[:2] == ["html", "head"] and names.count("body") == 1
+    assert "script" not in names and "b" not in names  # EVIL's tags stayed text
+    text = "".join(p.text)
+    assert EVIL in text  # ... and reads back verbatim
+    assert "kaboom " + EVIL in text
+    # no resources from outside the page's folder, no scripts, no external styles
+    assert not [t for t, a in p.tags if t in ("link", "iframe", "object", "embed")]
+
+
+def test_every_src_and_href_exists(fake_run: rp.Reproduction) -> None:
+    out = fake_run.out_dir
+    p = _parse(fake_run.index_html)
+    refs = [(t, a.get("src") or a.get("href")) for t, a in p.tags if t in ("img", "a")]
+    assert refs
+    ids = {a["id"] for _, a in p.tags if a.get("id")}
+    n_files = 0
+    for tag, ref in refs:
+        assert ref, tag
+        if ref.startswith("#"):
+            assert ref[1:] in ids, ref
+            continue
+        parts = urlsplit(ref)
+        assert not parts.scheme and not parts.netloc and not ref.startswith("/"), ref
+        target = (out / unquote(parts.path)).resolve()
+        assert target.is_file(), ref
+        assert out.resolve() in target.parents
+        n_files += 1
+    imgs = sorted(unquote(a["src"]) for t, a in p.tags if t == "img")
+    assert imgs == ["alpha/fig_a.png", "alpha/sub dir/fig #2.png", "later/fig.png"]
+    assert n_files > len(imgs)  # summary.json / report.md links too
+
+
+def test_failing_stage_is_reported_and_the_others_run(fake_run: rp.Reproduction) -> None:
+    status = {r.name: r.status for r in fake_run.records}
+    assert status == {
+        "alpha": "ok",
+        "boom": "failed",
+        "later": "ok",
+        "nodata": "skipped",
+        "missing": "unavailable",
+    }
+    assert not fake_run.ok
+    doc = json.loads(fake_run.index_json.read_text())
+    boom = next(s for s in doc["stages"] if s["name"] == "boom")["record"]
+    assert boom["reason"] == f"RuntimeError: kaboom {EVIL}"
+    assert "Traceback" in boom["traceback"] and "_boom" in boom["traceback"]
+    missing = next(s for s in doc["stages"] if s["name"] == "missing")["record"]
+    assert "activeclass.no_such_experiment is not installed yet" in missing["reason"]
+    text = "".join(_parse(fake_run.index_html).text)
+    assert "failed" in text and "RuntimeError: kaboom" in text and "no data here" in text
+    later = next(s for s in doc["stages"] if s["name"] == "later")
+    assert later["parts"][0]["figures"][0]["src"] == "later/fig.png"
+
+
+def test_index_json_matches_the_page(fake_run: rp.Reproduction) -> None:
+    doc = json.loads(fake_run.index_json.read_text())
+    assert rp.render_html(doc) == fake_run.index_html.read_text(encoding="utf-8")
+    assert doc["run"]["seed"] == 7 and doc["run"]["quick"] is False
+    assert doc["run"]["command"] == shlex.join(["activeclass", EVIL])
+    assert {"python", "numpy", "scipy", "pandas", "activeclass"} <= set(doc["versions"])
+    for s in doc["stages"]:
+        r = s["record"]
+        assert r["started_utc"] and r["finished_utc"] and r["wall_s"] >= 0
+        assert "--stages " + s["name"] in s["rerun"] and "--seed 7" in s["rerun"]
+    alpha = next(s for s in doc["stages"] if s["name"] == "alpha")
+    dirs = [p["dir"] for p in alpha["parts"]]
+    assert dirs == ["alpha", "alpha/sub dir"]
+    assert alpha["parts"][0]["claims"] == [{"claim": "evil claim", "paper": EVIL, "ours": EVIL}]
+    assert alpha["parts"][0]["headline"]["nested"]["x"] == 0.123456
+
+
+def test_rerunning_one_stage_keeps_the_others(fake_run: rp.Reproduction) -> None:
+    again = rp.run_all(fake_run.out_dir, stages=FAKE, only=["boom"], seed=7, command="x")
+    by = {r.name: r for r in again.records}
+    assert by["boom"].status == "failed" and not by["boom"].carried_over
+    assert by["alpha"].status == "ok" and by["alpha"].carried_over
+    assert by["later"].carried_over
+    p = _parse(again.index_html)
+    assert p.errors == []
+    assert "from an earlier run" in "".join(p.text)
+    with pytest.raises(InvalidProblem, match="stages\\[0\\] = 'nope'"):
+        rp.run_all(fake_run.out_dir, stages=FAKE, only=["nope"])
+
+
+def test_interrupt_writes_the_page_then_propagates(tmp_path: Path) -> None:
+    def stop(ctx: rp.StageContext) -> None:
+        raise KeyboardInterrupt
+
+    stages = (FAKE[2], rp.Stage("stop", "Stop", stop), FAKE[0])
+    with pytest.raises(KeyboardInterrupt):
+        rp.run_all(tmp_path, stages=stages, command="x", progress=False)
+    doc = json.loads((tmp_path / "index.json").read_text())
+    assert [s["record"]["status"] for s in doc["stages"]] == ["ok", "interrupted", "interrupted"]
+    assert _parse(tmp_path / "index.html").errors == []
+
+
+def test_progress_lines(tmp_path: Path) -> None:
+    import io
+
+    log = io.StringIO()
+    rp.run_all(tmp_path, stages=FAKE[1:3], command="x", log=log)
+    lines = log.getvalue().splitlines()
+    assert lines[0] == "[1/2] boom: Boom ..."
+    assert re.fullmatch(r"\[1/2\] boom: failed in [\d.]+ s: RuntimeError: kaboom .*", lines[1])
+    assert re.fullmatch(r"\[2/2\] later: ok in [\d.]+ s", lines[3])
+    assert lines[-1].startswith("wrote ")
+
+
+# -- the real stages that are fast, and the CLI ----------------------------------------------
+
+
+@pytest.mark.parametrize("with_figures_module", [True, False])
+def test_theory_stage_matches_the_theorem(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, with_figures_module: bool
+) -> None:
+    pytest.importorskip("matplotlib")
+    monkeypatch.setattr(rp, "_THEORY_TABLE_N_QUICK", (2, 4, 8))
+    monkeypatch.setattr(rp, "_GAP_INSTANCES_QUICK", 2)
+    monkeypatch.setattr(rp, "_QUICK_THEORY_N", (2, 4, 8))
+    real_import = rp._import
+
+    def no_figures(module: str) -> object:
+        if module == "activeclass.theory.figures":
+            raise rp.StageUnavailable(f"{module} is not installed yet")
+        return real_import(module)
+
+    if not with_figures_module:
+        monkeypatch.setattr(rp, "_import", no_figures)
+    res = rp.run_all(tmp_path, quick=True, only=["theory"], command="x", progress=False)
+    rec = res.records[0]
+    assert rec.status == "ok", rec.traceback
+    summary = json.loads((tmp_path / "theory" / "summary.json").read_text())
+    inst = summary["headline"]["instances"]
+    # Theorem 1: log2 N adaptive, N - 1 non-adaptive, computed exactly
+    assert [(r["adaptive_cost"], r["fixed_set_cost"]) for r in inst] == [(1, 1), (2, 3), (3, 7)]
+    assert summary["headline"]["matches_theorem"] is True
+    for name in summary["figures"]:
+        assert (tmp_path / "theory" / name).stat().st_size > 1000
+    assert len(summary["figures"]) == (3 if with_figures_module else 1)
+    doc = json.loads(res.index_json.read_text())
+    claims = doc["stages"][0]["parts"][0]["claims"]
+    assert len(claims) == 3 and all(c["ours"].endswith("(matches)") for c in claims)
+    imgs = [f["src"] for f in doc["stages"][0]["parts"][0]["figures"]]
+    assert imgs == [f"theory/{n}" for n in summary["figures"]]  # in the summary's order
+
+
+def test_turntable_skipped_without_data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ACTIVECLASS_SHARED_DATA", str(tmp_path / "nothing"))
+    assert rp.default_turntable_dir() is None
+    res = rp.run_all(tmp_path / "o", only=["turntable"], command="x", progress=False)
+    rec = next(r for r in res.records if r.name == "turntable")
+    assert rec.status == "skipped" and "turntable data not found" in rec.reason
+    assert res.ok
+
+
+def test_data_dir_is_found_below_a_root(tmp_path: Path) -> None:
+    _png(
+        tmp_path
+        / "marine-debris-fls"
+        / "turntable-cropped"
+        / "can"
+        / "object-standing-frame-000.png"
+    )
+    assert rp._turntable_in(tmp_path) == tmp_path / "marine-debris-fls" / "turntable-cropped"
+    with pytest.raises(InvalidProblem, match=r"data_dir = .*no turntable images"):
+        rp.run_all(tmp_path / "o", data_dir=tmp_path / "o")
+
+
+def test_cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]):
+    monkeypatch.setattr(rp, "STAGES", FAKE[2:4])
+    code = cli_main(["reproduce", "all", "--quick", "--out", str(tmp_path), "--seed", "3"])
+    assert code == 0
+    captured = capsys.readouterr()
+    assert captured.out.strip() == str(tmp_path / "index.html")
+    assert "nodata: skipped: no data here" in captured.err
+    doc = json.loads((tmp_path / "index.json").read_text())
+    assert doc["run"]["seed"] == 3 and doc["run"]["quick"] is True
+    monkeypatch.setattr(rp, "STAGES", FAKE[:2])
+    assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--no-progress"]) == 1
+    assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--data", str(tmp_path)]) == 2
+    assert "--data" in capsys.readouterr().err
+    assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--stages", "zzz"]) == 2
+
+
+# -- rendering in headless Chromium ----------------------------------------------------------
+
+_PROBE = (
+    "<script>function count(){var im=Array.from(document.images);"
+    "document.body.dataset.imagesTotal=im.length;"
+    "document.body.dataset.imagesLoaded="
+    "im.filter(function(i){return i.complete&&i.naturalWidth>0;}).length;}"
+    "window.addEventListener('load',count);count();</script>"
+)
+
+
+def _chromium(*args: str, user_dir: Path) -> subprocess.CompletedProcess[str]:
+    exe = shutil.which("chromium")
+    assert exe is not None
+    cmd = [
+        exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--disable-dev-shm-usage", f"--user-data-dir={user_dir}", *args,
+    ]  # fmt: skip
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
+
+
+def _loaded(page: Path, user_dir: Path) -> tuple[int, int]:
+    """(images loaded, images) of ``page`` after load, from Chromium's DOM dump."""
+    probe = page.with_name("_probe_" + page.name)
+    probe.write_text(
+        page.read_text(encoding="utf-8").replace("</body>", _PROBE + "</body>"), encoding="utf-8"
+    )
+    proc = _chromium("--virtual-time-budget=5000", "--dump-dom", probe.as_uri(), user_dir=user_dir)
+    probe.unlink()
+    m_loaded = re.search(r'data-images-loaded="(\d+)"', proc.stdout)
+    m_total = re.search(r'data-images-total="(\d+)"', proc.stdout)
+    assert m_loaded and m_total, (proc.returncode, proc.stderr[-2000:])
+    return int(m_loaded.group(1)), int(m_total.group(1))
+
+
+@pytest.mark.skipif(
+    shutil.which("chromium") is None,
+    reason="headless Chromium not installed (Debian: apt-get install -y chromium)",
+)
+def test_renders_in_chromium_with_every_figure_loaded(
+    fake_run: rp.Reproduction, tmp_path: Path
+) -> None:
+    shot = tmp_path / "shot.png"
+    proc = _chromium(
+        f"--screenshot={shot}", "--window-size=1200,3000", fake_run.index_html.as_uri(),
+        user_dir=tmp_path / "chrome",
+    )  # fmt: skip
+    assert shot.is_file() and shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", proc.stderr[-2000:]
+    assert shot.stat().st_size > 10_000  # a rendered page, not a blank one
+    assert _loaded(fake_run.index_html, tmp_path / "chrome") == (3, 3)
+    # the probe can fail: a corrupt figure is counted as not loaded
+    (fake_run.out_dir / "later" / "fig.png").write_bytes(b"not a png")
+    assert _loaded(fake_run.index_html, tmp_path / "chrome") == (2, 3)
