@@ -14,6 +14,7 @@ from activeclass.errors import (
     Error,
     ImpossibleObservation,
     InfeasibleTarget,
+    InvalidArgument,
     InvalidProblem,
     LimitExceeded,
 )
@@ -39,6 +40,7 @@ __all__ = [
     "Error",
     "ImpossibleObservation",
     "InfeasibleTarget",
+    "InvalidArgument",
     "InvalidProblem",
     "LimitExceeded",
     "ObservationModel",

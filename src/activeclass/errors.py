@@ -11,6 +11,7 @@ __all__ = [
     "Error",
     "ImpossibleObservation",
     "InfeasibleTarget",
+    "InvalidArgument",
     "InvalidProblem",
     "LimitExceeded",
 ]
@@ -20,7 +21,16 @@ class Error(Exception):
     """Root of every exception raised on purpose by :mod:`activeclass`."""
 
 
-class InvalidProblem(Error, ValueError):
+class InvalidArgument(Error, ValueError):
+    """An argument or option is not what the function or command accepts.
+
+    The message names the argument, the offending index and the value. Raised for bad input
+    that is not a problem description: a policy or experiment name, a plot option, a command's
+    setting.
+    """
+
+
+class InvalidProblem(InvalidArgument):
     """An argument, array entry or file entry is not what the model allows.
 
     The message names the argument, the offending index and the value.
