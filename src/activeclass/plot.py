@@ -43,13 +43,26 @@ _STYLES: dict[str, dict[str, Any]] = {
     "path-rh": {"color": "tab:purple", "linestyle": "-", "marker": "*"},
     "gbs": {"color": "tab:olive", "linestyle": "-.", "marker": "<"},
     "ec2": {"color": "tab:cyan", "linestyle": "-.", "marker": ">"},
+    # the polyhedra experiment's correspondence-score policies
+    "score-nonadaptive": {"color": "goldenrod", "linestyle": "-", "marker": "d"},
+    "score-adaptive": {"color": "gold", "linestyle": "-", "marker": "p"},
+    "score-oracle": {"color": "sienna", "linestyle": "--", "marker": "x"},
+    # the sonar experiment's orderings
+    "predicted-informativeness": {"color": "navy", "linestyle": "-", "marker": "s"},
+    "initial": {"color": "peru", "linestyle": ":", "marker": "1"},
+    "min-distance": {"color": "crimson", "linestyle": "-.", "marker": "2"},
+    "max-angle": {"color": "seagreen", "linestyle": (0, (5, 2, 1, 2)), "marker": "3"},
 }
 _CYCLE = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
           "tab:pink", "tab:olive", "tab:cyan"]  # fmt: skip
 
 
 def policy_style(name: str, index: int = 0) -> dict[str, Any]:
-    """Line style keywords (color, linestyle, marker) of the policy ``name``."""
+    """Line style keywords (color, linestyle, marker) of the policy ``name``.
+
+    The same name has the same look in every figure of the project (the CLI's ``evaluate``,
+    every experiment); a name not listed here cycles the tab10 colours by ``index``.
+    """
     if name in _STYLES:
         return dict(_STYLES[name])
     if name.startswith("lookahead-"):
@@ -103,6 +116,7 @@ def curves(
     path: str | Path | None = None,
     error: str = "sd",
     dodge: float = 0.15,
+    bounds: tuple[float, float] | None = None,
 ) -> Figure:
     """Plot summary curves (``{policy, n_views, mean, sd, ...}``) as mean +- 1 sd error bars.
 
@@ -123,6 +137,9 @@ def curves(
     dodge : float, default 0.15
         Total horizontal spread of the policies' points at each number of views, so their error
         bars do not hide each other (0 to draw them at the exact integers).
+    bounds : (float, float), optional
+        Clip the error bars to this range (``(0, 1)`` for accuracy: the sd of 0/1 outcomes
+        would otherwise reach past it).
 
     Returns
     -------
@@ -156,6 +173,10 @@ def curves(
             yerr = sd / np.sqrt(n)
         else:
             yerr = None if error == "none" else sd
+        if yerr is not None and bounds is not None:
+            mean = np.asarray(c["mean"], dtype=float)
+            lo, hi = np.clip(mean - yerr, *bounds), np.clip(mean + yerr, *bounds)
+            yerr = np.stack([mean - lo, hi - mean])
         ax.errorbar(
             np.asarray(c["n_views"], dtype=float) + offsets[i],
             c["mean"],

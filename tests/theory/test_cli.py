@@ -60,8 +60,9 @@ def test_figures(tmp_path: Path) -> None:
     ):
         assert (out / name).stat().st_size > 0
     doc = json.loads((out / "summary.json").read_text())
-    assert doc["headline"]["theorem_adaptive_cost"]["8"] == 3.0
-    assert doc["headline"]["theorem_fixed_set_cost"]["8"] == 7.0
-    ec2 = next(c for c in doc["curves"] if c["policy"] == "ec2")
-    ig = next(c for c in doc["curves"] if c["policy"] == "ig-adaptive")
-    assert np.argmax(np.array(ec2["mean"]) < 0.1) < np.argmax(np.array(ig["mean"]) < 0.1)
+    # the same headline schema as `reproduce theory` (activeclass.theory.experiment)
+    last = doc["headline"]["instances"][-1]
+    assert (last["n_hypotheses"], last["adaptive_cost"], last["fixed_set_cost"]) == (8, 3.0, 7.0)
+    risk = doc["headline"]["class_pose_expected_risk_by_views"]
+    ec2, ig = np.array(risk["ec2"]), np.array(risk["ig-adaptive"])
+    assert np.argmax(ec2 < 0.1) < np.argmax(ig < 0.1)

@@ -263,7 +263,7 @@ def row_scaling(quick: bool) -> dict[str, Any]:
 def row_reproduce(quick: bool) -> dict[str, Any]:
     import importlib.util
 
-    if importlib.util.find_spec("activeclass.experiments.reproduce") is None:
+    if importlib.util.find_spec("activeclass.experiments.runner") is None:
         return {"reproduce_all_quick_s": None, "reproduce_skipped": "no 'reproduce all' command"}
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()

@@ -5,6 +5,6 @@
 subpackages add theirs.
 """
 
-from activeclass.cli.app import GROUPS, PLUGINS, build_parser, main, plugin_status, standalone_main
+from activeclass.cli.app import GROUPS, PLUGINS, build_parser, main, plugin_status
 
-__all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status", "standalone_main"]
+__all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status"]

@@ -33,19 +33,21 @@ top-level command to ``"module:function"`` entries. Each ``function`` is
 ``parser.set_defaults(func=run)``, where ``run(args: argparse.Namespace) -> int`` returns the exit
 code (raise :class:`activeclass.Error` for a user error; the CLI prints it and exits 2).
 
-* For a command *group* (a key of :data:`GROUPS`: ``reproduce``, ``benchmark``, ``dataset``) ``subparsers`` belongs to the group, so ``register`` adds e.g. ``polyhedra`` and the
-  user types ``activeclass reproduce polyhedra``. Several modules may add to one group.
-* For a plain command (``theory``, ``sweep``, ``bench``, ``models``) ``subparsers`` is the top level, and ``register``
-  adds the parser named like the key (``activeclass bench``), with its own sub-commands if it
-  wants them (``activeclass sweep status``).
+* For a command *group* (a key of :data:`GROUPS`: ``reproduce``, ``benchmark``, ``dataset``)
+  ``subparsers`` belongs to the group, so ``register`` adds e.g. ``polyhedra`` and the user
+  types ``activeclass reproduce polyhedra``. ``reproduce`` has one plug-in,
+  :func:`activeclass.experiments.runner.register`, which generates ``all`` and one parser per
+  registered experiment (:mod:`activeclass.experiments.protocol`; a user's own experiment
+  plugs in through the ``activeclass.experiments`` entry-point group, not here).
+* For a plain command (``theory``, ``sweep``, ``bench``, ``models``) ``subparsers`` is the
+  top level, and ``register`` adds the parser named like the key (``activeclass bench``), with
+  its own sub-commands if it wants them (``activeclass sweep status``).
 
 Plug-ins are imported lazily, only when their command is used (``activeclass --help`` imports
 none), so start-up stays fast and never pulls in matplotlib, OpenCV or scikit-learn; a plug-in
 module must itself import heavy packages only inside its ``run``. A plug-in whose module does not
 exist yet, or fails to import (a missing optional dependency), is skipped; using its command then
-prints why and exits 2. A module without ``register`` but with ``HELP``, ``add_arguments(parser)``
-and ``run_from_args(args)`` is wired as one sub-command named after its package (so
-``activeclass.experiments.polyhedra.cli`` gives ``reproduce polyhedra``).
+prints why and exits 2.
 
 Example ``activeclass/theory/cli.py``::
 
@@ -73,11 +75,11 @@ from typing import Any
 
 import activeclass as ac
 
-__all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status", "standalone_main"]
+__all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status"]
 
 #: Command groups whose sub-commands come from plug-ins, with their one-line help.
 GROUPS: dict[str, str] = {
-    "reproduce": "reproduce the paper's experiments (polyhedra, sonar, all)",
+    "reproduce": "reproduce the paper's experiments (theory, polyhedra, sonar, multiview, all)",
     "benchmark": "benchmark active classification on multi-view image data",
     "dataset": "describe and index image data sets (manifests)",
 }
@@ -92,11 +94,7 @@ COMMANDS: dict[str, str] = {
 
 #: Top-level command -> ``"module:function"`` plug-in entries (see the module docstring).
 PLUGINS: dict[str, tuple[str, ...]] = {
-    "reproduce": (
-        "activeclass.experiments.polyhedra.cli:register",
-        "activeclass.experiments.sonar.cli:register",
-        "activeclass.experiments.reproduce:register",
-    ),
+    "reproduce": ("activeclass.experiments.runner:register",),
     "benchmark": ("activeclass.experiments.multiview.cli:add_benchmark_parsers",),
     "dataset": ("activeclass.experiments.multiview.cli:add_dataset_parsers",),
     "theory": ("activeclass.theory.cli:register",),
@@ -131,17 +129,6 @@ def _load_entry(entry: str) -> tuple[Callable[[Any], None] | None, str]:
     func = getattr(mod, func_name or "register", None)
     if func is not None:
         return func, "ok"
-    if all(hasattr(mod, a) for a in ("HELP", "add_arguments", "run_from_args")):
-        name = (
-            mod_name.rsplit(".", 2)[-2] if mod_name.endswith(".cli") else mod_name.rsplit(".")[-1]
-        )
-
-        def register(subparsers: Any) -> None:
-            p = subparsers.add_parser(name, help=mod.HELP, description=mod.HELP)
-            mod.add_arguments(p)
-            p.set_defaults(func=mod.run_from_args)
-
-        return register, "ok (add_arguments/run_from_args form)"
     return None, f"{mod_name} has no function {func_name or 'register'!r}"
 
 
@@ -427,60 +414,15 @@ def _evaluate(args: argparse.Namespace) -> int:
         if m not in df.columns:
             raise _UserError(f"--metrics: no column {m!r} (have {', '.join(df.columns)})")
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    files: list[Path] = []
-    table = out / f"results.{fmt}"
-    if fmt == "parquet":
-        df.to_parquet(table, index=False)
-    else:
-        df.to_csv(table, index=False)
-    files.append(table)
-
     experiment = pf.path.stem
-    curves: list[dict[str, Any]] = []
-    for m in metrics:
-        label = "accuracy" if m == "correct" else m
-        curves += report.curves_from_frame(df, m, experiment=experiment, label=label)
-
-    figures_note = None
-    if not args.no_plot:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            figures_note = (
-                "matplotlib is not installed, so no figures (pip install 'activeclass[plot]')"
-            )
-        else:
-            from activeclass import plot
-
-            for m in metrics:
-                label = "accuracy" if m == "correct" else m
-                sel = [c for c in curves if c["metric"] == label]
-                bars = {"sd": ", mean ± 1 sd", "sem": ", mean ± 1 s.e.", "none": ""}[args.error]
-                title = (
-                    f"{experiment}: {plot.METRIC_LABELS.get(m, m)}{bars} ({args.episodes} episodes)"
-                )
-                fig = plot.curves(sel, title=title, error=args.error)
-                files += plot.save(fig, out / label)
-
-    headline: dict[str, Any] = {}
-    acc = [c for c in curves if c["metric"] == "accuracy"]
-    for c in acc:
-        headline[c["policy"]] = {
-            "final_n_views": c["n_views"][-1],
-            "final_accuracy": c["mean"][-1],
-            "views_to_accuracy_0.9": report.views_to_reach(c, 0.9),
-        }
-    for pol, g in df.groupby("policy", sort=False):
-        last = g.loc[g.groupby("episode")["step"].idxmax()]
-        headline.setdefault(str(pol), {})["mean_final_cost"] = float(last["cost"].mean())
-        headline[str(pol)]["mean_views_taken"] = float(last["step"].mean())
-    summary = out / "summary.json"
-    report.write_summary(
-        summary,
-        curves,
-        headline,
+    rep = report.write_evaluation(
+        df,
+        args.out,
+        experiment=experiment,
+        metrics=metrics,
+        table_format=fmt,
+        figures=not args.no_plot,
+        error=args.error,
         seed=args.seed,
         problem=str(pf.path),
         policies=names,
@@ -491,9 +433,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         hypotheses=list(problem.hypotheses),
         views=list(problem.views),
         decisions=list(problem.decisions),
-        files=[f.name for f in files],
     )
-    files.append(summary)
+    headline, files, figures_note, out = rep.headline, rep.files, rep.figures_note, Path(args.out)
 
     rows = []
     for pol, h in headline.items():
@@ -710,28 +651,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("activeclass: interrupted", file=sys.stderr)
         return 130
     return 2
-
-
-def standalone_main(
-    prog: str,
-    description: str,
-    add_arguments: Callable[[argparse.ArgumentParser], None],
-    run_from_args: _Func,
-    argv: Sequence[str] | None = None,
-) -> int:
-    """Run one plug-in sub-command on its own (``python -m activeclass.experiments.polyhedra.cli ...``).
-
-    Parses ``argv`` with a parser built by ``add_arguments`` and calls ``run_from_args``; a user
-    error (:class:`activeclass.Error`) prints one line on stderr and returns 2.
-    """
-    parser = argparse.ArgumentParser(prog=prog, description=description)
-    add_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        return int(run_from_args(args))
-    except ac.Error as exc:
-        print(f"activeclass: error: {exc}", file=sys.stderr)
-        return 2
 
 
 def _error(message: str) -> None:

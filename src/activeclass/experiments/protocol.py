@@ -2,7 +2,8 @@
 
 An *experiment* is a client of the library that turns data (rendered, simulated or real) into
 a ``summary.json`` and figures, and says which of the paper's claims it checks. The runner
-behind ``activeclass reproduce`` (:mod:`activeclass.experiments.reproduce`) knows nothing of
+behind ``activeclass reproduce`` (:mod:`activeclass.experiments.runner`, with the page in
+:mod:`activeclass.experiments.page`) knows nothing of
 any experiment's insides: it iterates over :func:`registry`, builds each one's command-line
 parser from :meth:`Experiment.add_arguments`, calls :meth:`Experiment.run` and sets
 :meth:`Experiment.claims` beside the paper on the page.
@@ -33,7 +34,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, ClassVar
 
-from activeclass.errors import Error
+from activeclass.errors import Error, InvalidArgument
 
 __all__ = [
     "BUILTIN",
@@ -90,9 +91,11 @@ class ClaimRow:
     Attributes
     ----------
     claim : str
-        The :attr:`Claim.key` it answers.
+        The :attr:`Claim.key` it answers (several rows may answer one claim).
+    what : str
+        What the row compares (``"expected views to zero loss, N = 8"``).
     paper : str
-        The paper's claim.
+        The paper's number or statement for it.
     ours : str
         What this run measured, in words and numbers.
     verdict : str
@@ -100,6 +103,7 @@ class ClaimRow:
     """
 
     claim: str
+    what: str
     paper: str
     ours: str
     verdict: str = "not comparable"
@@ -113,7 +117,7 @@ class ClaimRow:
 
     def __post_init__(self) -> None:
         if self.verdict not in self.VERDICTS:
-            raise ValueError(f"verdict = {self.verdict!r}: expected one of {self.VERDICTS}")
+            raise InvalidArgument(f"verdict = {self.verdict!r}: expected one of {self.VERDICTS}")
 
 
 @dataclass(frozen=True)
@@ -131,7 +135,9 @@ class RunContext:
         Whether the config came from :meth:`Experiment.default_config` with ``quick=True``
         (recorded on the page).
     data_dir : Path or None
-        Root of the real data sets (``shared/data``), or ``None`` when none was found.
+        Root of the real data sets (``shared/data``, see
+        :func:`activeclass.experiments.runner.shared_data_root`), or ``None`` when none was
+        found; an experiment looks for its own data set below it.
     progress : bool
         Whether the experiment may draw progress bars (on stderr).
     cache_dir : Path or None
@@ -160,12 +166,17 @@ class Experiment(abc.ABC):
     config_type : type
         A frozen dataclass of the experiment's settings; ``config_type()`` is the full run and
         ``config_type.quick()`` the quick one.
+    data_help : str or None
+        When the experiment reads real data below :attr:`RunContext.data_dir`: the help of
+        ``reproduce NAME --data DIR``. ``None`` (default): no ``--data`` option is generated,
+        and the experiment may add its own.
     """
 
     name: ClassVar[str]
     title: ClassVar[str]
     claims_checked: ClassVar[tuple[Claim, ...]] = ()
     config_type: ClassVar[type]
+    data_help: ClassVar[str | None] = None
 
     def default_config(self, *, quick: bool = False) -> Any:
         """The full (or quick) config."""
@@ -192,7 +203,15 @@ class Experiment(abc.ABC):
         """
 
     def claims(self, summary: Mapping[str, Any]) -> list[ClaimRow]:
-        """This run's :class:`ClaimRow` for each of :attr:`claims_checked` (default: none)."""
+        """This run's :class:`ClaimRow` s for :attr:`claims_checked` from one ``summary.json``.
+
+        Called by the page for every ``summary.json`` below the experiment's folder, so it
+        must accept any mapping (missing keys give fewer rows, never an exception).
+        """
+        return []
+
+    def describe(self, summary: Mapping[str, Any]) -> list[str]:
+        """A few lines printed by ``reproduce NAME`` after a run (default: none)."""
         return []
 
     def claim(self, key: str) -> Claim:

@@ -45,7 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     lim.add_argument("--seed", type=int, default=0)
     lim.set_defaults(func=_limits)
 
-    fig = sub.add_parser("figures", help="write the theory figures, tables and summary.json")
+    fig = sub.add_parser(
+        "figures", help="the theory stage of 'reproduce' (figures, tables, summary.json) in OUT"
+    )
     fig.add_argument("--out", required=True, help="output folder")
     fig.add_argument("--n-instances", type=int, default=30, help="instances per gap setting")
     fig.add_argument("--max-n", type=int, default=16, help="largest N of the theorem figure")
@@ -228,52 +230,16 @@ def _limits(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
-    from activeclass.report import write_summary
-    from activeclass.theory import checks, figures
-    from activeclass.theory.instances import class_pose_instance
+    """The theory stage of ``reproduce`` (:mod:`activeclass.theory.experiment`) into ``--out``."""
+    from activeclass.theory.experiment import TheoryConfig, write_theory
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng(args.seed)
-    ns = tuple(2**k for k in range(1, 10) if 2**k <= args.max_n)
-    table = figures.theorem_table(ns)
-    table.to_csv(out / "theorem_costs.csv", index=False)
-    figures.theorem_figure(table, out / "theorem_gap.png")
-    print(table.to_string(index=False))
-    df = checks.gap_study(args.n_instances, rng=rng)
-    df.to_csv(out / "gap_study.csv", index=False)
-    summ = checks.gap_summary(df)
-    summ.to_csv(out / "gap_summary.csv")
-    figures.gap_figure(df, out / "gap_study.png")
-    print(summ.to_string(float_format=lambda x: f"{x:.3f}"))
-    cp = class_pose_instance()
-    _, curves = figures.ec2_figure(cp, out / "ec2_vs_ig.png")
-    print(
-        "class x pose expected risk by views:",
-        {k: [round(x, 4) for x in v] for k, v in curves.items()},
-    )
-    headline = {
-        "theorem_adaptive_cost": dict(
-            zip(table.N.astype(int).astype(str), table.adaptive, strict=True)
-        ),
-        "theorem_fixed_set_cost": dict(
-            zip(table.N.astype(int).astype(str), table.fixed_set, strict=True)
-        ),
-        "gap_order_mean_by_setting": summ.gap_order_mean.to_dict(),
-        "gap_set_mean_by_setting": summ.gap_set_mean.to_dict(),
-    }
-    curve_list = [
-        {
-            "experiment": "theory-ec2",
-            "test_object": "class-pose",
-            "policy": k,
-            "metric": "expected_loss",
-            "n_views": list(range(len(v))),
-            "mean": v,
-            "sd": [0.0] * len(v),
-        }
-        for k, v in curves.items()
-    ]
-    write_summary(out / "summary.json", curve_list, headline, seed=args.seed)
-    print(f"wrote {out}")
+    sizes = tuple(2**k for k in range(1, 10) if 2**k <= args.max_n)
+    cfg = TheoryConfig(sizes=sizes, n_instances=args.n_instances)
+    doc = write_theory(Path(args.out), cfg, seed=args.seed)
+    for r in doc["headline"]["instances"]:
+        print(
+            f"N = {r['n_hypotheses']}: adaptive {r['adaptive_cost']:g}, "
+            f"fixed set {r['fixed_set_cost']:g} (theorem: {r['log2_n']:g}, {r['n_minus_1']})"
+        )
+    print(f"wrote {args.out}")
     return 0

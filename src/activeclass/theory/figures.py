@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from activeclass.plot import policy_style
 from activeclass.problem import Problem
 from activeclass.theory.tree import PolicyNode
 
@@ -66,7 +67,8 @@ def theorem_figure(table: pd.DataFrame, out: Path) -> Path:
     ax.plot(n, table.fixed_set, "s-", label="optimal fixed set (exact)")
     ax.plot(n, table.fixed_order, "^-", label="optimal fixed ordering (exact)")
     ax.plot(n, table.adaptive, "o-", label="optimal adaptive (exact)")
-    ax.plot(n, table.ig_adaptive, "x", ms=9, label="greedy IG (adaptive)")
+    ig_style = {**policy_style("ig-adaptive"), "linestyle": "none"}
+    ax.plot(n, table.ig_adaptive, ms=9, label="greedy IG (adaptive)", **ig_style)
     ax.set_xscale("log", base=2)
     ax.set_xlabel("number of hypotheses N")
     ax.set_ylabel("expected number of views to zero loss")
@@ -130,7 +132,7 @@ def ec2_figure(problem: Problem, out: Path) -> tuple[Path, dict[str, list[float]
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for name, y in curves.items():
-        ax.plot(range(m + 1), y, "o-", label=name)
+        ax.plot(range(m + 1), y, label=name, **policy_style(name))
     ax.set_xlabel("views taken")
     ax.set_ylabel("expected Bayes risk (exact)")
     ax.set_title("class x pose: IG spends views on pose")

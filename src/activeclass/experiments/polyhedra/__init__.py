@@ -10,16 +10,20 @@ correspondence
     Matching test features to per-view class templates, and the learned observation model.
 policies
     The paper's view-selection score as policies for the harness.
-experiment, cli
-    ``activeclass reproduce polyhedra``: :func:`run` writes figures, ``summary.json`` and
-    ``report.md``.
+config, stages, evaluation, headline, figures
+    The experiment's seams: settings, the cached stages (renders, templates, correspondence
+    tables), the replay through ``ac.evaluate``, the headline / notes / ``report.md``, figures.
+experiment
+    ``activeclass reproduce polyhedra`` (:class:`PolyhedraExperiment`): :func:`run` writes
+    figures, ``summary.json`` and ``report.md``.
 
 OpenCV and matplotlib are optional: they are imported only inside the functions that use them.
 """
 
 from __future__ import annotations
 
-from activeclass.experiments.polyhedra.experiment import PolyhedraConfig, Summary, run
+from activeclass.experiments.polyhedra.config import PolyhedraConfig
+from activeclass.experiments.polyhedra.experiment import PolyhedraExperiment, Summary, run
 from activeclass.experiments.polyhedra.geometry import (
     SOLID_NAMES,
     Camera,
@@ -35,6 +39,7 @@ __all__ = [
     "SOLID_NAMES",
     "Camera",
     "PolyhedraConfig",
+    "PolyhedraExperiment",
     "Solid",
     "Summary",
     "Viewpoints",

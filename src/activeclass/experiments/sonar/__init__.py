@@ -7,8 +7,8 @@
 * :mod:`.pipeline`: the learned brightness threshold, pose-kernel prediction of the
   informativeness of a frame, the view orderings and their curves.
 * :mod:`.experiment`: everything through :func:`activeclass.evaluate`, plus the "explosive
-  present?" decision problem with travel costs; :func:`run` writes ``OUT/sonar/``.
-* :mod:`.cli`: ``activeclass reproduce sonar``.
+  present?" decision problem with travel costs; :func:`run` writes ``OUT/sonar/``, and
+  :class:`~.experiment.SonarExperiment` is ``activeclass reproduce sonar``.
 
 Figures (:mod:`.figures`) need matplotlib and import it only when called.
 """

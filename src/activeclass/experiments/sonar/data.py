@@ -39,6 +39,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -307,6 +308,7 @@ def make_experiment_data(
     train_trajectory: TrajectoryConfig = TRAIN_TRAJECTORY,
     test_trajectory: TrajectoryConfig = TEST_TRAJECTORY,
     fps: float = 2.0,
+    progress: bool = False,
 ) -> SonarExperimentData:
     """Simulate the paper's data: training pass, test pass and clean-hull passes.
 
@@ -326,19 +328,31 @@ def make_experiment_data(
         Passes over the clean section along the test poses.
     clean_train : bool
         Also fly the training trajectory over the clean section.
+    progress : bool, default False
+        A tqdm bar (stderr) over the passes.
 
     Returns
     -------
     SonarExperimentData
     """
+    from tqdm.auto import tqdm
+
     config = SonarConfig() if config is None else config
+    n_passes = 2 + n_test_repeats + int(clean_train) + n_clean_test
+    bar = tqdm(total=n_passes, desc="sonar passes", unit="pass", disable=not progress, leave=False)
+
+    def render(*args: Any, **kwargs: Any) -> SonarDataset:
+        out = _render(*args, **kwargs)
+        bar.update()
+        return out
+
     scene = SonarScene.make(hull, target, rng=rng)
     train_true = trajectory(train_trajectory, n_train, fps=fps)
     test_true = trajectory(test_trajectory, n_test, fps=fps)
-    train = _render(scene, train_true, config, "train", rng=rng)
-    test = _render(scene, test_true, config, "test", rng=rng)
+    train = render(scene, train_true, config, "train", rng=rng)
+    test = render(scene, test_true, config, "test", rng=rng)
     repeats = tuple(
-        _render(scene, test_true, config, f"test-{k + 1}", rng=rng, reported=test.poses)
+        render(scene, test_true, config, f"test-{k + 1}", rng=rng, reported=test.poses)
         for k in range(n_test_repeats)
     )
     clean_tr: SonarDataset | None = None
@@ -346,11 +360,12 @@ def make_experiment_data(
     if clean_train or n_clean_test:
         clean_scene = SonarScene.make(hull, None, rng=rng, with_target=False)
         if clean_train:
-            clean_tr = _render(clean_scene, train_true, config, "clean-train", rng=rng)
+            clean_tr = render(clean_scene, train_true, config, "clean-train", rng=rng)
         clean_te = tuple(
-            _render(clean_scene, test_true, config, f"clean-test-{k}", rng=rng, reported=test.poses)
+            render(clean_scene, test_true, config, f"clean-test-{k}", rng=rng, reported=test.poses)
             for k in range(n_clean_test)
         )
+    bar.close()
     tg = scene.target
     if tg is None:
         raise InvalidProblem("the experiment scene needs a target")

@@ -16,15 +16,18 @@ asymmetric loss (a missed explosive costs ``miss_cost``, a false alarm ``false_a
 
 from __future__ import annotations
 
+import argparse
+import json
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
 
 import activeclass as ac
 from activeclass.errors import InvalidProblem
+from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext
 from activeclass.experiments.sonar.data import (
     SonarDataset,
     SonarExperimentData,
@@ -41,13 +44,15 @@ from activeclass.experiments.sonar.pipeline import (
     views_to_reach,
 )
 from activeclass.experiments.sonar.simulator import SonarConfig
-from activeclass.report import curves_from_frame
+from activeclass.report import curves_from_frame, fmt
 from activeclass.report import views_to_reach as report_views_to_reach
 
 __all__ = [
     "ORDERING_POLICIES",
     "DetectionResult",
     "OrderingResult",
+    "SonarExperiment",
+    "SonarRun",
     "SonarSettings",
     "build_detection_problem",
     "outcome_bins",
@@ -136,13 +141,19 @@ class SonarSettings:
 
 
 def simulate_data(
-    settings: SonarSettings, *, rng: np.random.Generator, detection: bool = True
+    settings: SonarSettings,
+    *,
+    rng: np.random.Generator,
+    detection: bool = True,
+    progress: bool = False,
 ) -> SonarExperimentData:
     """Simulate all passes the run needs (``detection=False``: only train and test).
 
-    Train and test are drawn first, so they do not depend on ``detection``.
+    Train and test are drawn first, so they do not depend on ``detection``; ``progress``
+    draws a bar over the passes (stderr).
     """
     return make_experiment_data(
+        progress=progress,
         rng=rng,
         config=settings.config,
         n_train=settings.n_train,
@@ -590,6 +601,7 @@ def run(
     data_dir: str | Path | None = None,
     settings: SonarSettings | None = None,
     repeats: int = 1,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Run the sonar experiment end to end and write ``<out_dir>/sonar/``.
 
@@ -613,6 +625,8 @@ def run(
         With simulation, also rerun the ordering experiment for seeds ``seed + 1, ...,
         seed + repeats - 1`` (new hull texture, speckle and DVL noise) and add the spread of
         the headline to ``summary.json`` under ``across_seeds``.
+    progress : bool, default False
+        A progress bar over the simulated passes (stderr).
 
     Returns
     -------
@@ -632,7 +646,7 @@ def run(
     if data_dir is not None:
         data = read_log_dir(data_dir)
     else:
-        data = simulate_data(settings, rng=_data_rng(seed))
+        data = simulate_data(settings, rng=_data_rng(seed), progress=progress)
     t_data = time.perf_counter() - t0
     res, problem = run_orderings(data, settings, seed=seed)
     res.table.to_csv(out / "orderings.csv", index=False)
@@ -684,10 +698,6 @@ def run(
         "targets": res.targets,
         "reduction_vs_random": {k: _reduction(v) for k, v in vt.items()},
         "random_views_sd": res.random_views_sd,
-        "paper": {
-            "views_to_target": {"15_pixels": {"random": 38, "predicted-informativeness": 8}},
-            "reduction_vs_random": {"15_pixels": 1 - 8 / 38},
-        },
         "total_correct_target_pixels": int(res.correct.sum()),
         "test_frames": int(data.test.n_frames),
         "test_frames_with_target": int((res.labelled > 0).sum()),
@@ -741,3 +751,173 @@ def run(
         },
     )
     return headline
+
+
+# -- the Experiment ---------------------------------------------------------------------------
+
+#: The paper's Figure 5 numbers: views to 15 correct target pixels.
+PAPER_VIEWS_TO_15_PIXELS = {"random": 38, "predicted-informativeness": 8}
+
+
+@dataclass(frozen=True)
+class SonarRun:
+    """Settings of ``activeclass reproduce sonar``.
+
+    Attributes
+    ----------
+    settings : SonarSettings
+    repeats : int
+        Also rerun the ordering experiment for seeds ``seed + 1 ... seed + repeats - 1``
+        (simulation only) and report the spread.
+    log_dir : str or None
+        A real-log directory (:mod:`activeclass.experiments.sonar.data`) instead of simulation.
+    """
+
+    settings: SonarSettings = field(default_factory=SonarSettings)
+    repeats: int = 1
+    log_dir: str | None = None
+
+    @classmethod
+    def quick(cls) -> SonarRun:
+        """:meth:`SonarSettings.quick`."""
+        return cls(settings=SonarSettings.quick())
+
+    def __post_init__(self) -> None:
+        if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or self.repeats < 1:
+            raise InvalidProblem(f"--repeats must be >= 1, got {self.repeats!r}")
+
+
+def _get(d: Any, *keys: Any) -> Any:
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d
+
+
+class SonarExperiment(Experiment):
+    """Section 5.2 as an :class:`~activeclass.experiments.protocol.Experiment`."""
+
+    name: ClassVar[str] = "sonar"
+    title: ClassVar[str] = "Ship-hull inspection with imaging sonar (Section 5.2)"
+    config_type: ClassVar[type] = SonarRun
+    claims_checked: ClassVar[tuple[Claim, ...]] = (
+        Claim(
+            "views-to-15-pixels",
+            "Choosing informative views reduces the number of views for 15 correct pixel "
+            "identifications by nearly 80% versus random selection (38 views to 8).",
+        ),
+    )
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--n-random",
+            type=int,
+            default=None,
+            help="random orderings (default 100, as the paper)",
+        )
+        parser.add_argument(
+            "--repeats",
+            type=int,
+            default=None,
+            help="also rerun the ordering experiment for seeds SEED+1..SEED+REPEATS-1 "
+            "(simulation only) and report the spread",
+        )
+        parser.add_argument(
+            "--data",
+            dest="log_dir",
+            default=None,
+            metavar="DIR",
+            help="real-log directory (train/, test/, poses.csv, frames, masks) instead of "
+            "simulation",
+        )
+
+    def config_from_args(self, args: argparse.Namespace) -> SonarRun:
+        cfg: SonarRun = self.default_config(quick=bool(getattr(args, "quick", False)))
+        n_random = getattr(args, "n_random", None)
+        if n_random is not None:
+            if n_random < 1:
+                raise InvalidProblem(f"--n-random must be >= 1, got {n_random}")
+            cfg = replace(cfg, settings=replace(cfg.settings, n_random=n_random))
+        if getattr(args, "repeats", None) is not None:
+            cfg = replace(cfg, repeats=args.repeats)
+        if getattr(args, "log_dir", None) is not None:
+            cfg = replace(cfg, log_dir=args.log_dir)
+        return cfg
+
+    def run(self, ctx: RunContext, config: Any) -> dict[str, Any]:
+        run(
+            ctx.out.parent,
+            quick=ctx.quick,
+            seed=ctx.seed,
+            data_dir=config.log_dir,
+            settings=config.settings,
+            repeats=config.repeats,
+            progress=ctx.progress,
+        )
+        doc: dict[str, Any] = json.loads((ctx.out / "summary.json").read_text(encoding="utf-8"))
+        return doc
+
+    def describe(self, summary: Any) -> list[str]:
+        head = summary.get("headline", {})
+        lines = []
+        for tname, row in (_get(head, "views_to_target") or {}).items():
+            target = _get(head, "targets", tname)
+            cells = ", ".join(f"{k}={fmt(v)}" for k, v in row.items())
+            red = fmt(_get(head, "reduction_vs_random", tname), pct=True)
+            lines.append(f"views to {tname} ({fmt(target)} px): {cells}; reduction vs random {red}")
+        acr = _get(head, "across_seeds")
+        if acr:
+            lines.append(f"across seeds {acr['seeds']}:")
+            for tname, row in acr["views_to_target"].items():
+                lines.append(
+                    f"  {tname}: predicted-informativeness {row.get('predicted-informativeness')}"
+                    f", random {row.get('random')}"
+                )
+        return lines
+
+    def claims(self, summary: Any) -> list[ClaimRow]:
+        head = summary.get("headline", {})
+        rows = []
+        paper_red = (
+            1
+            - PAPER_VIEWS_TO_15_PIXELS["predicted-informativeness"]
+            / (PAPER_VIEWS_TO_15_PIXELS["random"])
+        )
+        for key, label in (("15_pixels", "15 correct target pixels"),
+                           ("25_percent", "25% of the correct target pixels"),
+                           ("50_percent", "50% of the correct target pixels")):  # fmt: skip
+            vt = _get(head, "views_to_target", key)
+            if vt is None:
+                continue
+            red = _get(head, "reduction_vs_random", key)
+            if key == "15_pixels":
+                paper = (
+                    f"random {PAPER_VIEWS_TO_15_PIXELS['random']}, informative "
+                    f"{PAPER_VIEWS_TO_15_PIXELS['predicted-informativeness']} "
+                    f"({fmt(-paper_red, pct=True, signed=True)})"
+                )
+                if not isinstance(red, (int, float)):
+                    verdict = "not reproduced"
+                else:
+                    verdict = (
+                        "reproduced" if red >= 0.7 else "partly" if red > 0 else "not reproduced"
+                    )
+            else:
+                paper, verdict = "not reported", "not comparable"
+            neg = -red if isinstance(red, (int, float)) else red
+            ours = (
+                f"random {fmt(vt.get('random'))}, informative "
+                f"{fmt(vt.get('predicted-informativeness'))} "
+                f"({fmt(neg, pct=True, signed=True)})"
+            )
+            rows.append(
+                ClaimRow(
+                    claim="views-to-15-pixels",
+                    what=f"views to {label}",
+                    paper=paper,
+                    ours=ours,
+                    verdict=verdict,
+                )
+            )
+        return rows

@@ -27,13 +27,17 @@ __all__ = [
     "strip_figure",
 ]
 
-_ORDER_STYLE: dict[str, dict[str, Any]] = {
-    "predicted-informativeness": {"color": "tab:blue", "linestyle": "-", "linewidth": 2.2},
-    "random": {"color": "0.35", "linestyle": "--", "linewidth": 1.4},
-    "initial": {"color": "tab:brown", "linestyle": ":", "linewidth": 1.8},
-    "min-distance": {"color": "tab:red", "linestyle": "-.", "linewidth": 1.6},
-    "max-angle": {"color": "tab:green", "linestyle": (0, (5, 2, 1, 2)), "linewidth": 1.6},
-}
+# Line widths of the orderings; colour and line style are the project-wide look of each name
+# (activeclass.plot.policy_style). 75 views per line: no markers.
+_ORDER_WIDTH = {"predicted-informativeness": 2.2, "random": 1.4, "initial": 1.8}
+
+
+def _order_style(name: str, index: int) -> dict[str, Any]:
+    from activeclass.plot import policy_style
+
+    style = policy_style(name, index)
+    style.pop("marker", None)
+    return {**style, "linewidth": _ORDER_WIDTH.get(name, 1.6)}
 
 
 def performance_figure(
@@ -52,9 +56,9 @@ def performance_figure(
 
     fig = Figure(figsize=(6.4, 4.4), layout="constrained")
     ax = fig.subplots()
-    for c in curves:
+    for i, c in enumerate(curves):
         name = str(c["policy"])
-        style = _ORDER_STYLE.get(name, {"linewidth": 1.4})
+        style = _order_style(name, i)
         x = np.asarray(c["n_views"])
         y = np.asarray(c["mean"])
         if name == "random":
