@@ -411,8 +411,9 @@ def test_plugins_register_into_groups(capsys: pytest.CaptureFixture[str], fake_p
     assert capsys.readouterr().out.strip() == "hello from a plug-in"
     assert cli.main(["reproduce", "hello", "--fail"]) == 2
     assert "hello: asked to fail" in _one_line_error(capsys.readouterr().err)
-    assert cli.main(["benchmark", "legacy", "--n", "3"]) == 0  # add_arguments/run_from_args form
-    assert capsys.readouterr().out.strip() == "legacy 3"
+    # one plug-in form: a module with HELP/add_arguments/run_from_args but no register is refused
+    assert cli.main(["benchmark", "legacy", "--n", "3"]) == 2
+    assert "fakeplug.legacy has no function 'register'" in capsys.readouterr().err
     assert cli.main(["reproduce"]) == 2  # a group without a sub-command prints its help
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -114,3 +115,54 @@ def test_policy_styles_are_stable() -> None:
     assert policy_style("random") == policy_style("random", 5)
     assert policy_style("ig-adaptive")["color"] != policy_style("random")["color"]
     assert policy_style("my-policy", 1)["color"] != policy_style("my-policy", 2)["color"]
+
+
+def test_one_colour_and_marker_per_policy_in_every_figure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same policy name looks the same in the core plot and every experiment's figures."""
+    from matplotlib.colors import to_rgba
+
+    from activeclass import plot
+    from activeclass.experiments.polyhedra.figures import plot_curves
+    from activeclass.experiments.sonar.figures import performance_figure
+    from activeclass.plot import policy_style
+
+    def curve(policy: str, obj: str = "cube", metric: str = "accuracy") -> dict:
+        return {"experiment": "4a", "test_object": obj, "policy": policy, "metric": metric,
+                "n_views": [1, 2, 3], "mean": [0.2, 0.5, 0.9], "sd": [0.1, 0.1, 0.1]}  # fmt: skip
+
+    def looks(fig: Any) -> dict[str, tuple[Any, ...]]:
+        """Legend label -> (colour, marker) of its data line, over every panel."""
+        out = {}
+        for ax in fig.axes:
+            for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+                line = handle.lines[0] if hasattr(handle, "lines") else handle  # errorbar
+                out[label] = (to_rgba(line.get_color()), line.get_marker())
+        return out
+
+    names = ["random", "ig-adaptive", "ig-nonadaptive", "score-nonadaptive", "ec2"]
+    core = looks(plot.curves([curve(n) for n in names]))
+    poly_curves = [curve(n, obj) for n in names for obj in ("cube", "tetrahedron")]
+    from matplotlib.figure import Figure
+
+    drawn: list[Figure] = []  # every figure the experiments save
+    real_savefig = Figure.savefig
+
+    def keep(self: Figure, *a: Any, **k: Any) -> None:
+        drawn.append(self)
+        real_savefig(self, *a, **k)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    assert plot_curves(poly_curves, "4a", "accuracy", "t", tmp_path / "p.png").is_file()
+    performance_figure([curve("random"), curve("predicted-informativeness")], tmp_path / "s")
+    poly = looks(drawn[0])
+    sonar = {k.split(" ")[0]: v for k, v in looks(drawn[1]).items()}
+    for name in names:
+        want = (to_rgba(policy_style(name)["color"]), policy_style(name)["marker"])
+        assert core[name] == want == poly[name], name
+    assert core["ig-adaptive"][0] != core["random"][0]
+    assert sonar["random"][0] == core["random"][0]  # no markers there (75 views), same colour
+    assert sonar["predicted-informativeness"][0] == to_rgba(
+        policy_style("predicted-informativeness")["color"]
+    )

@@ -128,3 +128,39 @@ def test_to_jsonable_rejects_unknown_objects() -> None:
     assert to_jsonable({"a": np.array([1.0, np.inf])}) == {"a": [1.0, None]}
     with pytest.raises(ac.InvalidProblem, match="cannot write object"):
         to_jsonable({"a": object()})
+
+
+def test_fmt_is_the_one_number_formatter() -> None:
+    from activeclass.report import fmt
+
+    assert [fmt(None), fmt(True), fmt(False), fmt(float("nan")), fmt("x")] == [
+        "n/a", "yes", "no", "nan", "x"
+    ]  # fmt: skip
+    assert [fmt(3), fmt(3.0), fmt(np.int64(3)), fmt(0.123456), fmt(-2, signed=True)] == [
+        "3", "3", "3", "0.1235", "-2"
+    ]  # fmt: skip
+    assert fmt(0.3512, pct=True, signed=True) == "+35%"
+    assert fmt(-0.0456, pct=True, signed=True, digits=1) == "-4.6%"
+    assert fmt(0.5, digits=3) == "0.500" and fmt(0.0123, signed=True, digits=3) == "+0.012"
+    assert fmt(np.float64(1.23456e-5)) == "1.235e-05"
+
+
+def test_write_evaluation_writes_table_figures_and_summary(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    from activeclass.report import write_evaluation
+
+    p = ac.Problem([[[0.9, 0.2], [0.1, 0.8]], [[0.6, 0.5], [0.4, 0.5]]])
+    df = ac.evaluate(p, ["random", "ig-adaptive"], n_views=2, n_episodes=2, seed=1)
+    rep = write_evaluation(df, tmp_path / "o", experiment="toy", metrics=["correct"], seed=3,
+                           n_episodes=2)  # fmt: skip
+    assert [f.name for f in rep.files] == ["results.csv", "accuracy.png", "accuracy.svg",
+                                           "summary.json"]  # fmt: skip
+    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert doc["headline"] == rep.headline and doc["seed"] == 3 and doc["n_episodes"] == 2
+    assert doc["files"] == ["results.csv", "accuracy.png", "accuracy.svg"]
+    for pol, h in rep.headline.items():
+        c = find_curve(doc["curves"], policy=pol, metric="accuracy")
+        assert h["final_accuracy"] == c["mean"][-1]
+        assert h["views_to_accuracy_0.9"] == views_to_reach(c, 0.9)
+    with pytest.raises(ac.InvalidProblem, match="metrics: no column 'nope'"):
+        write_evaluation(df, tmp_path / "p", experiment="toy", metrics=["nope"])

@@ -319,7 +319,7 @@ def _stage_html(entry: Mapping[str, Any]) -> str:
         f"<p>{_status_html(rec['status'])} {_e(_stage_line(rec))}</p>",
     ]
     if claim:
-        out.append(f"<p><b>Paper:</b> {_e(claim)}</p>")
+        out.append(f"<p><strong>Paper:</strong> {_e(claim)}</p>")
     if rec.get("traceback"):
         out.append(
             f"<details><summary>Traceback</summary><pre>{_e(rec['traceback'])}</pre></details>"

@@ -9,8 +9,14 @@ import numpy as np
 import pytest
 
 import activeclass as ac
-from activeclass.experiments.polyhedra.cli import main
+from activeclass.experiments import runner
 from activeclass.experiments.polyhedra.experiment import PolyhedraConfig, run
+
+
+def main(argv: list[str]) -> int:
+    """``activeclass reproduce polyhedra ARGV`` (the generated parser)."""
+    return runner.main(argv, name="polyhedra")
+
 
 pytest.importorskip("cv2")
 pytest.importorskip("matplotlib")
@@ -43,7 +49,7 @@ def test_tiny_run_writes_documented_outputs(tmp_path: Path) -> None:
     ):
         assert (out / name).stat().st_size > 0, name
     data = json.loads((out / "summary.json").read_text())
-    assert {"curves", "headline", "config", "detector", "paper"} <= set(data)
+    assert {"curves", "headline", "config", "detector", "versions"} <= set(data)
     curve_keys = {"experiment", "test_object", "policy", "metric", "n_views", "mean", "sd"}
     for c in data["curves"]:
         assert curve_keys <= set(c)

@@ -91,7 +91,7 @@ def test_batched_harness_equals_one_episode_reference() -> None:
 
 
 def test_tie_split_accuracy_matches_bayes_updates() -> None:
-    from activeclass.experiments.polyhedra.experiment import _tie_split_accuracy
+    from activeclass.experiments.polyhedra.evaluation import _tie_split_accuracy
 
     # view 2 is uninformative, so an episode that takes it first is still tied after one view
     problem = _problem()

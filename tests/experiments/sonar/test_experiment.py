@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from activeclass.experiments.sonar.cli import main
+from activeclass.experiments import runner
 from activeclass.experiments.sonar.data import write_log_dir
 from activeclass.experiments.sonar.experiment import (
     ORDERING_POLICIES,
@@ -19,6 +19,11 @@ from activeclass.experiments.sonar.experiment import (
     simulate_data,
 )
 from activeclass.experiments.sonar.pipeline import cumulative_curves, orderings
+
+
+def main(argv: list[str]) -> int:
+    """``activeclass reproduce sonar ARGV`` (the generated parser)."""
+    return runner.main(argv, name="sonar")
 
 
 @pytest.fixture(scope="module")

@@ -381,8 +381,8 @@ class PolyhedraExperiment(Experiment):
                 for obj, a in ahead.items()
             ]
             if not ahead:
-                verdict = "not comparable"
-            elif exp == "4a":
+                continue
+            if exp == "4a":
                 gap = max(abs(a["mean_gap_adaptive_minus_nonadaptive"]) for a in ahead.values())
                 verdict = "reproduced" if gap < 0.02 else "not reproduced"
             else:
@@ -393,7 +393,7 @@ class PolyhedraExperiment(Experiment):
                     claim=key,
                     what=what,
                     paper=paper,
-                    ours="; ".join(cells) or "not in the summary",
+                    ours="; ".join(cells),
                     verdict=verdict,
                 )
             )

@@ -1,9 +1,10 @@
-"""``activeclass reproduce all``: the stage runner, the page and its rendering in Chromium.
+"""``activeclass reproduce``: the runner over the registry, the page and its rendering in Chromium.
 
-The experiments themselves are tested in their own packages; here the stages are small fakes
-(plus the real, fast theory stage), so the page's properties are checked in seconds: valid
-HTML, every ``src``/``href`` an existing file, data escaped, a failing stage reported while the
-others run, and every figure loaded in headless Chromium.
+The experiments themselves are tested in their own packages; here the stages are small fake
+:class:`~activeclass.experiments.protocol.Experiment` s (plus the real, fast theory stage), so
+the page's properties are checked in seconds: valid HTML, every ``src``/``href`` an existing
+file, data escaped, a failing stage reported while the others run, and every figure loaded in
+headless Chromium.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import shutil
 import struct
 import subprocess
 import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
@@ -23,8 +26,15 @@ from urllib.parse import unquote, urlsplit
 import pytest
 
 from activeclass.cli import main as cli_main
-from activeclass.errors import InvalidProblem
-from activeclass.experiments import reproduce as rp
+from activeclass.errors import InvalidArgument
+from activeclass.experiments import page, runner
+from activeclass.experiments.protocol import (
+    Claim,
+    ClaimRow,
+    Experiment,
+    ExperimentSkipped,
+    RunContext,
+)
 
 EVIL = '<script>alert("x")</script> & <b>bold</b>'
 
@@ -47,8 +57,40 @@ def _png(path: Path, width: int = 40, height: int = 24, rgb: tuple[int, int, int
     return path
 
 
-def _alpha(ctx: rp.StageContext) -> str:
-    out = ctx.out / "alpha"
+@dataclass(frozen=True)
+class FakeConfig:
+    size: int = 2
+
+    @classmethod
+    def quick(cls) -> FakeConfig:
+        return cls(size=1)
+
+
+class Fake(Experiment):
+    """An experiment whose ``run`` is a function of its context (and its claims another)."""
+
+    config_type = FakeConfig
+
+    def __init__(
+        self,
+        name: str,
+        title: str,
+        body: Callable[[RunContext], Any],
+        claims: Callable[[Any], list[ClaimRow]] | None = None,
+        checked: tuple[Claim, ...] = (),
+    ) -> None:
+        self.name, self.title, self.body, self._claims = name, title, body, claims  # type: ignore[misc]
+        self.claims_checked = checked  # type: ignore[misc]
+
+    def run(self, ctx: RunContext, config: Any) -> Any:
+        return self.body(ctx) or {}
+
+    def claims(self, summary: Any) -> list[ClaimRow]:
+        return self._claims(summary) if self._claims else []
+
+
+def _alpha(ctx: RunContext) -> None:
+    out = ctx.out
     _png(out / "fig_a.png")
     _png(out / "sub dir" / "fig #2.png", rgb=(200, 60, 30))  # space and '#': URL quoting
     (out / "sub dir" / "summary.json").write_text(json.dumps({"headline": {"k": 1}}))
@@ -60,37 +102,43 @@ def _alpha(ctx: rp.StageContext) -> str:
         "nan": float("nan"),
     }
     (out / "summary.json").write_text(json.dumps({"headline": head, "figures": ["fig_a.png"]}))
-    return f"note {EVIL}"
 
 
-def _boom(ctx: rp.StageContext) -> None:
+def _boom(ctx: RunContext) -> None:
     raise RuntimeError(f"kaboom {EVIL}")
 
 
-def _later(ctx: rp.StageContext) -> None:
-    _png(ctx.out / "later" / "fig.png", rgb=(20, 160, 60))
-    (ctx.out / "later" / "summary.json").write_text(json.dumps({"headline": {"n": 3}}))
+def _later(ctx: RunContext) -> None:
+    _png(ctx.out / "fig.png", rgb=(20, 160, 60))
+    (ctx.out / "summary.json").write_text(json.dumps({"headline": {"n": 3}}))
 
 
-def _nodata(ctx: rp.StageContext) -> None:
-    raise rp.StageSkipped("no data here")
+def _nodata(ctx: RunContext) -> None:
+    raise ExperimentSkipped("no data here")
 
 
-def _missing(ctx: rp.StageContext) -> None:
-    rp._import("activeclass.no_such_experiment")
+def _claims(summary: dict[str, Any]) -> list[ClaimRow]:
+    if "evil" not in summary.get("headline", {}):
+        return []
+    return [ClaimRow("evil", "evil claim", EVIL, str(summary["headline"]["evil"]), "partly")]
 
 
-def _claims(summary: dict[str, Any]) -> list[dict[str, str]]:
-    return [{"claim": "evil claim", "paper": EVIL, "ours": str(summary["headline"].get("evil"))}]
+def _fake() -> dict[str, Experiment | Exception]:
+    return {
+        "alpha": Fake("alpha", "Alpha <stage>", _alpha, _claims, (Claim("evil", f"paper {EVIL}"),)),
+        "boom": Fake("boom", "Boom", _boom),
+        "later": Fake("later", "Later", _later),
+        "nodata": Fake("nodata", "No data", _nodata),
+        "missing": ModuleNotFoundError("No module named 'activeclass.no_such_experiment'"),
+    }
 
 
-FAKE = (
-    rp.Stage("alpha", "Alpha <stage>", _alpha, _claims),
-    rp.Stage("boom", "Boom", _boom),
-    rp.Stage("later", "Later", _later),
-    rp.Stage("nodata", "No data", _nodata),
-    rp.Stage("missing", "Missing", _missing),
-)
+FAKE = _fake()
+
+
+def _subset(*names: str) -> dict[str, Experiment | Exception]:
+    return {n: FAKE[n] for n in names}
+
 
 VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source",
         "track", "wbr"}  # fmt: skip
@@ -138,14 +186,16 @@ def _parse(path: Path) -> _Strict:
 
 
 @pytest.fixture
-def fake_run(tmp_path: Path) -> rp.Reproduction:
-    return rp.run_all(tmp_path / "out", stages=FAKE, seed=7, command=["activeclass", EVIL])
+def fake_run(tmp_path: Path) -> runner.Reproduction:
+    return runner.run_all(
+        tmp_path / "out", experiments=FAKE, seed=7, command=["activeclass", EVIL], data_dir=tmp_path
+    )
 
 
 # -- the page --------------------------------------------------------------------------------
 
 
-def test_page_is_valid_html_with_data_escaped(fake_run: rp.Reproduction) -> None:
+def test_page_is_valid_html_with_data_escaped(fake_run: runner.Reproduction) -> None:
     p = _parse(fake_run.index_html)
     assert p.doctype.lower() == "doctype html"
     assert p.errors == [] and p.stack == []
@@ -159,7 +209,7 @@ def test_page_is_valid_html_with_data_escaped(fake_run: rp.Reproduction) -> None
     assert not [t for t, a in p.tags if t in ("link", "iframe", "object", "embed")]
 
 
-def test_every_src_and_href_exists(fake_run: rp.Reproduction) -> None:
+def test_every_src_and_href_exists(fake_run: runner.Reproduction) -> None:
     out = fake_run.out_dir
     p = _parse(fake_run.index_html)
     refs = [(t, a.get("src") or a.get("href")) for t, a in p.tags if t in ("img", "a")]
@@ -182,7 +232,7 @@ def test_every_src_and_href_exists(fake_run: rp.Reproduction) -> None:
     assert n_files > len(imgs)  # summary.json / report.md links too
 
 
-def test_failing_stage_is_reported_and_the_others_run(fake_run: rp.Reproduction) -> None:
+def test_failing_stage_is_reported_and_the_others_run(fake_run: runner.Reproduction) -> None:
     status = {r.name: r.status for r in fake_run.records}
     assert status == {
         "alpha": "ok",
@@ -197,16 +247,16 @@ def test_failing_stage_is_reported_and_the_others_run(fake_run: rp.Reproduction)
     assert boom["reason"] == f"RuntimeError: kaboom {EVIL}"
     assert "Traceback" in boom["traceback"] and "_boom" in boom["traceback"]
     missing = next(s for s in doc["stages"] if s["name"] == "missing")["record"]
-    assert "activeclass.no_such_experiment is not installed yet" in missing["reason"]
+    assert "No module named 'activeclass.no_such_experiment'" in missing["reason"]
     text = "".join(_parse(fake_run.index_html).text)
     assert "failed" in text and "RuntimeError: kaboom" in text and "no data here" in text
     later = next(s for s in doc["stages"] if s["name"] == "later")
     assert later["parts"][0]["figures"][0]["src"] == "later/fig.png"
 
 
-def test_index_json_matches_the_page(fake_run: rp.Reproduction) -> None:
+def test_index_json_matches_the_page(fake_run: runner.Reproduction) -> None:
     doc = json.loads(fake_run.index_json.read_text())
-    assert rp.render_html(doc) == fake_run.index_html.read_text(encoding="utf-8")
+    assert page.render_html(doc) == fake_run.index_html.read_text(encoding="utf-8")
     assert doc["run"]["seed"] == 7 and doc["run"]["quick"] is False
     assert doc["run"]["command"] == shlex.join(["activeclass", EVIL])
     assert {"python", "numpy", "scipy", "pandas", "activeclass"} <= set(doc["versions"])
@@ -217,12 +267,16 @@ def test_index_json_matches_the_page(fake_run: rp.Reproduction) -> None:
     alpha = next(s for s in doc["stages"] if s["name"] == "alpha")
     dirs = [p["dir"] for p in alpha["parts"]]
     assert dirs == ["alpha", "alpha/sub dir"]
-    assert alpha["parts"][0]["claims"] == [{"claim": "evil claim", "paper": EVIL, "ours": EVIL}]
+    assert alpha["parts"][0]["claims"] == [
+        {"claim": "evil", "what": "evil claim", "paper": EVIL, "ours": EVIL, "verdict": "partly"}
+    ]
+    assert alpha["claims_checked"] == [{"key": "evil", "paper": f"paper {EVIL}"}]
+    assert f"paper {EVIL}" in "".join(_parse(fake_run.index_html).text)
     assert alpha["parts"][0]["headline"]["nested"]["x"] == 0.123456
 
 
-def test_rerunning_one_stage_keeps_the_others(fake_run: rp.Reproduction) -> None:
-    again = rp.run_all(fake_run.out_dir, stages=FAKE, only=["boom"], seed=7, command="x")
+def test_rerunning_one_stage_keeps_the_others(fake_run: runner.Reproduction) -> None:
+    again = runner.run_all(fake_run.out_dir, experiments=FAKE, only=["boom"], seed=7, command="x")
     by = {r.name: r for r in again.records}
     assert by["boom"].status == "failed" and not by["boom"].carried_over
     assert by["alpha"].status == "ok" and by["alpha"].carried_over
@@ -230,17 +284,17 @@ def test_rerunning_one_stage_keeps_the_others(fake_run: rp.Reproduction) -> None
     p = _parse(again.index_html)
     assert p.errors == []
     assert "from an earlier run" in "".join(p.text)
-    with pytest.raises(InvalidProblem, match="stages\\[0\\] = 'nope'"):
-        rp.run_all(fake_run.out_dir, stages=FAKE, only=["nope"])
+    with pytest.raises(InvalidArgument, match="stages\\[0\\] = 'nope'"):
+        runner.run_all(fake_run.out_dir, experiments=FAKE, only=["nope"])
 
 
 def test_interrupt_writes_the_page_then_propagates(tmp_path: Path) -> None:
-    def stop(ctx: rp.StageContext) -> None:
+    def stop(ctx: RunContext) -> None:
         raise KeyboardInterrupt
 
-    stages = (FAKE[2], rp.Stage("stop", "Stop", stop), FAKE[0])
+    exps = {"later": FAKE["later"], "stop": Fake("stop", "Stop", stop), "alpha": FAKE["alpha"]}
     with pytest.raises(KeyboardInterrupt):
-        rp.run_all(tmp_path, stages=stages, command="x", progress=False)
+        runner.run_all(tmp_path, experiments=exps, command="x", progress=False)
     doc = json.loads((tmp_path / "index.json").read_text())
     assert [s["record"]["status"] for s in doc["stages"]] == ["ok", "interrupted", "interrupted"]
     assert _parse(tmp_path / "index.html").errors == []
@@ -250,7 +304,7 @@ def test_progress_lines(tmp_path: Path) -> None:
     import io
 
     log = io.StringIO()
-    rp.run_all(tmp_path, stages=FAKE[1:3], command="x", log=log)
+    runner.run_all(tmp_path, experiments=_subset("boom", "later"), command="x", log=log)
     lines = log.getvalue().splitlines()
     assert lines[0] == "[1/2] boom: Boom ..."
     assert re.fullmatch(r"\[1/2\] boom: failed in [\d.]+ s: RuntimeError: kaboom .*", lines[1])
@@ -261,24 +315,13 @@ def test_progress_lines(tmp_path: Path) -> None:
 # -- the real stages that are fast, and the CLI ----------------------------------------------
 
 
-@pytest.mark.parametrize("with_figures_module", [True, False])
-def test_theory_stage_matches_the_theorem(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, with_figures_module: bool
-) -> None:
+def test_theory_stage_matches_the_theorem(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("matplotlib")
-    monkeypatch.setattr(rp, "_THEORY_TABLE_N_QUICK", (2, 4, 8))
-    monkeypatch.setattr(rp, "_GAP_INSTANCES_QUICK", 2)
-    monkeypatch.setattr(rp, "_QUICK_THEORY_N", (2, 4, 8))
-    real_import = rp._import
+    from activeclass.theory.experiment import TheoryConfig, TheoryExperiment
 
-    def no_figures(module: str) -> object:
-        if module == "activeclass.theory.figures":
-            raise rp.StageUnavailable(f"{module} is not installed yet")
-        return real_import(module)
-
-    if not with_figures_module:
-        monkeypatch.setattr(rp, "_import", no_figures)
-    res = rp.run_all(tmp_path, quick=True, only=["theory"], command="x", progress=False)
+    monkeypatch.setattr(TheoryConfig, "quick", classmethod(lambda cls: cls((2, 4, 8), 2)))
+    exps = {"theory": TheoryExperiment()}
+    res = runner.run_all(tmp_path, quick=True, experiments=exps, command="x", progress=False)
     rec = res.records[0]
     assert rec.status == "ok", rec.traceback
     summary = json.loads((tmp_path / "theory" / "summary.json").read_text())
@@ -286,40 +329,45 @@ def test_theory_stage_matches_the_theorem(
     # Theorem 1: log2 N adaptive, N - 1 non-adaptive, computed exactly
     assert [(r["adaptive_cost"], r["fixed_set_cost"]) for r in inst] == [(1, 1), (2, 3), (3, 7)]
     assert summary["headline"]["matches_theorem"] is True
+    assert summary["versions"]["activeclass"] and summary["quick"] is True
     for name in summary["figures"]:
         assert (tmp_path / "theory" / name).stat().st_size > 1000
-    assert len(summary["figures"]) == (3 if with_figures_module else 1)
+    assert len(summary["figures"]) == 3
     doc = json.loads(res.index_json.read_text())
     claims = doc["stages"][0]["parts"][0]["claims"]
-    assert len(claims) == 3 and all(c["ours"].endswith("(matches)") for c in claims)
+    assert len(claims) == 3 and all(c["verdict"] == "reproduced" for c in claims)
+    assert claims[2]["what"] == "expected views to zero loss, N = 8"
     imgs = [f["src"] for f in doc["stages"][0]["parts"][0]["figures"]]
     assert imgs == [f"theory/{n}" for n in summary["figures"]]  # in the summary's order
 
 
-def test_turntable_skipped_without_data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_multiview_skipped_without_data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from activeclass.experiments.multiview.experiment import MultiviewExperiment
+
     monkeypatch.setenv("ACTIVECLASS_SHARED_DATA", str(tmp_path / "nothing"))
-    assert rp.default_turntable_dir() is None
-    res = rp.run_all(tmp_path / "o", only=["turntable"], command="x", progress=False)
-    rec = next(r for r in res.records if r.name == "turntable")
+    assert runner.shared_data_root() is None
+    exps = {"multiview": MultiviewExperiment()}
+    res = runner.run_all(tmp_path / "o", experiments=exps, command="x", progress=False)
+    rec = res.records[0]
     assert rec.status == "skipped" and "turntable data not found" in rec.reason
     assert res.ok
+    with pytest.raises(InvalidArgument, match=r"data_dir = .*not a directory"):
+        runner.run_all(tmp_path / "o", data_dir=tmp_path / "nope", experiments=exps)
 
 
-def test_data_dir_is_found_below_a_root(tmp_path: Path) -> None:
-    _png(
-        tmp_path
-        / "marine-debris-fls"
-        / "turntable-cropped"
-        / "can"
-        / "object-standing-frame-000.png"
-    )
-    assert rp._turntable_in(tmp_path) == tmp_path / "marine-debris-fls" / "turntable-cropped"
-    with pytest.raises(InvalidProblem, match=r"data_dir = .*no turntable images"):
-        rp.run_all(tmp_path / "o", data_dir=tmp_path / "o")
+def test_turntable_is_found_below_the_data_root(tmp_path: Path) -> None:
+    from activeclass.experiments.multiview.experiment import find_turntable
+
+    _png(tmp_path / "marine-debris-fls" / "turntable-cropped" / "can" / "obj-frame-000.png")
+    found = tmp_path / "marine-debris-fls" / "turntable-cropped"
+    assert find_turntable(tmp_path) == found
+    assert find_turntable(tmp_path / "marine-debris-fls") == found
+    assert find_turntable(found) == found
+    assert find_turntable(tmp_path / "marine-debris-fls" / "turntable-cropped" / "can") is None
 
 
 def test_cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]):
-    monkeypatch.setattr(rp, "STAGES", FAKE[2:4])
+    monkeypatch.setattr(runner, "registry", lambda: _subset("later", "nodata"))
     code = cli_main(["reproduce", "all", "--quick", "--out", str(tmp_path), "--seed", "3"])
     assert code == 0
     captured = capsys.readouterr()
@@ -327,9 +375,10 @@ def test_cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.Cap
     assert "nodata: skipped: no data here" in captured.err
     doc = json.loads((tmp_path / "index.json").read_text())
     assert doc["run"]["seed"] == 3 and doc["run"]["quick"] is True
-    monkeypatch.setattr(rp, "STAGES", FAKE[:2])
+    monkeypatch.setattr(runner, "registry", lambda: _subset("alpha", "boom"))
     assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--no-progress"]) == 1
-    assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--data", str(tmp_path)]) == 2
+    nope = str(tmp_path / "nope")
+    assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--data", nope]) == 2
     assert "--data" in capsys.readouterr().err
     assert cli_main(["reproduce", "all", "--out", str(tmp_path), "--stages", "zzz"]) == 2
 
@@ -375,7 +424,7 @@ def _loaded(page: Path, user_dir: Path) -> tuple[int, int]:
     reason="headless Chromium not installed (Debian: apt-get install -y chromium)",
 )
 def test_renders_in_chromium_with_every_figure_loaded(
-    fake_run: rp.Reproduction, tmp_path: Path
+    fake_run: runner.Reproduction, tmp_path: Path
 ) -> None:
     shot = tmp_path / "shot.png"
     proc = _chromium(
