@@ -230,6 +230,11 @@ def test_every_src_and_href_exists(fake_run: runner.Reproduction) -> None:
     imgs = sorted(unquote(a["src"]) for t, a in p.tags if t == "img")
     assert imgs == ["alpha/fig_a.png", "alpha/sub dir/fig #2.png", "later/fig.png"]
     assert n_files > len(imgs)  # summary.json / report.md links too
+    # every figure is full width and a link to its own full-size PNG
+    text = fake_run.index_html.read_text(encoding="utf-8")
+    linked = re.findall(r'<figure><a href="([^"]+)" title="full size"><img src="([^"]+)"', text)
+    assert sorted(unquote(a) for a, b in linked if a == b) == imgs
+    assert "figure img { width: 100%;" in text
 
 
 def test_failing_stage_is_reported_and_the_others_run(fake_run: runner.Reproduction) -> None:

@@ -45,6 +45,7 @@ __all__ = [
     "ExperimentSkipped",
     "RunContext",
     "get",
+    "get_in",
     "output_dir",
     "registry",
 ]
@@ -220,6 +221,21 @@ class Experiment(abc.ABC):
             if c.key == key:
                 return c
         raise KeyError(f"{self.name}: no claim {key!r}")
+
+
+def get_in(doc: Any, *keys: Any) -> Any:
+    """``doc[k0][k1]...``, or ``None`` when a key is missing or a level is not a mapping.
+
+    For :meth:`Experiment.claims`, which must accept a ``summary.json`` of any shape.
+
+    >>> get_in({"a": {"b": 1}}, "a", "b"), get_in({"a": 2}, "a", "b"), get_in([], "a")
+    (1, None, None)
+    """
+    for k in keys:
+        if not isinstance(doc, Mapping) or k not in doc:
+            return None
+        doc = doc[k]
+    return doc
 
 
 def _load(target: str, origin: str) -> Experiment:

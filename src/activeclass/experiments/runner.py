@@ -447,8 +447,7 @@ def main(argv: Sequence[str] | None = None, *, name: str | None = None) -> int:
     ``python -m activeclass.experiments.runner all --quick --out DIR``, or, with ``name``,
     one experiment (``python -m activeclass.experiments.polyhedra --quick``).
     """
-    prog = "activeclass reproduce" + (f" {name}" if name else "")
-    parser = argparse.ArgumentParser(prog=prog)
+    parser = argparse.ArgumentParser(prog="activeclass reproduce")
     register(parser.add_subparsers(dest="subcommand", required=True))
     words = list(sys.argv[1:] if argv is None else argv)
     try:

@@ -20,6 +20,7 @@ from activeclass.experiments.protocol import (
     Experiment,
     ExperimentSkipped,
     RunContext,
+    get_in,
 )
 from activeclass.report import fmt
 
@@ -55,14 +56,6 @@ class MultiviewConfig:
     def quick(cls) -> MultiviewConfig:
         """Known pose only, 150 episodes per policy (40 for lookahead)."""
         return cls(settings=("known",), episodes=150, lookahead_episodes_known=40)
-
-
-def _get(d: Any, *keys: Any) -> Any:
-    for k in keys:
-        if not isinstance(d, Mapping) or k not in d:
-            return None
-        d = d[k]
-    return d
 
 
 class MultiviewExperiment(Experiment):
@@ -117,18 +110,18 @@ class MultiviewExperiment(Experiment):
 
     def claims(self, summary: Mapping[str, Any]) -> list[ClaimRow]:
         head = summary.get("headline", {})
-        acc = _get(head, "accuracy_at") or {}
-        vta = _get(head, "views_to_accuracy") or {}
-        setting = _get(summary, "config", "setting") or "?"
+        acc = get_in(head, "accuracy_at") or {}
+        vta = get_in(head, "views_to_accuracy") or {}
+        setting = get_in(summary, "config", "setting") or "?"
         key = "informative-beats-random"
         rows = []
-        sv = _get(head, "single_view_accuracy")
+        sv = get_in(head, "single_view_accuracy")
         if sv is not None:
             rows.append(
                 ClaimRow(key, "single-view classifier accuracy", "not in the paper", fmt(sv))
             )
         for pol, a in acc.items():
-            views = _get(vta, pol, "0.9")
+            views = get_in(vta, pol, "0.9")
             reached = (
                 "90% not reached" if views is None else f"90% reached after {fmt(views)} views"
             )
@@ -137,7 +130,7 @@ class MultiviewExperiment(Experiment):
                     key,
                     f"accuracy, {pol} ({setting} pose)",
                     "not in the paper",
-                    f"{fmt(_get(a, '1'))} / {fmt(_get(a, '3'))} / {fmt(_get(a, '5'))} after "
+                    f"{fmt(get_in(a, '1'))} / {fmt(get_in(a, '3'))} / {fmt(get_in(a, '5'))} after "
                     f"1 / 3 / 5 views; {reached}",
                 )
             )

@@ -34,7 +34,7 @@ from activeclass.experiments.polyhedra import headline as hl
 from activeclass.experiments.polyhedra.config import TWO_CLASSES, PolyhedraConfig
 from activeclass.experiments.polyhedra.correspondence import fit_observation_model
 from activeclass.experiments.polyhedra.features import resolve_detector
-from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext
+from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext, get_in
 from activeclass.report import fmt, write_summary
 
 __all__ = ["PolyhedraConfig", "PolyhedraExperiment", "Summary", "run"]
@@ -238,15 +238,6 @@ _POLICY_NOTES = {
 }
 
 
-def _get(d: Any, *keys: Any) -> Any:
-    """``d[k0][k1]...`` or ``None`` when a key is missing (summaries of any shape)."""
-    for k in keys:
-        if not isinstance(d, Mapping) or k not in d:
-            return None
-        d = d[k]
-    return d
-
-
 class PolyhedraExperiment(Experiment):
     """Section 5.1 as an :class:`~activeclass.experiments.protocol.Experiment`."""
 
@@ -320,15 +311,15 @@ class PolyhedraExperiment(Experiment):
 
     def describe(self, summary: Mapping[str, Any]) -> list[str]:
         head = summary.get("headline", {})
-        lines = [f"detector: {_get(head, 'detector')}"]
-        for pol, g in (_get(head, "gain_over_random_correct_correspondences") or {}).items():
+        lines = [f"detector: {get_in(head, 'detector')}"]
+        for pol, g in (get_in(head, "gain_over_random_correct_correspondences") or {}).items():
             p = g["pooled"]
             lines.append(
                 f"4a {pol}: best gain over random in correct correspondences "
                 f"{fmt(p['best_relative_gain'], pct=True, signed=True, digits=1)} at "
                 f"{p['at_n_views']} views"
             )
-        for exp, per_obj in (_get(head, "accuracy") or {}).items():
+        for exp, per_obj in (get_in(head, "accuracy") or {}).items():
             for obj, per_pol in per_obj.items():
                 cells = ", ".join(
                     f"{pol} {fmt(a.get('3_views'), digits=2)}/{fmt(a.get('6_views'), digits=2)}"
@@ -341,11 +332,11 @@ class PolyhedraExperiment(Experiment):
         head = summary.get("headline", {})
         rows: list[ClaimRow] = []
         gain = self.claim("correspondence-gain")
-        for pol, g in (_get(head, "gain_over_random_correct_correspondences") or {}).items():
-            p = _get(g, "pooled")
+        for pol, g in (get_in(head, "gain_over_random_correct_correspondences") or {}).items():
+            p = get_in(g, "pooled")
             if p is None:
                 continue
-            best = _get(p, "best_relative_gain")
+            best = get_in(p, "best_relative_gain")
             if pol == "score-nonadaptive" and isinstance(best, (int, float)):
                 verdict = (
                     "reproduced" if best >= 0.35 else "partly" if best > 0 else "not reproduced"
@@ -359,9 +350,9 @@ class PolyhedraExperiment(Experiment):
                     f"{_POLICY_NOTES.get(pol, '')} (cube vs tetrahedron, pooled)",
                     paper="up to +35% with limited views (information gain)",
                     ours=f"best {fmt(best, pct=True, signed=True)} at "
-                    f"{fmt(_get(p, 'at_n_views'))} views; "
-                    f"{fmt(_get(p, 'relative_gain_at_3'), pct=True, signed=True)} at 3 views, "
-                    f"{fmt(_get(p, 'relative_gain_at_6'), pct=True, signed=True)} at 6",
+                    f"{fmt(get_in(p, 'at_n_views'))} views; "
+                    f"{fmt(get_in(p, 'relative_gain_at_3'), pct=True, signed=True)} at 3 views, "
+                    f"{fmt(get_in(p, 'relative_gain_at_6'), pct=True, signed=True)} at 6",
                     verdict=verdict,
                 )
             )
@@ -371,13 +362,13 @@ class PolyhedraExperiment(Experiment):
             ("4b", "five-class-adaptivity", "ig-adaptive vs ig-nonadaptive, five classes "
              "(accuracy)", "adaptive ahead most of the time, especially for the tetrahedron"),
         ):  # fmt: skip
-            ahead = _get(head, f"adaptive_ahead_{exp}") or {}
+            ahead = get_in(head, f"adaptive_ahead_{exp}") or {}
             cells = [
                 f"{obj}: adaptive ahead at "
-                f"{fmt(_get(a, 'fraction_adaptive_gt_nonadaptive'), pct=True)} and behind at "
-                f"{fmt(_get(a, 'fraction_adaptive_lt_nonadaptive'), pct=True)} of the view "
+                f"{fmt(get_in(a, 'fraction_adaptive_gt_nonadaptive'), pct=True)} and behind at "
+                f"{fmt(get_in(a, 'fraction_adaptive_lt_nonadaptive'), pct=True)} of the view "
                 "counts, mean accuracy gap "
-                f"{fmt(_get(a, 'mean_gap_adaptive_minus_nonadaptive'), signed=True, digits=3)}"
+                f"{fmt(get_in(a, 'mean_gap_adaptive_minus_nonadaptive'), signed=True, digits=3)}"
                 for obj, a in ahead.items()
             ]
             if not ahead:
@@ -397,7 +388,7 @@ class PolyhedraExperiment(Experiment):
                     verdict=verdict,
                 )
             )
-        det = _get(head, "detector")
+        det = get_in(head, "detector")
         if det is not None:
             rows.append(
                 ClaimRow(

@@ -27,7 +27,7 @@ import pandas as pd
 
 import activeclass as ac
 from activeclass.errors import InvalidProblem
-from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext
+from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext, get_in
 from activeclass.experiments.sonar.data import (
     SonarDataset,
     SonarExperimentData,
@@ -787,14 +787,6 @@ class SonarRun:
             raise InvalidProblem(f"--repeats must be >= 1, got {self.repeats!r}")
 
 
-def _get(d: Any, *keys: Any) -> Any:
-    for k in keys:
-        if not isinstance(d, dict) or k not in d:
-            return None
-        d = d[k]
-    return d
-
-
 class SonarExperiment(Experiment):
     """Section 5.2 as an :class:`~activeclass.experiments.protocol.Experiment`."""
 
@@ -861,12 +853,12 @@ class SonarExperiment(Experiment):
     def describe(self, summary: Any) -> list[str]:
         head = summary.get("headline", {})
         lines = []
-        for tname, row in (_get(head, "views_to_target") or {}).items():
-            target = _get(head, "targets", tname)
+        for tname, row in (get_in(head, "views_to_target") or {}).items():
+            target = get_in(head, "targets", tname)
             cells = ", ".join(f"{k}={fmt(v)}" for k, v in row.items())
-            red = fmt(_get(head, "reduction_vs_random", tname), pct=True)
+            red = fmt(get_in(head, "reduction_vs_random", tname), pct=True)
             lines.append(f"views to {tname} ({fmt(target)} px): {cells}; reduction vs random {red}")
-        acr = _get(head, "across_seeds")
+        acr = get_in(head, "across_seeds")
         if acr:
             lines.append(f"across seeds {acr['seeds']}:")
             for tname, row in acr["views_to_target"].items():
@@ -887,10 +879,10 @@ class SonarExperiment(Experiment):
         for key, label in (("15_pixels", "15 correct target pixels"),
                            ("25_percent", "25% of the correct target pixels"),
                            ("50_percent", "50% of the correct target pixels")):  # fmt: skip
-            vt = _get(head, "views_to_target", key)
+            vt = get_in(head, "views_to_target", key)
             if vt is None:
                 continue
-            red = _get(head, "reduction_vs_random", key)
+            red = get_in(head, "reduction_vs_random", key)
             if key == "15_pixels":
                 paper = (
                     f"random {PAPER_VIEWS_TO_15_PIXELS['random']}, informative "
