@@ -35,6 +35,7 @@ def plot_curves(
     error bars are clipped to [0, 1].
     """
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     from activeclass import plot
 
@@ -54,6 +55,7 @@ def plot_curves(
             ylabel=_LABEL[metric],
             bounds=(0.0, 1.0) if metric.startswith("accuracy") else None,
         )
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # 24 views: not every tick
     for ax in axes[1:]:
         legend = ax.get_legend()
         if legend is not None:
