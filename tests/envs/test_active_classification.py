@@ -68,15 +68,15 @@ def test_rewards_are_minus_travel_cost_then_minus_loss():
         env.step(0)
 
 
-def test_masked_view_costs_a_penalty_without_observation_and_budget_truncates():
+def test_masked_view_costs_a_penalty_without_observation_and_budget_terminates():
     env = ActiveClassificationEnv(_problem(), max_views=2, invalid_penalty=3.0)
     env.reset(seed=1)
     b1, *_ = env.step(1)
     b2, r, term, trunc, info = env.step(1)  # already taken
     np.testing.assert_array_equal(b1, b2)
     assert info["invalid_action"] is True
-    # the budget (2 steps) is used up: truncated, the Bayes decision is charged
-    assert trunc and not term and info["forced_decision"] is True
+    # the budget (2 steps) is used up: the Bayes decision is charged, so the episode is over
+    assert term and not trunc and info["forced_decision"] is True
     assert r == pytest.approx(-3.0 - info["loss"])
 
 
@@ -152,3 +152,210 @@ def test_example_trains_and_compares(tmp_path):
     assert "q-learning: mean return" in out.stdout
     assert "ig-adaptive tau=0.4: mean return" in out.stdout
     assert (tmp_path / "rl_vs_ig.png").stat().st_size > 1000
+
+
+# -- semantics RL libraries rely on (Stable-Baselines3 / sb3-contrib), tested without them ----
+
+
+@pytest.mark.parametrize("decide", ["action", "auto"])
+def test_budget_exhaustion_charges_the_decision_and_terminates(decide):
+    # SB3's PPO/DQN bootstrap a value after a truncated step; the loss is already paid here,
+    # so the step that uses the budget up must be terminal.
+    p = _problem()
+    env = ActiveClassificationEnv(p, max_views=2, decide=decide)
+    for seed in range(20):
+        env.reset(seed=seed)
+        _, _, term0, trunc0, _ = env.step(0)
+        assert not term0 and not trunc0
+        _, r1, term, trunc, info = env.step(1)
+        assert term and not trunc and info["forced_decision"] is True
+        assert r1 == pytest.approx(-2.0 - p.loss[info["decision"], info["hypothesis"]])
+
+
+def test_only_a_time_limit_wrapper_truncates():
+    env = gym.make(ENV_ID, problem=_problem(), max_episode_steps=1)
+    env.reset(seed=0)
+    _, _, term, trunc, info = env.step(0)
+    assert trunc and not term and "decision" not in info  # cut short before any decision
+    env.close()
+
+
+def test_action_masks_for_sb3_contrib_and_through_wrappers():
+    env = gym.make(ENV_ID, problem=_problem())
+    _, info = env.reset(seed=0)
+    env.step(1)
+    expected = [True, False, True, True, True]
+    assert env.unwrapped.action_masks().tolist() == expected
+    # what SB3's vector environments call (gymnasium wrappers do not forward attributes)
+    assert env.has_wrapper_attr("action_masks")
+    got = env.get_wrapper_attr("action_masks")()
+    assert got.dtype == bool and got.tolist() == expected
+    assert info["action_mask"].dtype == np.int8
+    env.close()
+
+
+def test_rgb_array_render_shows_belief_views_and_decision():
+    from activeclass.envs.rendering import BELIEF_HEIGHT
+
+    # SB3's make_vec_env passes render_mode="rgb_array"
+    env = ActiveClassificationEnv(_problem(), render_mode="rgb_array")
+    env.reset(seed=0)
+    img0 = env.render()
+    assert img0.dtype == np.uint8 and img0.ndim == 3 and img0.shape[2] == 3
+    blue = np.array([66, 133, 244])
+
+    def bar_heights(img):
+        band = img[4 : 4 + BELIEF_HEIGHT]
+        cols = 4 + np.arange(3) * 24 + 10  # the middle of each hypothesis' cell
+        return (band[:, cols] == blue).all(axis=-1).sum(axis=0)
+
+    np.testing.assert_array_equal(bar_heights(img0), np.rint(np.full(3, BELIEF_HEIGHT / 3)))
+    _, _, _, _, info = env.step(0)
+    img1 = env.render()
+    np.testing.assert_array_equal(
+        bar_heights(img1), np.rint(env._belief.probs * BELIEF_HEIGHT).astype(int)
+    )
+    assert not np.array_equal(img0, img1)
+    _, _, term, _, info = env.step(2 + env._hypothesis)  # the right decision
+    assert term and info["loss"] == 0
+    img2 = env.render()
+    decision_row = img2[-4 - 8]  # the middle of the decision strip
+    assert (decision_row == np.array([52, 168, 83])).all(axis=-1).any()  # green: correct
+    made = gym.make(ENV_ID, problem=_problem(), render_mode="rgb_array")
+    check_env(made.unwrapped)  # with a spec, so the checker also tries the other render modes
+    made.close()
+
+
+def test_ansi_render_names_views_taken_and_decision():
+    env = ActiveClassificationEnv(_problem(), render_mode="ansi")
+    env.reset(seed=0)
+    env.step(0)
+    text = env.render()
+    assert text.startswith("step 1, view 0, taken: v0, belief: h0=")
+    env.step(2)
+    assert "decision: " in env.render()
+    with pytest.raises(ac.InvalidProblem, match="render_mode = 'human'"):
+        ActiveClassificationEnv(_problem(), render_mode="human")
+
+
+def test_default_problem_makes_looking_worth_it():
+    # with unit costs deciding at once is optimal and an agent learns nothing
+    from activeclass.envs import DEMO_VIEW_COST, demo_problem
+
+    p = demo_problem()
+    assert np.allclose(p.start_costs, DEMO_VIEW_COST)
+    b = p.initial_belief()
+    decide_now = ac.expected_loss(p, b)  # 2/3: uniform prior, 0/1 loss
+    look_once = DEMO_VIEW_COST + ac.expected_loss_after(p, b)  # one look, then decide
+    assert decide_now == pytest.approx(2 / 3)
+    assert look_once.min() < decide_now - 0.1
+
+
+def _preferring(order):
+    """An agent that takes the first available view of ``order``, then decides 0."""
+
+    def agent(obs, mask):
+        for a in order:
+            if mask[a]:
+                return a
+        return len(mask) - 1
+
+    return agent
+
+
+def test_gym_policy_with_the_mask_never_picks_a_taken_view():
+    p = _problem()
+    masked = GymPolicy(_preferring([1, 0]), name="masked", masked=True)
+    df = ac.evaluate(p, masked, n_views=2, n_episodes=30, seed=0)
+    for _, ep in df.groupby("episode"):
+        views = ep.view.to_numpy()[1:]
+        assert views.tolist() == [1, 0]  # both views, in preference order, never a repeat
+    # without the mask, the same preference picks the taken view 1 again: counted as "stop"
+    blind = GymPolicy(lambda obs: 1, name="blind")
+    df = ac.evaluate(p, blind, n_views=2, n_episodes=5, seed=0)
+    assert df.step.max() == 1
+
+
+def test_gym_policy_mask_matches_the_environment():
+    p = _problem()
+    seen = []
+
+    def agent(obs, mask):
+        seen.append(mask.copy())
+        return 0 if mask[0] else 2
+
+    ac.evaluate(p, GymPolicy(agent, masked=True), n_views=2, n_episodes=1, seed=0)
+    env = ActiveClassificationEnv(p)
+    env.reset(seed=0)
+    first = env.action_masks()
+    env.step(0)
+    np.testing.assert_array_equal(seen[0], first)
+    np.testing.assert_array_equal(seen[1], env.action_masks())
+    auto = GymPolicy(agent, masked=True, decide="auto")
+    seen.clear()
+    ac.evaluate(p, auto, n_views=1, n_episodes=1, seed=0)
+    assert seen[0].shape == (p.n_views,)
+    with pytest.raises(ac.InvalidArgument, match="decide = 'later'"):
+        GymPolicy(agent, decide="later")
+
+
+def test_score_own_decisions_charges_the_agent_not_the_bayes_decision():
+    p = _problem()
+
+    def contrarian(obs, mask):
+        # one look at view 1, then decide the least likely hypothesis
+        return 1 if mask[1] else p.n_views + int(np.argmin(obs))
+
+    pol = GymPolicy(contrarian, name="contrarian", masked=True)
+    df = ac.evaluate(p, [pol, "ig-adaptive"], n_views=2, n_episodes=40, seed=3)
+    scored = pol.score_own_decisions(p, df)
+    last = scored[scored.policy == "contrarian"].groupby("episode").tail(1)
+    assert last.agent_decided.all() and (last.step == 1).all()
+    for _, row in last.iterrows():
+        b = ac.update(p, p.initial_belief(), int(row.view), int(row.outcome))
+        assert row.decision == int(np.argmin(b.probs))
+        assert row.loss == p.loss[row.decision, row.hypothesis]
+    bayes = df[df.policy == "contrarian"].groupby("episode").tail(1)
+    assert last.loss.mean() > bayes.loss.mean()  # the Bayes decision flattered the agent
+    # other policies' rows are untouched
+    other = scored.policy == "ig-adaptive"
+    pd_testing = pytest.importorskip("pandas.testing")
+    pd_testing.assert_frame_equal(scored[other].drop(columns="agent_decided"), df[other])
+
+
+def test_score_own_decisions_keeps_the_bayes_decision_when_the_budget_ends_the_episode():
+    p = _problem()
+    pol = GymPolicy(_preferring([0, 1]), masked=True)
+    df = ac.evaluate(p, pol, n_views=2, n_episodes=10, seed=0)
+    scored = pol.score_own_decisions(p, df)
+    assert not scored.agent_decided.any()
+    pd_testing = pytest.importorskip("pandas.testing")
+    pd_testing.assert_frame_equal(scored.drop(columns="agent_decided"), df)
+
+
+class _FakeMaskableModel:
+    """The ``predict`` signature of sb3-contrib's MaskablePPO (no torch needed)."""
+
+    def __init__(self):
+        self.masks = []
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False,
+                action_masks=None):  # fmt: skip
+        self.masks.append(np.asarray(action_masks).copy())
+        return np.array(int(np.flatnonzero(action_masks)[0])), None
+
+
+def test_gym_policy_from_a_maskable_model_passes_the_mask():
+    p = _problem()
+    model = _FakeMaskableModel()
+    pol = GymPolicy.from_model(model, name="maskable")
+    assert pol.masked
+    df = ac.evaluate(p, pol, n_views=2, n_episodes=3, seed=0)
+    assert all(ep.view.tolist()[1:] == [0, 1] for _, ep in df.groupby("episode"))
+    assert model.masks[0].dtype == bool and model.masks[-1].tolist() == [
+        False,
+        True,
+        True,
+        True,
+        True,
+    ]

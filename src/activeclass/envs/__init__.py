@@ -9,10 +9,21 @@ Importing this subpackage registers ``activeclass/ActiveClassification-v0`` with
 
 from __future__ import annotations
 
-from activeclass.envs.active_classification import ActiveClassificationEnv, demo_problem
+from activeclass.envs.active_classification import (
+    DEMO_VIEW_COST,
+    ActiveClassificationEnv,
+    demo_problem,
+)
 from activeclass.envs.policy import GymPolicy
 
-__all__ = ["ENV_ID", "ActiveClassificationEnv", "GymPolicy", "demo_problem", "register_envs"]
+__all__ = [
+    "DEMO_VIEW_COST",
+    "ENV_ID",
+    "ActiveClassificationEnv",
+    "GymPolicy",
+    "demo_problem",
+    "register_envs",
+]
 
 ENV_ID = "activeclass/ActiveClassification-v0"
 

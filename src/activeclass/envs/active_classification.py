@@ -5,11 +5,28 @@ decision. The observation is the belief (optionally with the last view and outco
 views taken). The reward is minus the travel cost of each view and minus the loss
 ``loss[d, h]`` of the decision. ``reset(seed=...)`` draws the true hypothesis from the prior.
 
-A view that may not be taken (already taken, revisits off) is masked in ``info["action_mask"]``;
-chosen anyway it costs ``invalid_penalty``, yields no observation and counts toward the view
-budget, so random agents and Gymnasium's checker never raise. When the view budget is used up
-the episode is truncated and the Bayes decision of the final belief is charged (otherwise an
-agent could dodge the loss by never deciding); ``info["forced_decision"]`` says so.
+Reward and termination
+----------------------
+* A view costs ``-step_cost`` (the problem's travel cost from the current view).
+* A decide action ``d`` (index ``M + d``) ends the episode with ``-loss[d, h]``:
+  ``terminated=True``.
+* When the view budget is used up (or, with ``decide="auto"``, the stop rule fires or no view is
+  left) the Bayes decision of the final belief is charged in the same step and the episode
+  ends with ``terminated=True``: the final reward is already paid, so an RL library must not
+  bootstrap a value beyond it. ``info["forced_decision"]`` says the decision was the Bayes one.
+* The environment never sets ``truncated``; only a wrapper that cuts episodes short without
+  the final reward does (e.g. ``gym.make(..., max_episode_steps=k)`` with ``k`` below the
+  budget).
+
+Action masks
+------------
+A view that may not be taken (already taken, revisits off) is masked. The mask is in
+``info["action_mask"]`` (int8) and from :meth:`ActiveClassificationEnv.action_masks` (bool,
+the method sb3-contrib's ``MaskablePPO`` looks for). Chosen anyway, a masked view costs
+``invalid_penalty``, yields no observation and counts toward the view budget, so random agents
+and Gymnasium's checker never raise. Through wrappers (``gym.make`` adds some) call
+``env.unwrapped.action_masks()`` or ``env.get_wrapper_attr("action_masks")()``; SB3's vector
+environments find it themselves.
 """
 
 from __future__ import annotations
@@ -29,11 +46,20 @@ from activeclass.objectives import expected_loss
 from activeclass.problem import Problem
 from activeclass.stopping import StopRule
 
-__all__ = ["ActiveClassificationEnv", "demo_problem"]
+__all__ = ["DEMO_VIEW_COST", "ActiveClassificationEnv", "demo_problem"]
+
+
+#: Cost of each look in :func:`demo_problem`: small beside the loss a decision can save (up to
+#: 2/3), so looking pays and an agent has something to learn. With unit costs, deciding at
+#: once is optimal.
+DEMO_VIEW_COST = 0.05
 
 
 def demo_problem() -> Problem:
-    """The CLI demo's three hypotheses and three views (used when no problem is given)."""
+    """The CLI demo's three hypotheses and three views, each look costing ``DEMO_VIEW_COST``.
+
+    Used when no problem is given.
+    """
     likelihood = np.array(
         [
             [[0.9, 0.5, 0.5], [0.1, 0.5, 0.5]],
@@ -41,7 +67,9 @@ def demo_problem() -> Problem:
             [[0.5, 0.5, 0.5], [0.5, 0.5, 0.5]],
         ]
     )
-    return Problem(likelihood, hypotheses=["cube", "tetrahedron", "sphere"])
+    return Problem(
+        likelihood, costs=np.full(3, DEMO_VIEW_COST), hypotheses=["cube", "tetrahedron", "sphere"]
+    )
 
 
 class ActiveClassificationEnv(gym.Env):
@@ -64,10 +92,12 @@ class ActiveClassificationEnv(gym.Env):
         Add the set of views taken (``MultiBinary(M)``).
     invalid_penalty : float, default 1.0
         Cost of choosing a masked view.
-    render_mode : {None, "ansi"}
+    render_mode : {None, "ansi", "rgb_array"}
+        ``"ansi"``: :meth:`render` returns a text line; ``"rgb_array"``: a uint8 image of shape
+        ``(height, width, 3)`` showing the belief, the views taken and the decision.
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}  # noqa: RUF012 - Gymnasium's convention
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}  # noqa: RUF012 - Gymnasium's convention
 
     def __init__(
         self,
@@ -94,8 +124,10 @@ class ActiveClassificationEnv(gym.Env):
             raise InvalidProblem(f"invalid_penalty = {invalid_penalty!r}: must be finite and >= 0")
         if observe_last and p.n_outcomes < 1:
             raise InvalidProblem("observe_last: the problem's outcomes are not discrete")
-        if render_mode not in (None, "ansi"):
-            raise InvalidProblem(f"render_mode = {render_mode!r}: expected None or 'ansi'")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise InvalidProblem(
+                f"render_mode = {render_mode!r}: expected None, 'ansi' or 'rgb_array'"
+            )
         self.max_views = int(max_views)
         self.decide_mode = decide
         self.stop = stop
@@ -123,6 +155,7 @@ class ActiveClassificationEnv(gym.Env):
         self._cost = 0.0
         self._last = (0, 0)
         self._hypothesis = 0
+        self._decision: int | None = None
         self._done = True
 
     # -- helpers -----------------------------------------------------------------------------
@@ -138,12 +171,19 @@ class ActiveClassificationEnv(gym.Env):
         return out
 
     def action_mask(self) -> NDArray[np.int8]:
-        """1 for actions that may be taken now (views not taken unless revisits; decisions)."""
+        """1 for actions that may be taken now (views not taken unless revisits; decisions).
+
+        Shape ``(n_actions,)``, the same as ``info["action_mask"]``.
+        """
         p = self.problem
         views = np.ones(p.n_views, dtype=bool) if p.allow_revisit else ~self._taken
         if self.decide_mode == "action":
             return np.concatenate([views, np.ones(p.n_decisions, dtype=bool)]).astype(np.int8)
         return views.astype(np.int8)
+
+    def action_masks(self) -> NDArray[np.bool_]:
+        """:meth:`action_mask` as booleans: the method sb3-contrib's ``MaskablePPO`` calls."""
+        return self.action_mask().astype(bool)
 
     def _info(self, **extra: Any) -> dict[str, Any]:
         info = {
@@ -157,6 +197,7 @@ class ActiveClassificationEnv(gym.Env):
 
     def _finish(self, decision: int, *, forced: bool) -> tuple[float, dict[str, Any]]:
         self._done = True
+        self._decision = int(decision)
         h = self._hypothesis
         loss = float(self.problem.loss[decision, h])
         return -loss, self._info(
@@ -176,6 +217,7 @@ class ActiveClassificationEnv(gym.Env):
         self._steps = 0
         self._cost = 0.0
         self._last = (0, 0)
+        self._decision = None
         self._done = False
         return self._obs(), self._info()
 
@@ -215,16 +257,40 @@ class ActiveClassificationEnv(gym.Env):
         if stop_now or nothing_left or self._steps >= self.max_views:
             r2, info = self._finish(int(bayes_decide(p, self._belief)), forced=True)
             info.update(info_extra)
-            # with "auto" the decision is part of the task; with "action" the budget cut it short
-            terminated = self.decide_mode == "auto"
-            return self._obs(), reward + r2, terminated, not terminated, info
+            # the final loss is charged here, so the episode is over, not cut short: an agent
+            # that bootstrapped a value after it would count a future that does not exist
+            return self._obs(), reward + r2, True, False, info
         return self._obs(), reward, False, False, self._info(**info_extra)
 
-    def render(self) -> str | None:
-        if self.render_mode != "ansi":
-            return None
+    def render(self) -> str | NDArray[np.uint8] | None:
+        """The current state as text (``"ansi"``) or an RGB image (``"rgb_array"``)."""
+        if self.render_mode == "ansi":
+            return self._render_text()
+        if self.render_mode == "rgb_array":
+            from activeclass.envs.rendering import render_rgb
+
+            return render_rgb(
+                self._belief.probs,
+                self._taken,
+                self._current,
+                self.problem.n_decisions,
+                self._decision,
+                None if self._decision is None else self._decision_correct(),
+            )
+        return None
+
+    def _decision_correct(self) -> bool:
+        loss = self.problem.loss[:, self._hypothesis]
+        return bool(loss[self._decision] <= loss.min() + 1e-12)
+
+    def _render_text(self) -> str:
         p = self.problem
         probs = ", ".join(
             f"{n}={b:.3f}" for n, b in zip(p.hypotheses, self._belief.probs, strict=True)
         )
-        return f"step {self._steps}, view {self._current}, belief: {probs}"
+        taken = ",".join(p.views[j] for j in np.flatnonzero(self._taken)) or "none"
+        text = f"step {self._steps}, view {self._current}, taken: {taken}, belief: {probs}"
+        if self._decision is not None:
+            verdict = "correct" if self._decision_correct() else "wrong"
+            text += f", decision: {p.decisions[self._decision]} ({verdict})"
+        return text
