@@ -1,10 +1,13 @@
 """Standard figures of a sweep store: each metric against the number of views, per policy.
 
 One figure per problem x stop rule x metric (``correct`` as accuracy, ``expected_loss``,
-``entropy``, ``cost``), mean +- 1 sd over every episode of every seed (an episode that stopped
-early keeps its final value). Curves come from :func:`activeclass.report.curves_from_frame`
-and are drawn with :func:`activeclass.plot.curves`; ``summary.json``
-(:func:`activeclass.report.write_summary`) holds them as numbers.
+``entropy``, ``cost``), the mean over every episode of every seed (an episode that stopped
+early keeps its final value). Accuracy carries a 95% Wilson score interval (a band that stays
+in [0, 1], unlike mean +- 1 sd of a 0/1 variable); the other metrics carry +- 1 standard error;
+the legend says which. Curves come from :func:`activeclass.report.curves_from_frame` and are
+drawn with :func:`activeclass.plot.curves`; ``summary.json``
+(:func:`activeclass.report.write_summary`) holds them as numbers, accuracy curves with
+``ci_low``/``ci_high``.
 """
 
 from __future__ import annotations
@@ -13,11 +16,16 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike, NDArray
 
 from activeclass.sweep.errors import SweepError
 
-__all__ = ["METRICS", "curve_list", "plot_store"]
+__all__ = ["CONFIDENCE", "METRICS", "curve_list", "plot_store", "wilson_interval"]
+
+#: Coverage of the accuracy intervals.
+CONFIDENCE = 0.95
 
 #: Metrics drawn by default: column of the evaluation table -> axis label.
 METRICS = {
@@ -26,6 +34,64 @@ METRICS = {
     "entropy": "entropy (nats)",
     "cost": "travel cost",
 }
+
+
+def wilson_interval(
+    successes: ArrayLike, n: ArrayLike, *, confidence: float = CONFIDENCE
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Wilson score interval of a binomial proportion, elementwise; always inside [0, 1].
+
+    With ``p = k / n`` and ``z`` the normal quantile of ``(1 + confidence) / 2``:
+    :math:`(p + z^2/2n \\pm z \\sqrt{p(1-p)/n + z^2/4n^2}) / (1 + z^2/n)`.
+
+    Parameters
+    ----------
+    successes, n : array-like of the same shape
+        Counts, ``0 <= successes <= n``, ``n >= 1``.
+
+    Returns
+    -------
+    low, high : float ndarrays of that shape
+    """
+    from scipy.stats import norm
+
+    k = np.asarray(successes, dtype=np.float64)
+    n_ = np.asarray(n, dtype=np.float64)
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = k / n_
+    denom = 1.0 + z * z / n_
+    centre = (p + z * z / (2 * n_)) / denom
+    half = z / denom * np.sqrt(p * (1 - p) / n_ + z * z / (4 * n_ * n_))
+    # the interval always holds p (exactly 0 at k = 0, 1 at k = n); rounding must not move it
+    return np.minimum(centre - half, p).clip(0.0, 1.0), np.maximum(centre + half, p).clip(0.0, 1.0)
+
+
+def _add_accuracy_intervals(curves: list[dict[str, Any]]) -> None:
+    for c in curves:
+        n = np.maximum(np.asarray(c["n_episodes"], dtype=np.float64), 1.0)
+        k = np.rint(np.asarray(c["mean"], dtype=np.float64) * n)
+        lo, hi = wilson_interval(k, n)
+        c["ci_low"], c["ci_high"] = lo.tolist(), hi.tolist()
+        c["interval"] = f"{CONFIDENCE:.0%} Wilson"
+
+
+def _draw(curves: list[dict[str, Any]], metric: str, title: str, path: Path) -> None:
+    from activeclass.plot import curves as plot_curves
+    from activeclass.plot import policy_style, save
+
+    if metric != "correct":
+        fig = plot_curves(curves, title=title, ylabel=METRICS.get(metric), error="sem")
+        fig.axes[0].legend(frameon=False, title="mean ± 1 standard error")
+        save(fig, path)
+        return
+    fig = plot_curves(curves, title=title, ylabel=METRICS.get(metric), error="none")
+    ax = fig.axes[0]
+    for i, c in enumerate(curves):
+        colour = policy_style(str(c["policy"]), i)["color"]
+        ax.fill_between(c["n_views"], c["ci_low"], c["ci_high"], color=colour, alpha=0.15, lw=0)
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(frameon=False, title=f"mean, {CONFIDENCE:.0%} Wilson interval (shaded)")
+    save(fig, path)
 
 
 def curve_list(df: pd.DataFrame, metric: str, test_object: str) -> list[dict[str, Any]]:
@@ -56,7 +122,6 @@ def plot_store(store: Any, out_dir: str | Path, *, metrics: list[str] | None = N
         import matplotlib  # noqa: F401
     except ImportError as exc:
         raise SweepError("sweep plot needs matplotlib: pip install 'activeclass[plot]'") from exc
-    from activeclass.plot import curves as plot_curves
     from activeclass.report import write_summary
 
     df = store.results_frame()
@@ -73,8 +138,10 @@ def plot_store(store: Any, out_dir: str | Path, *, metrics: list[str] | None = N
             cs = curve_list(g, metric, str(prob))
             for c in cs:
                 c["stop"] = str(stop)
+            if metric == "correct":
+                _add_accuracy_intervals(cs)
             path = out / f"{_slug(str(prob))}__{_slug(str(stop))}__{metric}.png"
-            plot_curves(cs, title=f"{prob}\nstop {stop}", ylabel=METRICS.get(metric), path=path)
+            _draw(cs, metric, f"{prob}\nstop {stop}", path)
             written.append(path)
             summary.extend(cs)
     trials = store.trials_frame()

@@ -34,7 +34,7 @@ from activeclass.sweep.spec import Sweep, Trial
 from activeclass.sweep.store import Store
 from activeclass.sweep.trial import run_trial
 
-__all__ = ["CONNECT_TIMEOUT", "RunReport", "run_sweep"]
+__all__ = ["CONNECT_TIMEOUT", "RunReport", "dask_key", "run_sweep", "trial_key_of"]
 
 #: How long to wait for an existing Dask scheduler to answer.
 CONNECT_TIMEOUT = "10s"
@@ -136,12 +136,40 @@ class _Pool(_Backend):
         self._ex.shutdown(wait=True, cancel_futures=True)
 
 
+def _short(label: str, limit: int = 80) -> str:
+    return label if len(label) <= limit else label[: limit - 3] + "..."
+
+
+def dask_key(payload: dict[str, Any]) -> str:
+    """The Dask task key of a trial: what it runs, readable on the dashboard, and unique.
+
+    ``"<policy> on <problem>, stop <stop>, seed <seed> [<trial key>]"``, e.g.
+    ``"ig-adaptive on random(n_hypotheses=4), stop max_views=5, seed 0 [3f2a...]"``. The labels
+    are those of :func:`activeclass.sweep.spec.trial_labels` (cut at 80 characters); the
+    trailing SHA-256 trial key keeps the key unique and deterministic (the same trial gives the
+    same key, so Dask computes it once) and is recovered by :func:`trial_key_of`.
+    """
+    from activeclass.sweep.spec import trial_labels
+
+    cfg = payload["config"]
+    lab = trial_labels(cfg)
+    return (
+        f"{_short(lab['policy'])} on {_short(lab['problem'])}, stop {_short(lab['stop'])}, "
+        f"seed {cfg['seed']} [{payload['key']}]"
+    )
+
+
+def trial_key_of(dask_task_key: str) -> str:
+    """The trial key inside a :func:`dask_key`."""
+    return str(dask_task_key).rsplit("[", 1)[-1].rstrip("]")
+
+
 def _infrastructure_failure(future: Any, exc: BaseException) -> dict[str, Any]:
     # run_trial returns errors as data; what reaches here is Dask giving up on the trial (e.g.
     # KilledWorker: workers died running it more than allowed-failures times), recorded
     # against the trial.
     return {
-        "key": str(future.key).removeprefix("activeclass-trial-"),
+        "key": trial_key_of(future.key),
         "status": "failed",
         "error": f"{type(exc).__name__}: {exc}",
         "traceback": None,
@@ -198,7 +226,7 @@ class _Dask(_Backend):
         futures = self._client.map(
             run_trial,
             payloads,
-            key=[f"activeclass-trial-{p['key']}" for p in payloads],
+            key=[dask_key(p) for p in payloads],
             pure=True,
         )
         self._done.update(futures)
