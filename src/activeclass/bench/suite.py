@@ -18,6 +18,8 @@ Rows (keys of the JSON output):
 - ``scaling``: IG step time for N x M x O over a grid, with time / (N M O), and the peak memory
   of the step at the largest size.
 - ``reproduce_all_quick_s``: wall time of ``activeclass reproduce all --quick`` (when present).
+- ``help_vs_python``: ``activeclass --help`` over ``python -c pass``, both fresh interpreters;
+  ``help_s`` must stay under a second (see :mod:`.startup`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import activeclass as ac
+from activeclass.bench.startup import row_startup
 from activeclass.bench.timing import blas_info, median_time, paired_times
 
 __all__ = ["ROWS", "TARGETS", "format_table", "run_suite"]
@@ -53,6 +56,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "harness_loop_vs_batched": (">=", 20.0),
     "harness_batched_s": ("<=", 1.0),
     "pomdp_py_vs_ours": (">=", 1000.0),
+    "help_s": ("<=", 1.0),
 }
 
 
@@ -287,6 +291,7 @@ ROWS: dict[str, Callable[[bool], dict[str, Any]]] = {
     "scaling": row_scaling,
     "pomdp": row_pomdp,
     "reproduce": row_reproduce,
+    "startup": row_startup,
 }
 
 

@@ -108,6 +108,28 @@ PLUGINS: dict[str, tuple[str, ...]] = {
 _Func = Callable[[argparse.Namespace], int]
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that suggests the closest choice for a mistyped command or option value.
+
+    Sub-command parsers (the plug-ins' too) are of the same class, so ``activeclass evalute`` and
+    ``activeclass reproduce polyhedr`` both get a "did you mean".
+    """
+
+    def _check_value(self, action: argparse.Action, value: Any) -> None:
+        choices = action.choices
+        if choices is not None and value not in choices:
+            import difflib
+
+            close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=1)
+            if close:
+                shown = ", ".join(map(str, choices))
+                raise argparse.ArgumentError(
+                    action,
+                    f"invalid choice: {value!r}; did you mean {close[0]!r}? (choose from {shown})",
+                )
+        super()._check_value(action, value)
+
+
 class _UserError(ac.Error):
     """Bad command-line input (exit 2)."""
 
@@ -582,7 +604,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser; plug-ins are loaded only for the command named in ``argv``."""
     argv = sys.argv[1:] if argv is None else argv
     command = _command_of(argv)
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="activeclass",
         description="Active classification: choose the views that classify an object best.",
         epilog="PROBLEM is a .yaml/.json problem file or example:NAME (see 'activeclass examples').",

@@ -76,4 +76,15 @@ def make(policy: str | Policy, **kwargs: Any) -> Policy:
                 return factory(match, kwargs)
             except TypeError as exc:
                 raise InvalidProblem(f"policy {policy!r}: {exc}") from exc
-    raise InvalidProblem(f"unknown policy {policy!r}; available: {', '.join(available())}")
+    raise InvalidProblem(
+        f"unknown policy {policy!r}{_did_you_mean(policy)}; available: {', '.join(available())}"
+    )
+
+
+def _did_you_mean(name: str) -> str:
+    """``" (did you mean 'ig-adaptive'?)"`` for the closest registered name, or ``""``."""
+    import difflib
+
+    candidates = [n for n in available() if "<" not in n] + ["lookahead-2"]
+    close = difflib.get_close_matches(name, candidates, n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -1,0 +1,63 @@
+"""Start-up time of the command line: ``activeclass --help`` against a bare ``python -c pass``.
+
+Both run as fresh interpreters (``sys.executable``), timed in alternating rounds so a load
+spike from another process hits both alike; the ratio says how much the package adds to the
+interpreter's own start. ``activeclass --help`` imports no numerical library (the package's
+names and the plug-in commands load on first use), so it must stay under a second.
+
+Plug-in commands (``sweep``, ``theory``, ...) import their own subpackage to build their
+parser; their ``--help`` times are reported per command (full run only) so a slow one shows.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from typing import Any
+
+from activeclass.bench.timing import median_time, paired_times
+
+__all__ = ["HELP_COMMANDS", "row_startup"]
+
+#: Sub-commands whose ``--help`` is timed in the full run (core commands, then plug-ins).
+HELP_COMMANDS: tuple[tuple[str, ...], ...] = (
+    ("evaluate",),
+    ("plan",),
+    ("reproduce",),
+    ("benchmark",),
+    ("dataset",),
+    ("theory",),
+    ("sweep",),
+    ("bench",),
+    ("models",),
+)
+
+
+def _runner(args: list[str]) -> Any:
+    def run() -> None:
+        subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    return run
+
+
+def row_startup(quick: bool) -> dict[str, Any]:
+    """``help_s``, ``python_startup_s``, ``help_vs_python`` and, in a full run, ``help_by_command_s``."""
+    py = sys.executable
+    bare = _runner([py, "-c", "pass"])
+    help_ = _runner([py, "-m", "activeclass", "--help"])
+    t_help, t_bare = paired_times(help_, bare, repeats=6 if quick else 20, rounds=3 if quick else 5)
+    out: dict[str, Any] = {
+        "help_s": t_help,
+        "python_startup_s": t_bare,
+        "help_vs_python": t_help / t_bare,
+    }
+    if not quick:
+        by_cmd = {
+            " ".join(cmd): median_time(
+                _runner([py, "-m", "activeclass", *cmd, "--help"]), repeats=3
+            )
+            for cmd in HELP_COMMANDS
+        }
+        out["help_by_command_s"] = by_cmd
+        out["help_slowest_command_s"] = max(by_cmd.values())
+    return out

@@ -1,0 +1,30 @@
+"""The bench row ``startup``: --help against a bare interpreter, as figures (never asserted)."""
+
+from __future__ import annotations
+
+import pytest
+
+from activeclass.bench import startup, suite
+
+
+def test_row_is_registered_with_a_target():
+    assert suite.ROWS["startup"] is startup.row_startup
+    assert suite.TARGETS["help_s"] == ("<=", 1.0)
+
+
+def test_quick_row_reports_the_ratio_of_its_two_timings(monkeypatch):
+    calls: list[list[str]] = []
+
+    class Done:
+        returncode = 0
+
+    def fake_run(args, **kw):
+        calls.append(list(args))
+        return Done()
+
+    monkeypatch.setattr(startup.subprocess, "run", fake_run)
+    res = startup.row_startup(quick=True)
+    assert set(res) == {"help_s", "python_startup_s", "help_vs_python"}
+    assert res["help_vs_python"] == pytest.approx(res["help_s"] / res["python_startup_s"])
+    assert [c[1:] for c in calls[:2]] == [["-m", "activeclass", "--help"]] * 2
+    assert ["-c", "pass"] in [c[1:] for c in calls]
