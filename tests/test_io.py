@@ -133,7 +133,7 @@ def test_yaml_reads_exponent_floats_and_is_safe(tmp_path: Path) -> None:
     assert p.hypotheses == ("no", "yes")
     g = tmp_path / "evil.yaml"
     g.write_text("likelihood: !!python/object/apply:os.system ['echo pwned']\n")
-    with pytest.raises(ProblemFileError, match="invalid YAML"):
+    with pytest.raises(ProblemFileError, match="not valid YAML"):
         load_problem(g)
 
 
@@ -142,7 +142,7 @@ def test_npz_is_loaded_without_pickle(tmp_path: Path) -> None:
     np.savez(tmp_path / "a.npz", likelihood=np.array([{"a": 1}], dtype=object))
     f = tmp_path / "p.yaml"
     f.write_text("arrays: a.npz\nlikelihood: {npz: likelihood}\n")
-    with pytest.raises(ProblemFileError, match=r"p\.yaml: arrays: cannot read"):
+    with pytest.raises(ProblemFileError, match=r"p\.yaml: likelihood\.npz: array 'likelihood' in a\.npz has dtype object, expected real"):
         load_problem(f)
 
 
@@ -160,7 +160,7 @@ BAD = [
         r"likelihood[0][*][1]",
         "view 0, hypothesis 1 sum to 0.9",
     ),
-    ("likelihood: [[[1.1, 0.5], [-0.1, 0.5]]]\n", "likelihood[0][1][0]", "= -0.1"),
+    ("likelihood: [[[1.1, 0.5], [-0.1, 0.5]]]\n", "likelihood[0][1][0]", "is -0.1; probabilities must be >= 0"),
     ("likelihood: [[[.nan, 0.5], [0.5, 0.5]]]\n", "likelihood[0][0][0]", "must be finite"),
     ("likelihood: [[[1.0, a], [0.0, 1.0]]]\n", "likelihood[0][0][1]", "is not of type 'number'"),
     ("likelihood: [[[1.0, 0.0], [0.0]]]\n", "likelihood[0][1]", "has 1 entries"),
@@ -179,7 +179,11 @@ BAD = [
         "views[1]",
         "duplicate name 'a'",
     ),
-    ("likelihood: [[[1.0], [0.0]]]\nviews: [a, b]\n", "views", "has 2 names, expected 1"),
+    (
+        "likelihood: [[[1.0], [0.0]]]\nviews: [a, b]\n",
+        "likelihood",
+        "has 1 views, but 'views' names 2; the likelihood needs one table per view",
+    ),
     ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: [0.5, 0.6]\n", "prior", "sums to 1.1"),
     ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: [1.0]\n", "prior", "expected 2 entries"),
     ("likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: [1.5, -0.5]\n", "prior[1]", ">= 0"),
@@ -207,7 +211,8 @@ BAD = [
     ),
     ("likelihood: [[[1.0], [0.0]]]\noutcomes: [x]\n", "outcomes", "has 1 names, expected 2"),
     ("likelihood: [[[1.0], [0.0]]]\noutcomes: [x, x]\n", "outcomes[1]", "duplicate outcome name"),
-    ("likelihood: [[[1.0], [0.0]]]\ncolour: red\n", None, "'colour' was unexpected"),
+    ("likelihood: [[[1.0], [0.0]]]\ncolour: red\n", None, "unknown key 'colour'; the allowed"),
+    ("likelihod: [[[1.0], [0.0]]]\n", None, "unknown key 'likelihod'; did you mean 'likelihood'?"),
     ("prior: [1.0]\n", None, "'likelihood' is a required property"),
     ("version: 2\nlikelihood: [[[1.0], [0.0]]]\n", "version", "1 was expected"),
     ("layout: sideways\nlikelihood: [[[1.0], [0.0]]]\n", "layout", "is not one of"),
@@ -217,14 +222,14 @@ BAD = [
         "is not of type 'boolean'",
     ),
     ("likelihood: {npz: likelihood}\n", "likelihood.npz", "no 'arrays' key"),
-    ("arrays: missing.npz\nlikelihood: {npz: likelihood}\n", "arrays", "no such file"),
+    ("arrays: missing.npz\nlikelihood: {npz: likelihood}\n", "arrays", "no readable regular file there"),
     ("- 1\n- 2\n", None, "expected a mapping"),
     (
         "likelihood: [[[1.0], [0.0]]]\nlikelihood: [[[1.0], [0.0]]]\n",
         None,
-        "line 2, column 1: invalid YAML: found duplicate key 'likelihood'",
+        "not valid YAML at line 2, column 1: found duplicate key 'likelihood'",
     ),
-    ("likelihood: [[[1.0], [0.0]]\n", None, "invalid YAML"),
+    ("likelihood: [[[1.0], [0.0]]\n", None, "not valid YAML"),
 ]
 
 
@@ -253,7 +258,7 @@ def test_npz_key_errors(tmp_path: Path) -> None:
     with pytest.raises(ProblemFileError, match=r"likelihood\.npz: no array 'likelihood' in a\.npz"):
         load_problem(f)
     f.write_text("arrays: a.npz\nlikelihood: {npz: words}\n")
-    with pytest.raises(ProblemFileError, match=r"likelihood\.npz: array 'words' has dtype"):
+    with pytest.raises(ProblemFileError, match=r"likelihood\.npz: array 'words' in a\.npz has dtype"):
         load_problem(f)
     np.savez(tmp_path / "a.npz", like=np.ones((2, 2)))
     f.write_text("arrays: a.npz\nlikelihood: {npz: like}\n")
@@ -264,7 +269,7 @@ def test_npz_key_errors(tmp_path: Path) -> None:
 def test_json_errors_give_line_and_column(tmp_path: Path) -> None:
     f = tmp_path / "bad.json"
     f.write_text('{"likelihood": [[[1.0], [0.0]]],\n "prior": }\n')
-    with pytest.raises(ProblemFileError, match=r"bad\.json: line 2, column 11: invalid JSON"):
+    with pytest.raises(ProblemFileError, match=r"bad\.json: not valid JSON at line 2, column 11"):
         load_problem(f)
 
 

@@ -35,8 +35,10 @@ A mapping with these keys (only ``likelihood`` is required); the JSON Schema is
 ``allow_revisit``
     Whether a view may be taken again (default false).
 ``arrays``
-    An ``.npz`` file (path relative to the problem file) holding arrays; any array field may then
-    be ``{npz: KEY}``, the array stored under ``KEY`` (loaded with ``allow_pickle=False``).
+    An ``.npz`` file (path relative to the problem file, inside its folder) holding arrays; any
+    array field may then be ``{npz: KEY}``, the array stored under ``KEY``. Only the referenced
+    members are read, each after its ``.npy`` header is checked (real numbers only, no pickles,
+    within :data:`activeclass.untrusted.MAX_ARRAY_ELEMENTS`).
 
 A small example (``activeclass/examples/mine-or-rock.yaml`` is a full one)::
 
@@ -47,9 +49,10 @@ A small example (``activeclass/examples/mine-or-rock.yaml`` is a full one)::
       - [[0.9, 0.1], [0.2, 0.8]]   # front: P(o | mine), P(o | rock)
       - [[0.5, 0.5], [0.5, 0.5]]   # side: uninformative
 
-Files are parsed with ``yaml.safe_load`` semantics (no Python objects), with YAML 1.2 scalars
-(``1e-3`` is a number, only ``true``/``false`` are booleans, so ``no`` is a name) and duplicate
-keys rejected; or with ``json``. Every error is an
+Files are parsed with the project's one loader, :func:`activeclass.untrusted.load_document`
+(``yaml.safe_load`` semantics, no Python objects, YAML 1.2 scalars: ``1e-3`` is a number, only
+``true``/``false`` are booleans, so ``no`` is a name; duplicate keys rejected; or ``json``),
+within the size, node and depth limits of :mod:`activeclass.untrusted`. Every error is an
 :class:`activeclass.InvalidProblem` (a :class:`ProblemFileError`) naming the file and the key path
 in it, e.g. ``p.yaml: likelihood[3][1]: probabilities for view 3, hypothesis 1 sum to 0.7, must
 sum to 1``.
@@ -57,9 +60,9 @@ sum to 1``.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -73,6 +76,13 @@ from numpy.typing import NDArray
 from activeclass.errors import InvalidProblem
 from activeclass.observation import LIKELIHOOD_TOL
 from activeclass.problem import PRIOR_TOL, Problem
+from activeclass.untrusted import (
+    FileRejected,
+    check_elements,
+    confined_file,
+    load_document,
+    read_npz,
+)
 
 __all__ = [
     "FORMAT_VERSION",
@@ -199,77 +209,29 @@ def schema() -> dict[str, Any]:
 # -- parsing -------------------------------------------------------------------------------
 
 
-class _Loader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` with YAML 1.2 scalars: rejects duplicate keys, reads ``1e-3`` as a
-    float, and only ``true``/``false`` as booleans (``no``, ``on``, ``y`` stay strings, so a view
-    named ``no`` is a name)."""
-
-
-def _construct_mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> Any:
-    seen: dict[Any, Any] = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        try:
-            duplicate = key in seen
-        except TypeError:
-            continue  # unhashable keys are reported by the constructor below
-        if duplicate:
-            raise yaml.constructor.ConstructorError(
-                "while constructing a mapping",
-                node.start_mark,
-                f"found duplicate key {key!r}",
-                key_node.start_mark,
-            )
-        seen[key] = True
-    return loader.construct_mapping(node, deep=deep)
-
-
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-_Loader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
-)
-# YAML 1.1 (PyYAML) reads 1e-3 as a string; accept the YAML 1.2 float forms.
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
-)
-
-
 def _parse(path: Path) -> Any:
+    """The document in ``path``, read with the project's one loader (:mod:`activeclass.untrusted`)."""
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ProblemFileError(path, None, f"not a UTF-8 text file ({exc.reason})") from exc
-    if path.suffix.lower() == ".json":
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ProblemFileError(
-                path, None, f"line {exc.lineno}, column {exc.colno}: invalid JSON: {exc.msg}"
-            ) from exc
-    try:
-        return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: plain data only
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ProblemFileError(path, None, f"{where}invalid YAML: {problem}") from exc
+        return load_document(path)
+    except FileRejected as exc:
+        raise ProblemFileError(path, exc.key, exc.reason) from exc
+
+
+def _unknown_keys(path: Path, data: dict[Any, Any]) -> None:
+    """A misspelled top-level key, with the nearest allowed key ("did you mean")."""
+    allowed = list(schema()["properties"])
+    for k in data:
+        if k not in allowed:
+            near = difflib.get_close_matches(str(k), allowed, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else f"; the allowed keys are {', '.join(allowed)}"
+            raise ProblemFileError(path, None, f"unknown key {k!r}{hint}")
 
 
 def _schema_check(path: Path, data: Any) -> None:
     import jsonschema
+
+    if isinstance(data, dict):
+        _unknown_keys(path, data)
 
     validator = jsonschema.Draft202012Validator(schema())
     errors = list(validator.iter_errors(data))
@@ -293,7 +255,8 @@ def _schema_check(path: Path, data: Any) -> None:
     raise ProblemFileError(path, _key(parts) or None, msg)
 
 
-def _npz_arrays(path: Path, data: dict[str, Any]) -> dict[str, NDArray[Any]]:
+def _npz_arrays(path: Path, data: dict[str, Any], root: Path | None) -> dict[str, NDArray[Any]]:
+    """The ``.npz`` arrays the file refers to (only those: other members are never read)."""
     refs = [f for f in _ARRAY_FIELDS if isinstance(data.get(f), dict)]
     if "arrays" not in data:
         if refs:
@@ -301,26 +264,22 @@ def _npz_arrays(path: Path, data: dict[str, Any]) -> dict[str, NDArray[Any]]:
                 path, f"{refs[0]}.npz", "refers to an .npz array but the file has no 'arrays' key"
             )
         return {}
-    npz_path = (path.parent / data["arrays"]).resolve()
     try:
-        with np.load(npz_path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except FileNotFoundError as exc:
-        raise ProblemFileError(path, "arrays", f"no such file: {npz_path}") from exc
-    except (OSError, ValueError) as exc:
-        raise ProblemFileError(path, "arrays", f"cannot read {npz_path} as .npz: {exc}") from exc
+        npz_path = confined_file(
+            path.parent, str(data["arrays"]), file=path, key="arrays", root=root
+        )
+        wanted = {str(data[f]["npz"]): f"{f}.npz" for f in refs}
+        arrays = read_npz(npz_path, wanted, file=path, key="arrays")
+    except FileRejected as exc:
+        raise ProblemFileError(path, exc.key, exc.reason) from exc
+    held = arrays.pop("__names__")
     for f in refs:
         k = data[f]["npz"]
         if k not in arrays:
             raise ProblemFileError(
                 path,
                 f"{f}.npz",
-                f"no array {k!r} in {npz_path.name} (it holds {', '.join(arrays) or 'nothing'})",
-            )
-        a = arrays[k]
-        if not (np.issubdtype(a.dtype, np.number) or a.dtype == bool) or np.iscomplexobj(a):
-            raise ProblemFileError(
-                path, f"{f}.npz", f"array {k!r} has dtype {a.dtype}, expected real numbers"
+                f"no array {k!r} in {npz_path.name} (it holds {', '.join(held) or 'nothing'})",
             )
     return arrays
 
@@ -332,7 +291,7 @@ def _check_entries(path: Path, name: str, arr: NDArray[np.float64]) -> None:
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         v = float(arr[idx])
         why = "must be finite" if not math.isfinite(v) else "must be >= 0"
-        raise ProblemFileError(path, _key([name, *idx]), f"= {v!r}: entries {why}")
+        raise ProblemFileError(path, _key([name, *idx]), f"is {v!r}; entries {why}")
 
 
 def _likelihood(
@@ -362,7 +321,7 @@ def _likelihood(
                     f"has {len(view[r])} entries, but likelihood[{m}][0] has {len(view[0])} "
                     f"(each view's table must be rectangular)",
                 )
-            tables.append(np.asarray(view, dtype=np.float64))
+            tables.append(_floats(path, _key(["likelihood", m]), view))
     # per view: (O_m, N) in either layout
     tables = [t.T if vho else t for t in tables]
     n = n_hyp if n_hyp is not None else tables[0].shape[1]
@@ -382,7 +341,7 @@ def _likelihood(
             why = "must be finite" if not math.isfinite(v) else "must be >= 0"
             idx = [m, h, o] if vho else [m, o, h]
             raise ProblemFileError(
-                path, _key(["likelihood", *idx]), f"= {v!r}: probabilities {why}"
+                path, _key(["likelihood", *idx]), f"is {v!r}; probabilities {why}"
             )
         sums = t.sum(axis=0)
         err = np.abs(sums - 1.0)
@@ -396,6 +355,10 @@ def _likelihood(
                 f"to 1 (within {LIKELIHOOD_TOL:g}) over the {t.shape[0]} outcomes",
             )
     n_out = max(t.shape[0] for t in tables)
+    try:
+        check_elements(path, "likelihood", (len(tables), n_out, n))  # after padding
+    except FileRejected as exc:
+        raise ProblemFileError(path, exc.key, exc.reason) from exc
     out = np.zeros((len(tables), n_out, n))
     for m, t in enumerate(tables):
         out[m, : t.shape[0]] = t
@@ -410,14 +373,26 @@ def _array(
         return None
     if isinstance(raw, dict):
         return np.asarray(arrays[raw["npz"]], dtype=np.float64)
+    if raw and isinstance(raw[0], list):
+        lens = [len(r) if isinstance(r, list) else -1 for r in raw]
+        if any(n != lens[0] for n in lens):
+            r = next(i for i, n in enumerate(lens) if n != lens[0])
+            raise ProblemFileError(
+                path, _key([name, r]), f"has {lens[r]} entries, but {name}[0] has {lens[0]}"
+            )
+    return _floats(path, name, raw)
+
+
+def _floats(path: Path, key: str, raw: Any) -> NDArray[np.float64]:
+    """Nested lists of numbers as float64, naming ``key`` when a number has no float64 form."""
     try:
         return np.asarray(raw, dtype=np.float64)
-    except ValueError as exc:  # ragged rows
-        lens = [len(r) for r in raw]
-        r = next(i for i, n in enumerate(lens) if n != lens[0])
+    except OverflowError as exc:  # an integer beyond float64 (e.g. 10**400)
         raise ProblemFileError(
-            path, _key([name, r]), f"has {lens[r]} entries, but {name}[0] has {lens[0]}"
+            path, key, f"holds a number too large for a float64 ({exc})"
         ) from exc
+    except (TypeError, ValueError) as exc:
+        raise ProblemFileError(path, key, f"expected numbers in a rectangular table ({exc})") from exc
 
 
 def _names(
@@ -427,6 +402,14 @@ def _names(
     if names is None:
         return None
     if len(names) != size:
+        if name in ("views", "hypotheses"):
+            # the names are usually right and the table short: say both counts
+            raise ProblemFileError(
+                path,
+                "likelihood",
+                f"has {size} {what}, but '{name}' names {len(names)}; the likelihood needs one "
+                f"{'table per view' if name == 'views' else 'entry per hypothesis'}",
+            )
         raise ProblemFileError(path, name, f"has {len(names)} names, expected {size} ({what})")
     seen: dict[str, int] = {}
     for i, n in enumerate(names):
@@ -481,13 +464,19 @@ def _outcome_names(path: Path, raw: Any, counts: list[int]) -> tuple[tuple[str, 
     return tuple(tuple(v) for v in per_view)
 
 
-def read_problem_file(path: str | Path) -> ProblemFile:
+def read_problem_file(path: str | Path, *, root: str | Path | None = None) -> ProblemFile:
     """Load and validate a problem file; the problem plus its description and outcome names.
+
+    The file is untrusted input: it is read within the limits of :mod:`activeclass.untrusted`,
+    and its ``arrays`` file must be a regular file inside the problem file's folder (or inside
+    ``root``).
 
     Parameters
     ----------
     path : str or Path
         A ``.yaml``/``.yml`` or ``.json`` file, or ``example:NAME`` for a shipped example.
+    root : str or Path, optional
+        Folder the ``arrays`` file must lie in; default the problem file's folder.
 
     Raises
     ------
@@ -505,7 +494,7 @@ def read_problem_file(path: str | Path) -> ProblemFile:
             f"expected a mapping of keys (likelihood, prior, ...), got {type(data).__name__}",
         )
     _schema_check(p, data)
-    arrays = _npz_arrays(p, data)
+    arrays = _npz_arrays(p, data, None if root is None else Path(root))
     layout = data.get("layout", LAYOUTS[0])
 
     hyps = data.get("hypotheses")
@@ -584,7 +573,7 @@ def read_problem_file(path: str | Path) -> ProblemFile:
     )
 
 
-def load_problem(path: str | Path) -> Problem:
+def load_problem(path: str | Path, *, root: str | Path | None = None) -> Problem:
     """Load a problem file (see the module docstring for the format).
 
     >>> import activeclass as ac
@@ -593,7 +582,7 @@ def load_problem(path: str | Path) -> Problem:
     >>> p.hypotheses, p.decisions
     (('mine', 'rock'), ('declare-mine', 'declare-rock'))
     """
-    return read_problem_file(path).problem
+    return read_problem_file(path, root=root).problem
 
 
 # -- writing -------------------------------------------------------------------------------

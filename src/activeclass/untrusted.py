@@ -1,0 +1,490 @@
+"""Reading files we do not trust: named limits, one YAML/JSON loader, confined paths, ``.npz``.
+
+Every file the project reads on a user's behalf (problem files and their ``.npz`` arrays, sweep
+files) goes through this module, so the same text means the same thing in every file and no
+file can run code, read outside its folder, or make the program allocate without a stated
+limit.
+
+Limits
+------
+Each limit is a module attribute, read when a file is read, so it can be raised for one run
+(``activeclass.untrusted.MAX_NODES = 10**7``). An input beyond a limit is refused before the
+memory is asked for, with the limit's name and value in the message.
+
+.. autodata:: MAX_FILE_BYTES
+.. autodata:: MAX_NODES
+.. autodata:: MAX_DEPTH
+.. autodata:: MAX_ARRAY_ELEMENTS
+.. autodata:: MAX_NPZ_BYTES
+
+The loader
+----------
+:func:`load_document` reads YAML with ``yaml.safe_load`` semantics (no Python objects) and YAML
+1.2 scalars (``1e-3`` is a number; only ``true``/``false`` are booleans, so ``no``, ``on`` and
+``y`` stay strings), rejects duplicate keys, and counts the document's values *after* alias
+expansion from the event stream, before any node is built (so a 400-byte alias bomb is refused
+in microseconds). JSON files are read with :mod:`json` under the same node and depth limits.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import stat
+import struct
+import zipfile
+import zlib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from activeclass.errors import InvalidArgument
+
+__all__ = [
+    "MAX_ARRAY_ELEMENTS",
+    "MAX_DEPTH",
+    "MAX_FILE_BYTES",
+    "MAX_NODES",
+    "MAX_NPZ_BYTES",
+    "FileRejected",
+    "Loader",
+    "check_elements",
+    "confined_file",
+    "limit_reason",
+    "load_document",
+    "parse_yaml",
+    "read_npz",
+    "read_text",
+]
+
+#: Largest problem or sweep file (YAML or JSON text), in bytes.
+MAX_FILE_BYTES = 16 * 2**20
+#: Most values (scalars, lists, mappings) in one document, counted after alias expansion.
+MAX_NODES = 1_000_000
+#: Deepest nesting of lists and mappings in one document.
+MAX_DEPTH = 64
+#: Most elements of one array read from a file (an ``.npz`` member, or a table after padding).
+MAX_ARRAY_ELEMENTS = 2**25
+#: Largest ``.npz`` file, in bytes.
+MAX_NPZ_BYTES = 2**30
+
+
+class FileRejected(InvalidArgument):
+    """A file (or an entry of it) is refused; readers re-raise it with their own error class.
+
+    Attributes
+    ----------
+    file : str
+    key : str or None
+        The key path in the file the problem is at (``arrays``, ``likelihood.npz``).
+    reason : str
+    """
+
+    def __init__(self, file: str | Path, key: str | None, reason: str) -> None:
+        self.file = str(file)
+        self.key = key
+        self.reason = reason
+        where = f"{self.file}: {key}" if key else self.file
+        super().__init__(f"{where}: {reason}")
+
+
+def limit_reason(name: str, got: int | str) -> str:
+    """``"<got>: beyond the limit MAX_NODES = 1000000 (raise activeclass.untrusted.MAX_NODES ...)"``."""
+    value = globals()[name]
+    return f"{got}: beyond the limit {name} = {value} (raise activeclass.untrusted.{name} to allow more)"
+
+
+def check_elements(file: str | Path, key: str | None, shape: Iterable[int]) -> None:
+    """Refuse an array of ``shape`` (after padding) beyond :data:`MAX_ARRAY_ELEMENTS`."""
+    dims = [int(d) for d in shape]
+    n = math.prod(dims)
+    if n > MAX_ARRAY_ELEMENTS:
+        raise FileRejected(
+            file,
+            key,
+            limit_reason("MAX_ARRAY_ELEMENTS", f"an array of shape {tuple(dims)} ({n} elements)"),
+        )
+
+
+# -- paths ---------------------------------------------------------------------------------
+
+
+def _regular(path: Path) -> bool:
+    try:
+        return stat.S_ISREG(path.stat().st_mode)
+    except (OSError, ValueError):
+        return False
+
+
+def confined_file(
+    base_dir: str | Path, ref: str, *, file: str | Path, key: str, root: str | Path | None = None
+) -> Path:
+    """The regular file ``ref`` names, relative to ``base_dir`` and inside ``root``.
+
+    Parameters
+    ----------
+    base_dir : path
+        Folder of the file that holds the reference.
+    ref : str
+        The reference as written (relative, or absolute).
+    file, key : for the error message: the referring file and the key holding ``ref``.
+    root : path, optional
+        Folder the target must lie in (after resolving symbolic links); default ``base_dir``.
+
+    Raises
+    ------
+    FileRejected
+        The target lies outside ``root``, or is not a regular file. The message names the key
+        and the reference, never what (if anything) is at the target.
+    """
+    base = Path(base_dir)
+    top = Path(root if root is not None else base).resolve()
+    try:
+        target = (base / ref).resolve()
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise FileRejected(file, key, f"{ref!r}: cannot resolve the path") from exc
+    if not target.is_relative_to(top):
+        raise FileRejected(
+            file,
+            key,
+            f"{ref!r} lies outside {str(top)!r}; file references must stay inside the folder of "
+            "the file that names them",
+        )
+    if not _regular(target):
+        raise FileRejected(file, key, f"{ref!r}: no readable regular file there")
+    return target
+
+
+def read_text(path: str | Path) -> str:
+    """A regular UTF-8 text file of at most :data:`MAX_FILE_BYTES`.
+
+    Raises
+    ------
+    FileNotFoundError
+        Nothing is there.
+    FileRejected
+        Not a regular file (a FIFO, a device, a folder), too large, or not UTF-8.
+    """
+    p = Path(path)
+    st = p.stat()  # FileNotFoundError for a missing file, as open() would raise
+    if not stat.S_ISREG(st.st_mode):
+        raise FileRejected(p, None, "not a regular file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise FileRejected(p, None, limit_reason("MAX_FILE_BYTES", f"{st.st_size} bytes"))
+    with open(p, "rb") as f:
+        data = f.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:  # grew since stat
+        raise FileRejected(p, None, limit_reason("MAX_FILE_BYTES", f"over {MAX_FILE_BYTES} bytes"))
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileRejected(p, None, f"not a UTF-8 text file ({exc.reason})") from exc
+
+
+# -- YAML ----------------------------------------------------------------------------------
+
+_Base: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class Loader(_Base):  # type: ignore[misc]
+    """``yaml.SafeLoader`` (libyaml when available) with YAML 1.2 scalars and unique keys.
+
+    Rejects duplicate keys, reads ``1e-3`` as a float, and only ``true``/``false`` as booleans
+    (``no``, ``on``, ``y`` stay strings, so a view named ``no`` is a name). Use it through
+    :func:`parse_yaml`, which bounds the document first.
+    """
+
+
+def _construct_mapping(loader: Any, node: yaml.MappingNode, deep: bool = False) -> Any:
+    loader.flatten_mapping(node)
+    seen: dict[Any, Any] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            duplicate = key in seen
+        except TypeError:
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping",
+                node.start_mark,
+                f"found an unhashable key (a {type(key).__name__}); keys must be scalars",
+                key_node.start_mark,
+            ) from None
+        if duplicate:
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping",
+                node.start_mark,
+                f"found duplicate key {key!r}",
+                key_node.start_mark,
+            )
+        seen[key] = True
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
+# YAML 1.1 (PyYAML) reads 1e-3 as a string; accept the YAML 1.2 float forms.
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _yaml_error(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"not valid YAML{where}: {problem}"
+
+
+def _bound_events(file: str | Path, text: str) -> None:
+    """Count values after alias expansion and the nesting depth from the event stream.
+
+    Nothing is built: an alias adds the size of its anchor, known when the anchor closed, so an
+    alias bomb is refused after reading a few hundred bytes. An alias to a node that is still
+    open (a recursive structure) is refused too.
+    """
+    # per open collection: [anchor, expanded size, height below it]
+    stack: list[list[Any]] = []
+    sizes: dict[str, tuple[int, int]] = {}
+    total = 0
+    max_nodes, max_depth = MAX_NODES, MAX_DEPTH
+    for ev in yaml.parse(text, Loader=Loader):
+        if isinstance(ev, yaml.CollectionStartEvent):
+            stack.append([ev.anchor, 1, 0])
+            total += 1
+            if len(stack) > max_depth:
+                raise FileRejected(
+                    file, None, limit_reason("MAX_DEPTH", f"nesting {len(stack)} levels deep")
+                )
+            if total > max_nodes:
+                raise FileRejected(file, None, limit_reason("MAX_NODES", "the document's values"))
+            continue
+        if isinstance(ev, yaml.CollectionEndEvent):
+            anchor, size, height = stack.pop()
+            node = (size, height + 1)
+        elif isinstance(ev, yaml.ScalarEvent):
+            anchor, node = ev.anchor, (1, 0)
+            total += 1
+        elif isinstance(ev, yaml.AliasEvent):
+            anchor = None
+            if ev.anchor not in sizes:
+                raise FileRejected(
+                    file, None, f"alias *{ev.anchor} refers to a node that is not closed yet "
+                    "(recursive structures are not allowed) or not defined"
+                )  # fmt: skip
+            node = sizes[ev.anchor]
+            total += node[0]
+            if len(stack) + node[1] > max_depth:
+                raise FileRejected(
+                    file,
+                    None,
+                    limit_reason("MAX_DEPTH", f"nesting {len(stack) + node[1]} levels deep"),
+                )
+        else:  # stream and document start/end
+            continue
+        if total > max_nodes:
+            raise FileRejected(
+                file,
+                None,
+                limit_reason("MAX_NODES", f"over {max_nodes} values after alias expansion"),
+            )
+        if anchor is not None:
+            sizes[anchor] = node
+        if stack:
+            stack[-1][1] += node[0]
+            stack[-1][2] = max(stack[-1][2], node[1])
+
+
+def parse_yaml(text: str, *, file: str | Path = "<string>") -> Any:
+    """Parse one YAML document with :class:`Loader`, within :data:`MAX_NODES` and
+    :data:`MAX_DEPTH`.
+
+    Raises
+    ------
+    FileRejected
+        Not YAML, beyond a limit, a duplicate or unhashable key, a tag that would build a
+        Python object, or a number Python refuses (an integer of more than 4,300 digits).
+    """
+    try:
+        _bound_events(file, text)
+        return yaml.load(text, Loader=Loader)  # noqa: S506 - Loader is a SafeLoader
+    except yaml.YAMLError as exc:
+        raise FileRejected(file, None, _yaml_error(exc)) from exc
+    except (ValueError, OverflowError) as exc:  # e.g. int("1" * 5000)
+        if isinstance(exc, FileRejected):
+            raise
+        raise FileRejected(file, None, f"holds a value Python cannot read ({exc})") from exc
+
+
+# -- JSON ----------------------------------------------------------------------------------
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"', re.S)
+
+
+def _json_depth(text: str) -> int:
+    """Deepest bracket nesting outside strings (vectorized: a linear scan in numpy)."""
+    bare = _JSON_STRING.sub('""', text).encode("utf-8")
+    b = np.frombuffer(bare, dtype=np.uint8)
+    step = (b == ord("[")).astype(np.int64) + (b == ord("{"))
+    step -= (b == ord("]")).astype(np.int64) + (b == ord("}"))
+    return int(np.cumsum(step).max(initial=0))
+
+
+def _count_values(data: Any) -> int:
+    n, todo = 0, [data]
+    while todo:
+        x = todo.pop()
+        n += 1
+        if isinstance(x, dict):
+            todo.extend(x.values())
+        elif isinstance(x, list):
+            todo.extend(x)
+    return n
+
+
+def _parse_json(text: str, file: str | Path) -> Any:
+    depth = _json_depth(text)
+    if depth > MAX_DEPTH:
+        raise FileRejected(file, None, limit_reason("MAX_DEPTH", f"nesting {depth} levels deep"))
+
+    def _unique(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in pairs:
+            if k in out:
+                raise FileRejected(file, None, f"not valid JSON: duplicate key {k!r}")
+            out[k] = v
+        return out
+
+    try:
+        data = json.loads(text, object_pairs_hook=_unique)
+    except json.JSONDecodeError as exc:
+        raise FileRejected(
+            file, None, f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+        ) from exc
+    except (ValueError, RecursionError) as exc:  # huge integers; depth is checked above
+        if isinstance(exc, FileRejected):
+            raise
+        raise FileRejected(file, None, f"holds a value Python cannot read ({exc})") from exc
+    n = _count_values(data)
+    if n > MAX_NODES:
+        raise FileRejected(file, None, limit_reason("MAX_NODES", f"{n} values"))
+    return data
+
+
+def load_document(path: str | Path) -> Any:
+    """Read a YAML or JSON file (by suffix: ``.json`` is JSON) within the limits.
+
+    Raises
+    ------
+    FileNotFoundError
+        Nothing is there.
+    FileRejected
+        See :func:`read_text` and :func:`parse_yaml`.
+    """
+    p = Path(path)
+    text = read_text(p)
+    if p.suffix.lower() == ".json":
+        return _parse_json(text, p)
+    return parse_yaml(text, file=p)
+
+
+# -- .npz ----------------------------------------------------------------------------------
+
+
+def _header(f: Any) -> tuple[tuple[int, ...], np.dtype[Any]]:
+    version = np.lib.format.read_magic(f)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+    elif version == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+    else:  # (3, 0): utf-8 field names; only the private reader takes it
+        shape, _, dtype = np.lib.format._read_array_header(f, version)  # type: ignore[attr-defined]
+    return tuple(int(d) for d in shape), dtype
+
+
+def read_npz(
+    path: Path, members: Mapping[str, str], *, file: str | Path, key: str
+) -> dict[str, Any]:
+    """The named arrays of an ``.npz``; nothing else in the archive is read.
+
+    Each member's ``.npy`` header is read first: the dtype must be bool, integer or real
+    floating point (no objects, so no pickles; no complex, strings or records), the shape within
+    :data:`MAX_ARRAY_ELEMENTS`, and the member must hold as many bytes as its header claims.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.npz`` (already confined, see :func:`confined_file`).
+    members : mapping of array name -> key path
+        The arrays to read, each with the key that refers to it (for error messages).
+    file, key : the referring file and the key naming the archive, for error messages.
+
+    Returns
+    -------
+    dict
+        ``name -> ndarray`` for each requested name the archive holds (a missing name is left
+        out, so the caller can name it); and ``"__names__"``: every array name in the archive.
+
+    Raises
+    ------
+    FileRejected
+        The file is too large, not a zip archive, or a member is refused or unreadable.
+    """
+    size = path.stat().st_size
+    if size > MAX_NPZ_BYTES:
+        raise FileRejected(file, key, limit_reason("MAX_NPZ_BYTES", f"{path.name}: {size} bytes"))
+    out: dict[str, Any] = {}
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = {i.filename.removesuffix(".npy"): i for i in zf.infolist()}
+            out["__names__"] = list(infos)
+            for name, mkey in members.items():
+                info = infos.get(name)
+                if info is None:
+                    continue
+                where = f"array {name!r} in {path.name}"
+                with zf.open(info) as f:
+                    shape, dtype = _header(f)
+                    if dtype.kind not in "biuf" or dtype.fields is not None:
+                        raise FileRejected(
+                            file, mkey, f"{where} has dtype {dtype}, expected real numbers"
+                        )
+                    check_elements(file, mkey, shape)
+                    claimed = math.prod(shape) * dtype.itemsize
+                    if claimed > info.file_size:
+                        raise FileRejected(
+                            file,
+                            mkey,
+                            f"{where}: the header claims shape {shape} ({claimed} bytes) but the "
+                            f"member holds {info.file_size} bytes",
+                        )
+                with zf.open(info) as f:
+                    out[name] = np.lib.format.read_array(f, allow_pickle=False)
+    except FileRejected:
+        raise
+    except (zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
+        raise FileRejected(
+            file, key, f"{path.name} is not an .npz archive (a zip of .npy files): {exc}"
+        ) from exc
+    except (OSError, ValueError, EOFError, KeyError, RuntimeError, NotImplementedError) as exc:
+        raise FileRejected(file, key, f"cannot read {path.name} as .npz ({exc})") from exc
+    except (zlib.error, struct.error) as exc:  # a damaged archive
+        raise FileRejected(file, key, f"{path.name} is damaged ({type(exc).__name__})") from exc
+    return out
