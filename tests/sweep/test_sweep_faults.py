@@ -22,6 +22,8 @@ import pytest
 
 from activeclass.sweep import Store, SweepError, parse_sweep, run_sweep
 
+ALLOW = ["sweep_testlib"]  # the generators of these tests are imported by name
+
 HERE = Path(__file__).resolve().parent
 posix_only = pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL and sessions")
 
@@ -45,7 +47,7 @@ def env() -> dict[str, str]:
 
 def start_sweep(sweep: Path, store: Path, *extra: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "activeclass.sweep", str(sweep), "--store", str(store),
-           "--no-progress", *extra]  # fmt: skip
+           "--no-progress", "--allow-import", "sweep_testlib", *extra]  # fmt: skip
     # own session: the kill takes the sweep and its pool workers, nothing else
     return subprocess.Popen(cmd, env=env(), start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
@@ -94,14 +96,14 @@ def test_sigkill_mid_run_then_rerun_completes_with_identical_rows(tmp_path):
     partial = count_rows(store)
     assert 4 <= partial < 24, partial  # killed mid-run
 
-    sw = parse_sweep(spec)
+    sw = parse_sweep(spec, allow_imports=ALLOW)
     rep = run_sweep(sw, store, progress=False)  # resume in-process
     assert rep.skipped == partial and rep.done == 24 - partial and rep.failed == 0
     counts = rows_per_key(store)
     assert sorted(counts) == sorted(sw.keys()) and set(counts.values()) == {1}
 
     ref = tmp_path / "ref.sqlite"
-    run_sweep(parse_sweep(spec), ref, progress=False)  # uninterrupted, same seeds
+    run_sweep(parse_sweep(spec, allow_imports=ALLOW), ref, progress=False)  # uninterrupted
     pd.testing.assert_frame_equal(frame(store), frame(ref), check_exact=True)
 
 
@@ -125,7 +127,7 @@ def test_two_sweeps_writing_one_store_at_once_lose_and_duplicate_nothing(tmp_pat
     for p in procs:
         _, err = p.communicate(timeout=60)
         assert p.returncode == 0, err
-    union = parse_sweep(spec(list(range(45))))
+    union = parse_sweep(spec(list(range(45))), allow_imports=ALLOW)
     counts = rows_per_key(store)
     assert sorted(counts) == sorted(union.keys())  # none lost
     assert set(counts.values()) == {1}  # none duplicated
@@ -157,7 +159,7 @@ def cluster():
 def test_dask_gives_the_same_rows_as_local(tmp_path, cluster):
     spec = {**slow_sweep([0, 1, 2], 0.0), "policies": ["ig-adaptive", "random"],
             "random_orderings": 4}  # fmt: skip
-    sw = parse_sweep(spec)
+    sw = parse_sweep(spec, allow_imports=ALLOW)
     run_sweep(sw, tmp_path / "local.sqlite", progress=False)
     rep = run_sweep(sw, tmp_path / "dask.sqlite", scheduler=cluster.scheduler_address,
                     progress=False)  # fmt: skip
@@ -172,7 +174,7 @@ def test_dask_worker_killed_mid_task_is_retried_and_the_sweep_completes(tmp_path
     spec = slow_sweep([0, 1, 2, 3], 0.05)
     spec["problems"].append({"generator": "sweep_testlib:crash_once",
                              "params": {"marker": str(marker)}})  # fmt: skip
-    sw = parse_sweep(spec)
+    sw = parse_sweep(spec, allow_imports=ALLOW)
     store = tmp_path / "r.sqlite"
     rep = run_sweep(sw, store, scheduler=cluster.scheduler_address, progress=False)
     assert marker.exists()  # a worker really died running a trial
@@ -194,13 +196,14 @@ def test_cli_runs_on_a_running_scheduler(tmp_path, cluster, capsys):
     sweep.write_text(json.dumps(slow_sweep([0, 1], 0.0)))
     store = str(tmp_path / "r.sqlite")
     assert main(["sweep", str(sweep), "--store", store, "--scheduler",
-                 cluster.scheduler_address, "--no-progress"]) == 0  # fmt: skip
+                 cluster.scheduler_address, "--no-progress", "--allow-import",
+                 "sweep_testlib"]) == 0  # fmt: skip
     assert "2 done, 0 failed" in capsys.readouterr().out
 
 
 def test_dask_local_starts_and_closes_its_own_cluster(tmp_path):
     pytest.importorskip("distributed")
-    sw = parse_sweep(slow_sweep([0, 1], 0.0))
+    sw = parse_sweep(slow_sweep([0, 1], 0.0), allow_imports=ALLOW)
     rep = run_sweep(sw, tmp_path / "r.sqlite", dask="local", workers=1, progress=False)
     assert rep.backend == "dask-local(1)" and rep.done == 2
     run_sweep(sw, tmp_path / "ref.sqlite", progress=False)
@@ -213,7 +216,7 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
     import activeclass.sweep.run as run_mod
 
     monkeypatch.setattr(run_mod, "CONNECT_TIMEOUT", "1s")
-    sw = parse_sweep(slow_sweep([0], 0.0))
+    sw = parse_sweep(slow_sweep([0], 0.0), allow_imports=ALLOW)
     with pytest.raises(SweepError, match=r"cannot connect to 'tcp://127\.0\.0\.1:9'"):
         run_sweep(sw, tmp_path / "r.sqlite", scheduler="tcp://127.0.0.1:9", progress=False)
     with Store(tmp_path / "r.sqlite", readonly=True) as st:  # planned, nothing run

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -69,7 +70,7 @@ def test_a_failing_trial_is_recorded_and_the_sweep_goes_on(tmp_path):
         **SWEEP,
         "problems": [*SWEEP["problems"],
                      {"generator": "sweep_testlib:fails", "params": {"message": "no luck"}}],
-    })  # fmt: skip
+    }, allow_imports=["sweep_testlib"])  # fmt: skip
     store = tmp_path / "s.sqlite"
     seen = []
     rep = run_sweep(sw, store, progress=False, on_result=lambda r: seen.append(r["status"]))
@@ -102,8 +103,14 @@ def test_cli_run_status_export_plot(tmp_path, capsys):
         {"generator": "sweep_testlib:fails"},
     ]}))  # fmt: skip
     store = str(tmp_path / "r.sqlite")
-    assert main(["sweep", str(sweep), "--store", store, "--no-progress"]) == 0
-    out = capsys.readouterr().out
+    assert main(["sweep", str(sweep), "--store", store, "--no-progress"]) == 2
+    assert "--allow-import sweep_testlib" in capsys.readouterr().err
+    assert not Path(store).exists()  # refused before the store is touched
+    assert main(["sweep", str(sweep), "--store", store, "--no-progress",
+                 "--allow-import", "sweep_testlib"]) == 0  # fmt: skip
+    captured = capsys.readouterr()
+    assert "imports sweep_testlib:fails (allowed by --allow-import)" in captured.err
+    out = captured.out
     assert "6 done, 6 failed, 0 already done of 12 trials on in-process" in out
     assert main(["sweep", "status", "--store", store]) == 0
     out = capsys.readouterr().out
@@ -155,7 +162,7 @@ def test_a_pool_worker_killed_stops_the_sweep_cleanly_and_a_rerun_finishes(tmp_p
         **SWEEP,
         "problems": [*SWEEP["problems"],
                      {"generator": "sweep_testlib:crash_once", "params": {"marker": str(marker)}}],
-    })  # fmt: skip
+    }, allow_imports=["sweep_testlib"])  # fmt: skip
     store = tmp_path / "s.sqlite"
     with pytest.raises(SweepError, match="a worker process died"):
         run_sweep(sw, store, workers=2, progress=False)

@@ -688,6 +688,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         func: _Func | None = getattr(args, "func", None)
         if extra and not getattr(func, "accepts_extra_args", False):
             parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        args.extra_args = extra
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
         return int(exc.code or 0) if isinstance(exc.code, int) else 2
     if func is None:

@@ -4,11 +4,15 @@
 
     activeclass sweep SWEEP.yaml --store results.sqlite [--workers K]
                                  [--scheduler tcp://host:8786 | --dask local]
-    activeclass sweep status --store results.sqlite [SWEEP.yaml]
+                                 [--allow-import MODULE ...]
+    activeclass sweep status --store results.sqlite [SWEEP.yaml]   (options in any order)
     activeclass sweep export --store results.sqlite --out results.parquet|results.csv
     activeclass sweep plot   --store results.sqlite --out figures/
 
-(``activeclass sweep run SWEEP.yaml ...`` is the same as the first form.) Each handler returns
+(``activeclass sweep run SWEEP.yaml ...`` is the same as the first form.) A sweep file that
+names ``package.module:function`` generators runs only with ``--allow-import MODULE`` for each
+module, and the imports are listed before anything runs; ``status``, ``export`` and ``plot``
+never import anything a sweep file names. Each handler returns
 an exit code; errors are :class:`activeclass.Error` subclasses, which the top-level CLI prints
 as one line with exit code 2.
 """
@@ -40,16 +44,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
             "'sweep export --store S --out FILE', 'sweep plot --store S --out DIR'."
         ),
     )
+    # One positional list: argparse cannot give a second optional positional after an option
+    # (``status --store S FILE``), so the words are sorted out in run().
     p.add_argument(
-        "action",
-        metavar="SWEEP.yaml|status|export|plot",
-        help="a sweep file to run, or one of status, export, plot",
-    )
-    p.add_argument(
-        "sweep_file",
-        nargs="?",
-        metavar="SWEEP.yaml",
-        help="the sweep file (for 'run', and optionally 'status')",
+        "words",
+        nargs="+",
+        metavar="SWEEP.yaml|status|export|plot [SWEEP.yaml]",
+        help="a sweep file to run, or one of status, export, plot (status takes an optional "
+        "sweep file)",
     )
     p.add_argument("--store", required=True, help="results store (SQLite file)")
     p.add_argument(
@@ -67,6 +69,15 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
         "--skip-failed", action="store_true", help="do not rerun trials recorded as failed"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--allow-import",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="let the sweep file import package.module:function generators from MODULE "
+        "(and its sub-modules); repeatable. Without it only registered generators and problem "
+        "files may be named",
+    )
     p.add_argument("--out", help="output file (export: .parquet or .csv) or directory (plot)")
     p.add_argument(
         "--metrics",
@@ -77,13 +88,22 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``sweep`` to run / status / export / plot."""
-    action, file = args.action, args.sweep_file
+    words = list(args.words)
+    extra = list(getattr(args, "extra_args", []))  # words after an option (status --store S F)
+    for w in extra:
+        if w.startswith("-"):
+            raise SweepError(f"sweep: unrecognized option {w!r}")
+    words += extra
+    action = words.pop(0)
     if action not in _ACTIONS:
-        if file is not None:
-            raise SweepError(f"sweep: unexpected argument {file!r} after the sweep file")
-        action, file = "run", action
+        action, words = "run", [action, *words]
+    file = words.pop(0) if words and action in ("run", "status") else None
+    if words:
+        what = "the sweep file" if file is not None else f"'{action}'"
+        raise SweepError(f"sweep: unexpected argument {words[0]!r} after {what}")
     if action in ("export", "plot") and not args.out:
         raise SweepError(f"sweep {action}: --out is required")
     if action == "run":
@@ -97,12 +117,23 @@ def run(args: argparse.Namespace) -> int:
     return _plot(args)
 
 
+# ``activeclass`` passes words argparse left over (a positional after an option) as
+# ``args.extra_args`` to commands that accept them.
+run.accepts_extra_args = True  # type: ignore[attr-defined]
+
+
 def _run(args: argparse.Namespace, file: str) -> int:
     from activeclass.sweep.run import run_sweep
     from activeclass.sweep.spec import load_sweep
     from activeclass.sweep.store import Store
 
-    sweep = load_sweep(file)  # a malformed file stops here: no store touched, no trial run
+    # a malformed file, or an import not allowed, stops here: no store touched, no trial run
+    sweep = load_sweep(file, allow_imports=args.allow_import)
+    if sweep.imports:
+        print(
+            f"sweep {sweep.name}: imports {', '.join(sweep.imports)} (allowed by --allow-import)",
+            file=sys.stderr,
+        )
     with Store(args.store) as store:
         rep = run_sweep(
             sweep,
@@ -130,7 +161,7 @@ def _status(args: argparse.Namespace, file: str | None) -> int:
     if file is not None:
         from activeclass.sweep.spec import load_sweep
 
-        keys = load_sweep(file).keys()
+        keys = load_sweep(file, check_sources=False).keys()  # imports nothing
     with Store(args.store, readonly=True) as store:
         st = store.status(keys)
         fails = store.failures(limit=10)
@@ -180,7 +211,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``activeclass sweep ...`` on its own: exit 0, or 2 with one line for a user error."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    args.extra_args = extra
     try:
         return int(args.func(args))
     except Error as exc:

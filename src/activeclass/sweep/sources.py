@@ -11,7 +11,8 @@ Built-in names: ``random`` (:func:`random_problem`) and, from
 ``all-subsets``, ``noiseless``, ``noisy``, ``ordered`` (Blackwell-ordered views) and
 ``class-pose``. Any other name of the form
 ``package.module:function`` is imported, on the driver to check the parameters and on each
-worker to run the trial (so it must be importable there too).
+worker to run the trial (so it must be importable there too); a sweep *file* may name one only
+when its module is allowed (see :func:`activeclass.sweep.spec.load_sweep`).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ __all__ = [
     "PROBLEM_SEED_PARAM",
     "available_generators",
     "build_problem",
+    "is_registered",
     "load_problem_file",
     "problem_fingerprint",
     "problem_rng",
@@ -139,6 +141,11 @@ def available_generators() -> list[str]:
     return sorted(_GENERATORS)
 
 
+def is_registered(name: str) -> bool:
+    """Whether ``name`` is a registered generator (not a ``module:function`` to import)."""
+    return name in _GENERATORS
+
+
 def _import(ref: str) -> Callable[..., Any]:
     mod, _, attr = ref.partition(":")
     try:
@@ -226,14 +233,28 @@ def problem_fingerprint(problem: Problem) -> str:
     return h.hexdigest()
 
 
-def load_problem_file(spec: str, base_dir: str | Path = ".") -> tuple[Problem, Path]:
+def load_problem_file(
+    spec: str, base_dir: str | Path = ".", *, root: str | Path | None = None
+) -> tuple[Problem, Path]:
     """Load a problem file (``example:NAME`` for a shipped one, else a path relative to
-    ``base_dir``) with :func:`activeclass.io.load_problem`; returns it and its absolute path."""
-    try:
-        from activeclass.io import load_problem, resolve_problem_path
-    except ImportError as exc:  # the io module is optional for generator-only sweeps
-        raise SweepError(f"problem file {spec!r}: activeclass.io is not available ({exc})") from exc
-    path = resolve_problem_path(spec)
+    ``base_dir``) with :func:`activeclass.io.load_problem`; returns it and its absolute path.
+
+    With ``root``, the file (after resolving symbolic links) must be a regular file inside
+    ``root``, and so must the ``.npz`` it refers to; shipped examples are always allowed.
+    """
+    from activeclass.io import load_problem, resolve_problem_path
+    from activeclass.untrusted import FileRejected, confined_file
+
+    if spec.startswith("example:"):
+        path = resolve_problem_path(spec)
+        return load_problem(path), path.resolve()
+    if root is not None:
+        try:
+            path = confined_file(base_dir, spec, file="sweep file", key="file", root=root)
+        except FileRejected as exc:
+            raise SweepError(exc.reason) from exc
+        return load_problem(path, root=root), path
+    path = Path(spec)
     if not path.is_absolute():
         path = Path(base_dir) / path
     if not path.is_file():

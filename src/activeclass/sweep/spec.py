@@ -1,7 +1,9 @@
 """Sweep files: a grid (and/or a list) of trials, validated before anything runs.
 
-A sweep file is YAML (or JSON), read with ``yaml.safe_load`` and validated against
-:data:`SCHEMA` with :mod:`jsonschema`. Example::
+A sweep file is YAML (or JSON), read with the project's one loader
+(:func:`activeclass.untrusted.load_document`: the same scalar rules and the same size, node and
+depth limits as problem files) and validated against :data:`SCHEMA` with :mod:`jsonschema`.
+Example::
 
     name: noise-vs-classes
     episodes: 50                 # episodes per trial (or a list: a grid axis)
@@ -25,6 +27,12 @@ The grid is problems x policies x stop x episodes x seeds; a ``grid`` inside a p
 policy is the product of its value lists. Each trial runs
 ``activeclass.evaluate(problem, [policy], stop=..., n_episodes=..., seed=seed)``; a generated
 problem is drawn from the trial seed too, so the trial is a pure function of its configuration.
+Trust model: a sweep file is untrusted input. It may name registered generators
+(:func:`~activeclass.sweep.sources.available_generators`) and problem files inside its own
+folder; a ``package.module:function`` generator is imported only when its module is allowed
+(``allow_imports``, on the command line ``--allow-import MODULE``), and ``check_sources=False``
+(what ``sweep status`` uses) imports nothing at all. At most :data:`MAX_TRIALS` trials.
+
 Its key is the SHA-256 of that configuration in canonical JSON (a problem file, a path or
 ``example:NAME``, enters by a fingerprint of the problem it holds): the same trial in two sweep files is the same row in a store.
 """
@@ -34,19 +42,25 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-from collections.abc import Iterator, Mapping, Sequence
+import math
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from activeclass.errors import Error
 from activeclass.sweep.errors import SweepError, SweepFileError
-from activeclass.sweep.sources import check_params, load_problem_file, problem_fingerprint
+from activeclass.sweep.sources import (
+    check_params,
+    is_registered,
+    load_problem_file,
+    problem_fingerprint,
+)
+from activeclass.untrusted import FileRejected, load_document
 
 __all__ = [
     "FORMAT",
+    "MAX_TRIALS",
     "SCHEMA",
     "Sweep",
     "Trial",
@@ -58,6 +72,9 @@ __all__ = [
 
 #: Version of the trial configuration; part of every key.
 FORMAT = 1
+#: Most trials one sweep file may expand to (checked before expanding; each trial holds its
+#: configuration in memory). Raise ``activeclass.sweep.spec.MAX_TRIALS`` to allow more.
+MAX_TRIALS = 100_000
 
 _NAME = {"type": "string", "minLength": 1}
 _PARAMS = {"type": "object"}
@@ -176,11 +193,16 @@ class Trial:
 
 @dataclass(frozen=True)
 class Sweep:
-    """An expanded sweep file: its name, source path and trials in a deterministic order."""
+    """An expanded sweep file: its name, source path and trials in a deterministic order.
+
+    ``imports`` lists the ``package.module:function`` generators its trials import (each was
+    allowed by ``allow_imports``), so a runner can show them before anything runs.
+    """
 
     name: str
     trials: tuple[Trial, ...]
     path: str | None = None
+    imports: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.trials)
@@ -220,53 +242,49 @@ def trial_labels(config: Mapping[str, Any]) -> dict[str, str]:
 # -- loading -------------------------------------------------------------------------------
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that rejects a key repeated in one mapping (YAML would keep the last)."""
-
-
-def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-    loader.flatten_mapping(node)
-    seen: set[Any] = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark
-            )
-        seen.add(key)
-    return loader.construct_mapping(node)
-
-
-_UniqueKeyLoader.add_constructor(
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
-    _construct_mapping,
-)
-
-
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(
+    path: str | Path, *, allow_imports: Collection[str] = (), check_sources: bool = True
+) -> Sweep:
     """Read, validate and expand a sweep file.
+
+    The file is untrusted: it is read with the project's one loader
+    (:func:`activeclass.untrusted.load_document`, the same rules and limits as problem files),
+    its problem files must lie inside its folder, and it may name ``package.module:function``
+    generators only from modules in ``allow_imports``.
+
+    Parameters
+    ----------
+    path : str or Path
+    allow_imports : collection of str
+        Modules (a name allows its sub-modules too) whose ``module:function`` generators the
+        sweep may import. Default none: only registered generators and problem files.
+    check_sources : bool, default True
+        Import nothing at all when False: the trials and their keys are computed without
+        checking generator parameters (what ``sweep status`` needs).
 
     Raises
     ------
     SweepFileError
-        The file is missing, not YAML, or breaks the schema; the message names the file and
-        the offending key (e.g. ``problems[0].params.noise``).
+        The file is missing, not YAML, beyond a limit, breaks the schema, or names an import it
+        is not allowed; the message names the file and the offending key (e.g.
+        ``problems[0].params.noise``).
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        data = load_document(p)
+    except FileRejected as exc:
+        where = f": {exc.key}" if exc.key else ""
+        raise SweepFileError(f"sweep file {str(p)!r}{where}: {exc.reason}") from exc
     except OSError as exc:
         raise SweepFileError(f"sweep file {str(p)!r}: cannot read it ({exc.strerror})") from exc
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)
-    except yaml.YAMLError as exc:
-        where = ""
-        mark = getattr(exc, "problem_mark", None)
-        if mark is not None:
-            where = f" at line {mark.line + 1}, column {mark.column + 1}"
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise SweepFileError(f"sweep file {str(p)!r}: not valid YAML{where}: {problem}") from exc
-    return parse_sweep(data, base_dir=p.parent, source=str(p), default_name=p.stem)
+    return parse_sweep(
+        data,
+        base_dir=p.parent,
+        source=str(p),
+        default_name=p.stem,
+        allow_imports=allow_imports,
+        check_sources=check_sources,
+    )
 
 
 def _where(path: Sequence[Any]) -> str:
@@ -300,11 +318,20 @@ def _validate(data: Any, source: str) -> None:
     raise SweepFileError(f"sweep file {source!r}: {where}: {msg}")
 
 
-def _seeds(data: Mapping[str, Any]) -> list[int]:
+def _check_count(n: int, where: str, source: str) -> None:
+    if n > MAX_TRIALS:
+        raise SweepFileError(
+            f"sweep file {source!r}: {where}: expands to {n} trials, beyond the limit "
+            f"MAX_TRIALS = {MAX_TRIALS} (raise activeclass.sweep.spec.MAX_TRIALS to allow more)"
+        )
+
+
+def _seeds(data: Mapping[str, Any], source: str) -> Sequence[int]:
     s = data.get("seeds", [0])
     if isinstance(s, Mapping):
-        start = int(s.get("start", 0))
-        return list(range(start, start + int(s["count"])))
+        start, count = int(s.get("start", 0)), int(s["count"])
+        _check_count(count, "seeds.count", source)
+        return range(start, start + count)
     return [int(x) for x in s]
 
 
@@ -318,12 +345,24 @@ def _grid_points(
             "give a parameter in one of them"
         )
     names = list(grid)
+    _check_count(math.prod(len(grid[k]) for k in names), f"{where}.grid", source)
     for values in itertools.product(*(grid[k] for k in names)):
         yield {**params, **dict(zip(names, values, strict=True))}
 
 
+def allowed_import(name: str, allow_imports: Collection[str]) -> bool:
+    """Whether ``package.module:function`` is in one of the ``allow_imports`` modules."""
+    mod = name.partition(":")[0]
+    return any(mod == a or mod.startswith(a + ".") for a in allow_imports)
+
+
 def _sources(
-    src: Mapping[str, Any], where: str, base_dir: Path, source: str
+    src: Mapping[str, Any],
+    where: str,
+    base_dir: Path,
+    source: str,
+    allow_imports: Collection[str] = (),
+    check_sources: bool = True,
 ) -> list[tuple[dict[str, Any], str | None]]:
     """Expand one problem source into canonical ``(config, absolute path)`` pairs."""
     has_gen, has_file = "generator" in src, "file" in src
@@ -339,7 +378,7 @@ def _sources(
                 "(a problem file is one problem)"
             )
         try:
-            problem, fpath = load_problem_file(str(src["file"]), base_dir)
+            problem, fpath = load_problem_file(str(src["file"]), base_dir, root=base_dir)
         except (Error, OSError) as exc:
             raise SweepFileError(f"sweep file {source!r}: {where}.file: {exc}") from exc
         if not problem.is_tabular:
@@ -349,8 +388,22 @@ def _sources(
         cfg = {"file": str(src["file"]), "fingerprint": problem_fingerprint(problem)}
         return [(cfg, str(fpath))]
     name = src["generator"]
+    imported = not is_registered(name)
+    if imported and ":" not in name:
+        check_sources = True  # an unknown name: let check_params say so, with the names
+    elif imported and check_sources and not allowed_import(name, allow_imports):
+        mod = name.partition(":")[0]
+        raise SweepFileError(
+            f"sweep file {source!r}: {where}.generator: {name!r} would import module {mod!r}; "
+            "a sweep file may name only registered generators and problem files unless the "
+            f"import is allowed (activeclass sweep ... --allow-import {mod.split('.')[0]}, or "
+            "load_sweep(..., allow_imports=[...]))"
+        )
     out: list[tuple[dict[str, Any], str | None]] = []
     for params in _grid_points(src.get("params", {}), src.get("grid", {}), where, source):
+        if not check_sources:
+            out.append(({"generator": name, "params": params}, None))
+            continue
         try:
             check_params(name, params)
         except SweepError as exc:
@@ -395,6 +448,8 @@ def parse_sweep(
     base_dir: str | Path = ".",
     source: str = "<sweep>",
     default_name: str = "sweep",
+    allow_imports: Collection[str] = (),
+    check_sources: bool = True,
 ) -> Sweep:
     """Validate a sweep given as plain data (a parsed YAML/JSON document) and expand it.
 
@@ -408,6 +463,8 @@ def parse_sweep(
         Name of the document in error messages.
     default_name : str
         Sweep name when the document has no ``name``.
+    allow_imports, check_sources
+        See :func:`load_sweep`.
     """
     _validate(data, source)
     _check_json(data, source)
@@ -422,7 +479,7 @@ def parse_sweep(
     common: dict[str, Any] = {"format": FORMAT}
     if "random_orderings" in data:
         common["random_orderings"] = int(data["random_orderings"])
-    seeds = _seeds(data)
+    seeds = _seeds(data, source)
     eps = data.get("episodes", 100)
     episodes = [int(e) for e in (eps if isinstance(eps, list) else [eps])]
     configs: list[tuple[dict[str, Any], str | None]] = []
@@ -432,13 +489,18 @@ def parse_sweep(
         probs = [
             s
             for i, src in enumerate(data["problems"])
-            for s in _sources(src, f"problems[{i}]", base, source)
+            for s in _sources(
+                src, f"problems[{i}]", base, source, allow_imports, check_sources
+            )
         ]
         pols = [
             p
             for i, pol in enumerate(data["policies"])
             for p in _policies(pol, f"policies[{i}]", source)
         ]
+        _check_count(
+            len(probs) * len(pols) * len(stops) * len(episodes) * len(seeds), "the grid", source
+        )
         for (prob, path), pol, stop, n_eps, seed in itertools.product(
             probs, pols, stops, episodes, seeds
         ):
@@ -453,7 +515,11 @@ def parse_sweep(
             configs.append((cfg, path))
     for i, t in enumerate(data.get("trials", [])):
         where = f"trials[{i}]"
-        for prob, path in _sources(t["problem"], f"{where}.problem", base, source):
+        sources = _sources(
+            t["problem"], f"{where}.problem", base, source, allow_imports, check_sources
+        )
+        _check_count(len(configs) + len(sources), where, source)
+        for prob, path in sources:
             for pol in _policies(t["policy"], f"{where}.policy", source):
                 cfg = {
                     **common,
@@ -469,8 +535,17 @@ def parse_sweep(
     for cfg, path in configs:
         key = trial_key(cfg)
         trials.setdefault(key, Trial(key=key, config=cfg, path=path))  # duplicates run once
+    imports = sorted(
+        {
+            str(t.config["problem"]["generator"])
+            for t in trials.values()
+            if "generator" in t.config["problem"]
+            and not is_registered(str(t.config["problem"]["generator"]))
+        }
+    )
     return Sweep(
         name=str(data.get("name", default_name)),
         trials=tuple(trials.values()),
         path=None if source.startswith("<") else source,
+        imports=tuple(imports),
     )
