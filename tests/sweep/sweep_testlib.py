@@ -45,3 +45,9 @@ def barrier(ready_dir: str, go: str, delay: float = 0.03, *, rng: np.random.Gene
     while not Path(go).exists() and time.monotonic() < deadline:
         time.sleep(0.01)
     return slow(delay, rng=rng)
+
+
+def counted(log_dir: str, ready_dir: str, go: str, *, rng: np.random.Generator):
+    """Like :func:`barrier`, and leave one file in ``log_dir`` per execution."""
+    Path(log_dir, f"{os.getpid()}-{time.monotonic_ns()}").touch()
+    return barrier(ready_dir, go, 0.02, rng=rng)

@@ -142,6 +142,53 @@ def test_two_sweeps_writing_one_store_at_once_lose_and_duplicate_nothing(tmp_pat
     pd.testing.assert_frame_equal(frame(store), frame(ref), check_exact=True)
 
 
+def test_two_concurrent_runners_execute_each_trial_once(tmp_path):
+    ready, go, log = tmp_path / "ready", tmp_path / "go", tmp_path / "log"
+    ready.mkdir()
+    log.mkdir()
+    src = {"generator": "sweep_testlib:counted",
+           "params": {"log_dir": str(log), "ready_dir": str(ready), "go": str(go)}}  # fmt: skip
+    spec = {**slow_sweep(list(range(40)), 0.0), "problems": [src]}
+    (tmp_path / "s.yaml").write_text(json.dumps(spec))
+    store = tmp_path / "shared.sqlite"
+    # both run the same 40 trials; a window of 4 makes them claim in small steps
+    procs = [start_sweep(tmp_path / "s.yaml", store, "--window", "4") for _ in range(2)]
+    deadline = time.monotonic() + 60
+    while len(list(ready.iterdir())) < 2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    go.touch()
+    outs = []
+    for p in procs:
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+        outs.append(out)
+    assert len(list(log.iterdir())) == 40, outs  # each trial executed once, by one runner
+    with Store(store, readonly=True) as st:
+        assert st.status().done == 40
+        assert st.claims() == {}  # both released what they held
+        assert st.trials_frame()["worker"].nunique() == 2  # and both did work
+
+
+def test_claims_of_a_dead_runner_return_and_live_ones_are_respected(tmp_path):
+    sw = parse_sweep(slow_sweep([0, 1, 2], 0.0), allow_imports=ALLOW)
+    keys = sw.keys()
+    with Store(tmp_path / "s.sqlite") as st:
+        dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                              capture_output=True, text=True, check=True)  # fmt: skip
+        import socket
+
+        ghost = f"{socket.gethostname()}:{int(dead.stdout)}:dead"
+        assert st.claim(keys[:1], ghost) == (keys[:1], [], [])
+        alive = f"{socket.gethostname()}:{os.getppid()}:alive"  # a live process, not us
+        assert st.claim(keys[1:2], alive) == (keys[1:2], [], [])
+        me = "me:1:x"
+        granted, finished, taken = st.claim(keys, me)
+        assert granted == [keys[0], keys[2]] and taken == [keys[1]] and finished == []
+        assert st.claim(keys[1:2], me, lease=-1)[2] == keys[1:2]  # lease only on the claim
+        st.claim(keys[1:2], alive, lease=-1)  # the live owner's lease expires
+        assert st.claim(keys[1:2], me)[0] == keys[1:2]  # and then it returns
+
+
 # -- Dask ------------------------------------------------------------------------------------
 
 

@@ -109,6 +109,17 @@ def _corrupt_page(p: Path) -> None:
     p.write_bytes(bytes(data))
 
 
+def _corrupt_wal_page(p: Path) -> None:
+    """Corrupt a store still in WAL mode: reading it makes SQLite create -wal/-shm files."""
+    filled_store(p).close()
+    data = bytearray(p.read_bytes())
+    assert data[18] == data[19] == 2  # the header says WAL
+    page = int.from_bytes(data[16:18], "big")
+    for i in range(page, len(data), page):
+        data[i : i + 12] = b"\xff" * 12
+    p.write_bytes(bytes(data))
+
+
 def _newer(p: Path) -> None:
     filled_store(p).close()
     con = sqlite3.connect(p)
@@ -126,6 +137,7 @@ CASES = {
                          "not an SQLite database"),
     "foreign-sqlite": (_foreign_sqlite, "not an activeclass sweep store"),
     "corrupt-store": (_corrupt_page, "corrupt"),
+    "corrupt-wal-store": (_corrupt_wal_page, "corrupt"),
     "newer-store": (_newer, "newer than this activeclass supports"),
 }  # fmt: skip
 

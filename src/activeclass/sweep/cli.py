@@ -70,6 +70,12 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
+        "--window",
+        type=int,
+        default=None,
+        help="most trials claimed and in flight at once (default max(32, 8 per worker))",
+    )
+    p.add_argument(
         "--allow-import",
         action="append",
         default=[],
@@ -143,11 +149,13 @@ def _run(args: argparse.Namespace, file: str) -> int:
             dask=args.dask,
             retry_failed=not args.skip_failed,
             progress=not args.no_progress,
+            window=args.window,
         )
         st = store.status(sweep.keys())
     print(
         f"sweep {sweep.name}: {rep.done} done, {rep.failed} failed, {rep.skipped} already done "
-        f"of {rep.total} trials on {rep.backend} in {rep.seconds:.2f} s"
+        + (f"({rep.elsewhere} left to another sweep running on the store) " if rep.elsewhere else "")
+        + f"of {rep.total} trials on {rep.backend} in {rep.seconds:.2f} s"
         + (f" ({rep.rate:.1f} trials/s)" if rep.done + rep.failed else "")
     )
     print(f"store {args.store}: {st.done} done, {st.failed} failed, {st.pending} pending")

@@ -12,8 +12,10 @@ Backends (no scheduler of our own):
 Every backend runs :func:`activeclass.sweep.trial.run_trial` on the same payloads, so the rows
 are identical. The driver alone writes the store, one transaction per finished trial, so a
 crash loses at most the trials in flight; re-running skips what is done. At most ``window``
-trials are in flight at a time, and a trial is checked against the store just before it is
-submitted, so two sweeps sharing a store also share the remaining work.
+trials are in flight at a time, and each is *claimed* in the store just before it is submitted
+(:meth:`Store.claim`, a lease renewed while the sweep runs), so two sweeps sharing a store run
+each trial once: a trial another running sweep holds is left to it. The claims of a killed
+sweep return at once on the same host (its process is gone) and after the lease elsewhere.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections import deque
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -31,7 +34,7 @@ from typing import Any
 
 from activeclass.sweep.errors import SweepError
 from activeclass.sweep.spec import Sweep, Trial
-from activeclass.sweep.store import Store
+from activeclass.sweep.store import LEASE_SECONDS, Store, new_owner
 from activeclass.sweep.trial import run_trial
 
 __all__ = ["CONNECT_TIMEOUT", "RunReport", "run_sweep"]
@@ -50,6 +53,8 @@ class RunReport:
         Trials in the sweep.
     skipped : int
         Already done in the store (or finished by another sweep meanwhile).
+    elsewhere : int
+        Left to another sweep running on the same store, which held their claims.
     done, failed : int
         Trials this call ran that succeeded / raised.
     seconds : float
@@ -64,6 +69,7 @@ class RunReport:
     failed: int
     seconds: float
     backend: str
+    elsewhere: int = 0
 
     @property
     def rate(self) -> float:
@@ -248,6 +254,7 @@ def run_sweep(
     progress: bool = True,
     window: int | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
+    lease: float = LEASE_SECONDS,
 ) -> RunReport:
     """Run every trial of ``sweep`` that is not done in ``store`` yet.
 
@@ -273,12 +280,16 @@ def run_sweep(
         trip is slow next to a small trial, so keep workers fed).
     on_result : callable, optional
         Called with each trial result after it is stored.
+    lease : float
+        Seconds a claim on a trial lasts without renewal (renewed as results arrive).
 
     Returns
     -------
     RunReport
     """
     _check_backend(workers, scheduler, dask)  # before the store is touched
+    if window is not None and (isinstance(window, bool) or not isinstance(window, int) or window < 1):
+        raise SweepError(f"window = {window!r}: expected a positive integer")
     owns = not isinstance(store, Store)
     st = Store(store) if not isinstance(store, Store) else store
     try:
@@ -291,7 +302,9 @@ def run_sweep(
             return RunReport(len(sweep.trials), skipped, 0, 0, 0.0, "none")
         backend = _backend(workers, scheduler, dask)
         try:
-            return _drive(sweep, st, backend, todo, skipped, progress, window, on_result)
+            return _drive(
+                sweep, st, backend, todo, skipped, progress, window, on_result, lease, skip
+            )
         finally:
             backend.close()
     finally:
@@ -308,15 +321,19 @@ def _drive(
     progress: bool,
     window: int | None,
     on_result: Callable[[dict[str, Any]], None] | None,
+    lease: float,
+    skip: set[str],
 ) -> RunReport:
     from tqdm.auto import tqdm
 
     by_key = {t.key: t for t in todo}
     limit = window or max(32, 8 * backend.slots)
-    pending: Iterator[Trial] = iter(todo)
+    pending = deque(todo)
+    owner = new_owner()
     inflight = 0
-    done = failed = 0
+    done = failed = elsewhere = 0
     t0 = time.perf_counter()
+    renewed = time.monotonic()
     bar = tqdm(
         total=len(todo),
         desc=f"sweep {sweep.name}",
@@ -329,15 +346,16 @@ def _drive(
     try:
         while True:
             batch: list[dict[str, Any]] = []
-            while inflight + len(batch) < limit:
-                trial = next(pending, None)
-                if trial is None:
-                    break
-                if st.is_done(trial.key):  # another sweep on this store finished it
-                    skipped += 1
-                    bar.update(1)
-                    continue
-                batch.append(trial.payload())
+            while pending and inflight + len(batch) < limit:
+                n = min(limit - inflight - len(batch), len(pending))
+                cand = [pending.popleft() for _ in range(n)]
+                granted, finished, taken = st.claim(
+                    [t.key for t in cand], owner, lease=lease, skip=tuple(skip)
+                )
+                skipped += len(finished)  # another sweep on this store finished them
+                elsewhere += len(taken)  # another running sweep holds them
+                bar.update(len(finished) + len(taken))
+                batch.extend(by_key[k].payload() for k in granted)
             if batch:
                 backend.submit(batch)
                 inflight += len(batch)
@@ -354,8 +372,12 @@ def _drive(
                 bar.update(1)
                 if on_result is not None:
                     on_result(res)
+            if time.monotonic() - renewed > lease / 4:
+                st.renew(owner, lease=lease)
+                renewed = time.monotonic()
     finally:
         bar.close()
+        st.release(owner)
     return RunReport(
         total=len(sweep.trials),
         skipped=skipped,
@@ -363,4 +385,5 @@ def _drive(
         failed=failed,
         seconds=time.perf_counter() - t0,
         backend=backend.name,
+        elsewhere=elsewhere,
     )

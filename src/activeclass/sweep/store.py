@@ -9,6 +9,16 @@ Tables
              finished, seconds, worker, version, recorded)``: one row per finished trial, ``status``
              ``done`` or ``failed``; ``result`` is the trial's table from
              :func:`activeclass.sweep.trial.encode_table`.
+``claims``   ``(key, owner, expires)``: trials a running sweep has taken and not finished yet.
+             A claim is a lease: it expires ``lease`` seconds after it was taken or renewed, and
+             a claim whose owner is a dead process on this host is void at once, so the claims
+             of a killed run return to the pool.
+
+Sharing work
+------------
+Two sweeps on one store share the remaining work: before a trial is submitted it is claimed
+(:meth:`Store.claim`, one ``BEGIN IMMEDIATE`` transaction), so each trial runs once; the other
+sweep skips it. Recording a trial releases its claim in the same transaction.
 
 Safety
 ------
@@ -32,6 +42,9 @@ the store never needs a shared file system.
 from __future__ import annotations
 
 import json
+import os
+import secrets
+import socket
 import sqlite3
 import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -43,7 +56,15 @@ import pandas as pd
 
 from activeclass.sweep.errors import StoreError
 
-__all__ = ["APPLICATION_ID", "SCHEMA_VERSION", "Store", "StoreStatus", "check_store_file"]
+__all__ = [
+    "APPLICATION_ID",
+    "LEASE_SECONDS",
+    "SCHEMA_VERSION",
+    "Store",
+    "StoreStatus",
+    "check_store_file",
+    "new_owner",
+]
 
 #: ``PRAGMA application_id`` of a sweep store: ASCII "ACSW".
 APPLICATION_ID = 0x41435357
@@ -52,6 +73,7 @@ SCHEMA_VERSION = 1
 _FORMAT = "activeclass-sweep-store"
 _HEADER = b"SQLite format 3\x00"
 _BUSY_MS = 60_000
+_SIDE_FILES = ("-wal", "-shm", "-journal")
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -79,6 +101,39 @@ CREATE TABLE IF NOT EXISTS trials (
 );
 CREATE INDEX IF NOT EXISTS trials_status ON trials (status);
 """
+# Added after schema 1 shipped; an older activeclass ignores the table, so the version stays 1.
+_CLAIMS = """
+CREATE TABLE IF NOT EXISTS claims (
+    key TEXT PRIMARY KEY,
+    owner TEXT NOT NULL,
+    expires REAL NOT NULL
+)
+"""
+#: Default lease of a claim, in seconds (renewed while the sweep that holds it runs).
+LEASE_SECONDS = 600.0
+
+
+def new_owner() -> str:
+    """A claim owner id: ``host:pid:random``."""
+    return f"{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(4)}"
+
+
+def _owner_dead(owner: str) -> bool:
+    """Whether ``owner`` is a process of this host that no longer runs."""
+    host, _, rest = owner.partition(":")
+    pid_s = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid_s.isdigit():
+        return False
+    pid = int(pid_s)
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OSError):
+        return False
+    return False
 
 
 @dataclass(frozen=True)
@@ -150,7 +205,8 @@ def _verify_readonly(p: Path) -> None:
         check = con.execute("PRAGMA quick_check").fetchall()
         if check != [("ok",)]:
             raise StoreError(
-                f"store {str(p)!r} is corrupt (quick_check: {check[0][0]!s:.200}); "
+                f"store {str(p)!r} is corrupt (quick_check: "
+                f"{' '.join(str(check[0][0]).split())!s:.200}); "
                 "refusing to write to it"
             )
         rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
@@ -185,7 +241,17 @@ class Store:
         self.readonly = readonly
         exists = check_store_file(self.path)
         if exists:
-            _verify_readonly(self.path)
+            sides = [self.path.with_name(self.path.name + s) for s in _SIDE_FILES]
+            before = {p for p in sides if p.exists()}
+            try:
+                _verify_readonly(self.path)
+            except StoreError:
+                # SQLite makes -wal/-shm files to read a WAL database; a refused store is left
+                # as it was found, so remove the ones this check created.
+                for p in sides:
+                    if p not in before:
+                        p.unlink(missing_ok=True)
+                raise
         elif readonly:
             raise StoreError(f"store {str(self.path)!r} does not exist")
         else:
@@ -238,6 +304,7 @@ class Store:
                     f"store {str(self.path)!r} became another application's database "
                     f"(application_id {app_id:#x}) while opening it"
                 )
+            con.execute(_CLAIMS)
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")
@@ -259,7 +326,11 @@ class Store:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _write(self, sql: str, rows: Iterable[Sequence[Any]]) -> int:
+    def _write(
+        self, sql: str, rows: Iterable[Sequence[Any]], *also: tuple[str, Sequence[Any]]
+    ) -> int:
+        """``executemany(sql, rows)`` and the ``also`` statements in one transaction; the
+        number of rows the first changed."""
         if self.readonly:
             raise StoreError(f"store {str(self.path)!r} is open read-only")
         con = self._con
@@ -268,6 +339,8 @@ class Store:
             try:
                 cur = con.executemany(sql, rows)
                 n = cur.rowcount
+                for stmt, args in also:
+                    con.execute(stmt, args)
                 con.execute("COMMIT")
             except BaseException:
                 con.execute("ROLLBACK")
@@ -291,11 +364,88 @@ class Store:
             "INSERT OR IGNORE INTO planned (key, config, sweep, added) VALUES (?, ?, ?, ?)", rows
         )
 
+    def claim(
+        self,
+        keys: Sequence[str],
+        owner: str,
+        *,
+        lease: float = LEASE_SECONDS,
+        skip: Sequence[str] = ("done",),
+    ) -> tuple[list[str], list[str], list[str]]:
+        """Claim the trials ``keys`` for ``owner`` (one transaction).
+
+        A trial is granted unless it is finished with a status in ``skip`` or claimed by
+        another owner whose lease runs and whose process (on this host) is alive.
+
+        Returns
+        -------
+        granted, finished, taken : lists of keys
+            Claimed now (or already held by ``owner``), finished already, and held by another
+            running sweep.
+        """
+        if self.readonly:
+            raise StoreError(f"store {str(self.path)!r} is open read-only")
+        now = time.time()
+        granted: list[str] = []
+        finished: list[str] = []
+        taken: list[str] = []
+        con = self._con
+        try:
+            con.execute("BEGIN IMMEDIATE")
+            try:
+                for key in keys:
+                    row = con.execute("SELECT status FROM trials WHERE key = ?", (key,)).fetchone()
+                    if row is not None and row[0] in skip:
+                        finished.append(key)
+                        continue
+                    held = con.execute(
+                        "SELECT owner, expires FROM claims WHERE key = ?", (key,)
+                    ).fetchone()
+                    if held is not None and held[0] != owner:
+                        if held[1] > now and not _owner_dead(held[0]):
+                            taken.append(key)
+                            continue
+                    con.execute(
+                        "INSERT INTO claims (key, owner, expires) VALUES (?, ?, ?)"
+                        " ON CONFLICT (key) DO UPDATE SET owner = excluded.owner,"
+                        " expires = excluded.expires",
+                        (key, owner, now + lease),
+                    )
+                    granted.append(key)
+                con.execute("COMMIT")
+            except BaseException:
+                con.execute("ROLLBACK")
+                raise
+        except sqlite3.Error as exc:
+            raise StoreError(f"store {str(self.path)!r}: claim failed ({exc})") from exc
+        return granted, finished, taken
+
+    def renew(self, owner: str, *, lease: float = LEASE_SECONDS) -> int:
+        """Extend every claim of ``owner`` by ``lease`` seconds from now; returns how many."""
+        return self._write(
+            "UPDATE claims SET expires = ? WHERE owner = ?", [(time.time() + lease, owner)]
+        )
+
+    def release(self, owner: str, keys: Iterable[str] | None = None) -> int:
+        """Drop claims of ``owner`` (all of them, or those on ``keys``)."""
+        if keys is None:
+            return self._write("DELETE FROM claims WHERE owner = ?", [(owner,)])
+        return self._write(
+            "DELETE FROM claims WHERE owner = ? AND key = ?", [(owner, k) for k in keys]
+        )
+
+    def claims(self) -> dict[str, str]:
+        """``{key: owner}`` of the claims in the store (expired ones included)."""
+        try:
+            return dict(self._con.execute("SELECT key, owner FROM claims").fetchall())
+        except sqlite3.OperationalError:  # a store written before claims existed, read-only
+            return {}
+
     def record(self, config: Mapping[str, Any], result: Mapping[str, Any]) -> bool:
         """Write one finished trial (a :func:`~activeclass.sweep.trial.run_trial` result).
 
-        A ``done`` row already there is kept; a ``failed`` one is replaced. Returns whether the
-        row was written.
+        A ``done`` row already there is kept; a ``failed`` one is replaced; the trial's claim is
+        dropped in the same transaction. Returns whether the row was written.
         """
         summary = result.get("summary")
         row = (
@@ -327,6 +477,7 @@ class Store:
             " recorded = excluded.recorded"
             " WHERE trials.status = 'failed'",
             [row],
+            ("DELETE FROM claims WHERE key = ?", (result["key"],)),
         )
         return n > 0
 
