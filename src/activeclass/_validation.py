@@ -12,11 +12,23 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidProblem, LimitExceeded
+
+#: Most elements of a batch of beliefs, ``n_batch x n_hypotheses`` (2**31 float64 = 16 GiB).
+#: Raise ``activeclass._validation.MAX_BATCH_ELEMENTS`` to allow more.
+MAX_BATCH_ELEMENTS = 2**31
+#: Most rows of one :func:`activeclass.evaluate` table, ``episodes x (steps + 1)`` over all
+#: policies (each row is about 100 bytes). Raise ``activeclass._validation.MAX_EVALUATION_ROWS``
+#: to allow more.
+MAX_EVALUATION_ROWS = 2**26
 
 __all__ = [
+    "MAX_BATCH_ELEMENTS",
+    "MAX_EVALUATION_ROWS",
     "as_float_array",
     "as_index_array",
+    "check_batch_elements",
+    "check_evaluation_size",
     "check_finite",
     "check_int",
     "check_names",
@@ -35,9 +47,33 @@ def format_index(index: tuple[int, ...] | int) -> str:
 def as_float_array(
     name: str, value: ArrayLike, *, ndim: int | tuple[int, ...] | None = None
 ) -> NDArray[np.float64]:
-    """Convert ``value`` to a float64 array, naming ``name`` if that is impossible."""
+    """Convert ``value`` to a float64 array, naming ``name`` if that is impossible.
+
+    Complex, masked and object arrays are refused rather than cast (a cast would drop the
+    imaginary part or the mask, or run arbitrary ``__float__`` code), as are strings.
+    """
+    if np.ma.isMaskedArray(value):
+        raise InvalidProblem(
+            f"{name}: a masked array is not accepted (its mask would be ignored); fill or drop "
+            "the masked entries first"
+        )
+    if isinstance(value, np.ndarray) and value.dtype.kind not in "biuf":
+        raise InvalidProblem(
+            f"{name}: expected an array of real numbers, got dtype {value.dtype}"
+        )
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        raw = np.asarray(value)
+        if raw.dtype.kind == "c" or (
+            raw.dtype == object and any(isinstance(x, complex) for x in raw.ravel()[:1000])
+        ):
+            raise InvalidProblem(f"{name}: expected real numbers, got complex values")
+        if raw.dtype.kind in "USMmV":
+            raise InvalidProblem(f"{name}: expected an array of numbers, got {value!r:.80}")
+        arr = raw.astype(np.float64)
+    except InvalidProblem:
+        raise
+    except OverflowError as exc:  # e.g. the Python integer 10**400
+        raise InvalidProblem(f"{name}: a number is too large for a float64 ({exc})") from exc
     except (TypeError, ValueError) as exc:
         raise InvalidProblem(f"{name}: expected an array of numbers, got {value!r:.80}") from exc
     if ndim is not None:
@@ -73,7 +109,12 @@ def as_index_array(name: str, value: Any, size: int, *, what: str) -> NDArray[np
 
     ``what`` names the index set in the message ("view", "outcome").
     """
-    arr = np.asarray(value)
+    if np.ma.isMaskedArray(value):
+        raise InvalidProblem(f"{name}: a masked array is not accepted (its mask would be ignored)")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nesting
+        raise InvalidProblem(f"{name}: expected integer {what} indices, got {value!r:.80}") from exc
     if np.issubdtype(arr.dtype, np.floating):
         # inf and NaN are not indices; np.mod(inf, 1) would also warn
         integral = bool(np.all(np.isfinite(arr))) and bool(np.all(np.mod(arr, 1) == 0))
@@ -81,17 +122,16 @@ def as_index_array(name: str, value: Any, size: int, *, what: str) -> NDArray[np
         integral = arr.dtype != bool and np.issubdtype(arr.dtype, np.integer)
     if not integral:
         raise InvalidProblem(f"{name}: expected integer {what} indices, got {value!r:.80}")
-    out = arr.astype(np.intp)
-    bad = (out < 0) | (out >= size)
+    bad = (arr < 0) | (arr >= size)  # before the cast, so 1e300 is not reported wrapped
     if bad.any():
-        pos = tuple(int(i) for i in np.argwhere(bad)[0]) if out.ndim else ()
-        val = out[pos] if pos else out
+        pos = tuple(int(i) for i in np.argwhere(bad)[0]) if arr.ndim else ()
+        val = arr[pos].item() if pos else arr.item()
         where = f"{name}{format_index(pos)}" if pos else name
         raise InvalidProblem(
-            f"{where} = {int(val)}: {what} index out of range (there are {size} {what}s, "
+            f"{where} = {val!r}: {what} index out of range (there are {size} {what}s, "
             f"valid indices 0..{size - 1})"
         )
-    return out
+    return arr.astype(np.intp)
 
 
 def check_int(name: str, value: Any, *, minimum: int = 0) -> int:
@@ -109,7 +149,12 @@ def check_names(name: str, value: Sequence[str] | None, size: int, prefix: str) 
         raise InvalidProblem(
             f"{name}: expected a sequence of {size} names, got the string {value!r}"
         )
-    names = tuple(value)
+    try:
+        names = tuple(value)
+    except TypeError:
+        raise InvalidProblem(
+            f"{name}: expected a sequence of {size} names, got {value!r:.80}"
+        ) from None
     if len(names) != size:
         raise InvalidProblem(f"{name}: expected {size} names, got {len(names)}")
     for i, n in enumerate(names):
@@ -119,3 +164,47 @@ def check_names(name: str, value: Sequence[str] | None, size: int, prefix: str) 
         dup = next(n for n in names if names.count(n) > 1)
         raise InvalidProblem(f"{name}: duplicate name {dup!r}")
     return names
+
+
+def check_batch_elements(name: str, n_batch: int, n_hypotheses: int) -> None:
+    """Refuse a batch of ``n_batch`` beliefs beyond :data:`MAX_BATCH_ELEMENTS` elements."""
+    if n_batch * n_hypotheses > MAX_BATCH_ELEMENTS:
+        raise LimitExceeded(
+            f"{name} = {n_batch}: {n_batch} x {n_hypotheses} hypotheses is beyond the limit "
+            f"MAX_BATCH_ELEMENTS = {MAX_BATCH_ELEMENTS} (raise "
+            "activeclass._validation.MAX_BATCH_ELEMENTS to allow more)"
+        )
+
+
+def check_evaluation_size(
+    problem: Any,
+    policies: Sequence[Any],
+    n_episodes: int,
+    random_orderings: int,
+    n_steps: int,
+    batch_size: int,
+) -> None:
+    """Refuse an :func:`activeclass.evaluate` call whose memory is beyond the limits.
+
+    Checked before anything is drawn: the table (``episodes x (n_steps + 1)`` rows over all
+    policies) against :data:`MAX_EVALUATION_ROWS`; the worlds drawn up front (one outcome per
+    view, per look with revisits, per episode) and a batch of beliefs against
+    :data:`MAX_BATCH_ELEMENTS`.
+    """
+    eps = [max(n_episodes, random_orderings) if p.stochastic else n_episodes for p in policies]
+    rows = sum(eps) * (n_steps + 1)
+    if rows > MAX_EVALUATION_ROWS:
+        raise LimitExceeded(
+            f"n_episodes, n_views: {sum(eps)} episodes x {n_steps + 1} steps = {rows} table rows "
+            f"is beyond the limit MAX_EVALUATION_ROWS = {MAX_EVALUATION_ROWS} (fewer episodes "
+            "or views, or raise activeclass._validation.MAX_EVALUATION_ROWS)"
+        )
+    looks = max(n_steps, 1) if problem.allow_revisit else 1
+    worlds = max(eps) * looks * problem.n_views
+    if worlds > MAX_BATCH_ELEMENTS:
+        raise LimitExceeded(
+            f"n_episodes, n_views: {max(eps)} episodes x {looks} looks x {problem.n_views} views "
+            f"= {worlds} drawn outcomes is beyond the limit MAX_BATCH_ELEMENTS = "
+            f"{MAX_BATCH_ELEMENTS} (raise activeclass._validation.MAX_BATCH_ELEMENTS)"
+        )
+    check_batch_elements("batch_size", min(batch_size, max(eps)), problem.n_hypotheses)

@@ -14,7 +14,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass._validation import as_float_array, as_index_array, check_finite, check_int
+from activeclass._validation import (
+    as_float_array,
+    as_index_array,
+    check_evaluation_size,
+    check_finite,
+    check_int,
+)
 from activeclass.errors import InvalidProblem
 from activeclass.policies import Policy, make
 from activeclass.problem import Problem
@@ -235,6 +241,7 @@ def evaluate(
         met[k] = arr
 
     max_eps = max([n_episodes] + [max(n_episodes, random_orderings) for p in pols if p.stochastic])
+    check_evaluation_size(problem, pols, n_episodes, random_orderings, t_max, batch_size)
 
     # Per-episode world: true hypothesis, instance, realization and policy uniforms, shared by
     # every policy (common random numbers).
@@ -361,7 +368,7 @@ def _frame(
         "hypothesis": h,
         "decision": dec,
         "correct": correct_decisions(problem, dec, h),
-        "loss": problem.loss[dec, h],
+        "loss": problem.decision_loss(dec, h),
         "expected_loss": rec.expected_losses[t_idx, b_idx],
         "entropy": rec.entropies[t_idx, b_idx],
         "cost": rec.costs[t_idx, b_idx],
@@ -395,7 +402,7 @@ def _episode_frame(
         "hypothesis": h,
         "decision": ep.decisions,
         "correct": correct_decisions(problem, ep.decisions, h),
-        "loss": problem.loss[ep.decisions, h],
+        "loss": problem.decision_loss(ep.decisions, h),
         "expected_loss": ep.expected_losses,
         "entropy": ep.entropies,
         "cost": ep.costs,

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from activeclass.belief import Belief, as_probs
-from activeclass.observation import neg_xlogx
+from activeclass.observation import TabularModel, _chunks, neg_xlogx
 from activeclass.problem import Problem
 
 __all__ = [
@@ -123,7 +123,19 @@ def expected_loss_after(problem: Problem, belief: Belief | ArrayLike) -> NDArray
     ndarray of shape (M,) or (B, M)
     """
     p = as_probs(problem, belief)
-    return problem.model.expected_loss_after(p, problem.loss)
+    model = problem.model
+    if problem.has_default_loss and isinstance(model, TabularModel):
+        # The implicit 0/1 loss, without its N x N matrix: the risk of outcome o is
+        # P(o) - max_h P(o, h) (the formula TabularModel uses for an explicit 0/1 matrix).
+        like = model.likelihood
+        m, o, n = like.shape
+        p2 = p[None] if p.ndim == 1 else p
+        out = np.empty((p2.shape[0], m))
+        for s in _chunks(p2.shape[0], m * o * n):
+            joint = like[None] * p2[s, None, None, :]  # (b, M, O, N)
+            out[s] = (joint.sum(-1) - joint.max(-1)).sum(-1)
+        return out[0] if p.ndim == 1 else out
+    return model.expected_loss_after(p, problem.loss)
 
 
 def version_space(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.bool_]:

@@ -17,21 +17,26 @@ from numpy.typing import ArrayLike, NDArray
 from activeclass._validation import (
     as_float_array,
     as_index_array,
+    check_batch_elements,
     check_finite,
     check_names,
     check_nonnegative,
     format_index,
 )
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidProblem, LimitExceeded
 from activeclass.observation import ObservationModel, TabularModel
 
 if TYPE_CHECKING:
     from activeclass.belief import Belief
 
-__all__ = ["PRIOR_TOL", "Problem"]
+__all__ = ["MAX_DENSE_LOSS_ELEMENTS", "PRIOR_TOL", "Problem"]
 
 #: Tolerance on ``sum_h prior[h] == 1``.
 PRIOR_TOL = 1e-9
+#: Most elements :attr:`Problem.loss` builds for the implicit default 0/1 loss (``N x N``); the
+#: library itself never needs the matrix (see :meth:`Problem.decision_loss`). Raise
+#: ``activeclass.problem.MAX_DENSE_LOSS_ELEMENTS`` to allow more.
+MAX_DENSE_LOSS_ELEMENTS = 2**24
 
 
 def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
@@ -52,16 +57,15 @@ def _current_views(current: ArrayLike, n_views: int) -> NDArray[np.intp]:
             f"current: expected integer view indices (-1 = not at any view yet), "
             f"got {current!r:.80}"
         )
-    out = cur.astype(np.intp)
-    bad = (out < -1) | (out >= n_views)
+    bad = (cur < -1) | (cur >= n_views)  # before the cast, so 1e300 is not reported wrapped
     if bad.any():
-        pos = tuple(int(i) for i in np.argwhere(bad)[0]) if out.ndim else ()
+        pos = tuple(int(i) for i in np.argwhere(bad)[0]) if cur.ndim else ()
         where = f"current{format_index(pos)}" if pos else "current"
         raise InvalidProblem(
-            f"{where} = {int(out[pos])}: view index out of range (valid: -1 = not at any view "
-            f"yet, or 0..{n_views - 1})"
+            f"{where} = {cur[pos].item()!r}: view index out of range (valid: -1 = not at any "
+            f"view yet, or 0..{n_views - 1})"
         )
-    return out
+    return cur.astype(np.intp)
 
 
 class Problem:
@@ -82,12 +86,19 @@ class Problem:
         Cost of the first view. Default: 0 with a matrix ``costs``, otherwise the per-view cost.
     loss : array-like of shape (n_decisions, n_hypotheses), optional
         ``loss[d, h]``, the cost of deciding ``d`` when ``h`` is true; non-negative. Default:
-        0/1 loss with one decision per hypothesis.
+        0/1 loss with one decision per hypothesis, kept implicit (no ``N x N`` matrix), so
+        problems with many hypotheses fit in memory.
     hypotheses, views, decisions : sequence of str, optional
         Names used in tables and figures. Default ``h0, h1, ...``, ``v0, ...``; decisions default
         to the hypothesis names under the default loss, otherwise ``d0, ...``.
     allow_revisit : bool, default False
         Whether a view may be taken again (a repeated, conditionally independent noisy look).
+
+    Raises
+    ------
+    InvalidProblem
+        Any argument of the wrong type, shape, dtype (complex, masked and object arrays are
+        refused) or value; the message names the argument, the index and the value.
 
     Examples
     --------
@@ -104,6 +115,7 @@ class Problem:
     __slots__ = (
         "_allow_revisit",
         "_decisions",
+        "_dense_loss",
         "_hypotheses",
         "_is_01",
         "_log_prior",
@@ -199,10 +211,9 @@ class Problem:
         self._travel_costs = _readonly(travel)
         self._start_costs = _readonly(start)
 
-        # loss
-        if loss is None:
-            lo = 1.0 - np.eye(n)
-        else:
+        # loss (None: the implicit 0/1 loss)
+        lo: NDArray[np.float64] | None = None
+        if loss is not None:
             lo = as_float_array("loss", loss, ndim=2)
             if lo.shape[1] != n or lo.shape[0] < 1:
                 raise InvalidProblem(
@@ -210,8 +221,12 @@ class Problem:
                 )
             check_finite("loss", lo)
             check_nonnegative("loss", lo)
-        self._loss = _readonly(lo)
-        self._is_01 = lo.shape[0] == n and bool(np.array_equal(lo, 1.0 - np.eye(n)))
+        self._loss = None if lo is None else _readonly(lo)
+        self._dense_loss: NDArray[np.float64] | None = self._loss
+        self._is_01 = lo is None or (
+            lo.shape[0] == n and bool(np.array_equal(lo, 1.0 - np.eye(n)))
+        )
+        n_dec = n if lo is None else lo.shape[0]
 
         # names
         self._hypotheses = check_names("hypotheses", hypotheses, n, "h")
@@ -219,7 +234,12 @@ class Problem:
         if decisions is None and loss is None:
             self._decisions = self._hypotheses
         else:
-            self._decisions = check_names("decisions", decisions, lo.shape[0], "d")
+            self._decisions = check_names("decisions", decisions, n_dec, "d")
+        if not isinstance(allow_revisit, (bool, np.bool_)):
+            raise InvalidProblem(
+                f"allow_revisit = {allow_revisit!r}: expected True or False (a bool, so that "
+                "'false' is not taken as true)"
+            )
         self._allow_revisit = bool(allow_revisit)
 
     # -- sizes and arrays --------------------------------------------------------------------
@@ -242,7 +262,7 @@ class Problem:
 
     @property
     def n_decisions(self) -> int:
-        return int(self._loss.shape[0])
+        return self.n_hypotheses if self._loss is None else int(self._loss.shape[0])
 
     @property
     def is_tabular(self) -> bool:
@@ -288,8 +308,48 @@ class Problem:
 
     @property
     def loss(self) -> NDArray[np.float64]:
-        """Read-only ``(D, N)`` loss matrix ``loss[d, h]``."""
-        return self._loss
+        """Read-only ``(D, N)`` loss matrix ``loss[d, h]``.
+
+        For the default 0/1 loss the matrix is built on first use (and kept), within
+        :data:`MAX_DENSE_LOSS_ELEMENTS`; code that may meet many hypotheses uses
+        :meth:`decision_loss` and :attr:`is_01_loss` instead.
+
+        Raises
+        ------
+        LimitExceeded
+            The implicit 0/1 loss would need more than ``MAX_DENSE_LOSS_ELEMENTS`` elements.
+        """
+        if self._dense_loss is None:
+            n = self.n_hypotheses
+            if n * n > MAX_DENSE_LOSS_ELEMENTS:
+                raise LimitExceeded(
+                    f"loss: the default 0/1 loss of {n} hypotheses is implicit; a dense {n} x {n} "
+                    f"matrix has {n * n} elements, beyond the limit MAX_DENSE_LOSS_ELEMENTS = "
+                    f"{MAX_DENSE_LOSS_ELEMENTS} (use decision_loss(), or raise "
+                    "activeclass.problem.MAX_DENSE_LOSS_ELEMENTS)"
+                )
+            self._dense_loss = _readonly(1.0 - np.eye(n))
+        return self._dense_loss
+
+    @property
+    def has_default_loss(self) -> bool:
+        """True when ``loss`` was left at its default (the implicit 0/1 loss)."""
+        return self._loss is None
+
+    def decision_loss(self, decisions: ArrayLike, hypotheses: ArrayLike) -> NDArray[np.float64]:
+        """``loss[decisions, hypotheses]`` elementwise (broadcast), without a dense 0/1 matrix.
+
+        Parameters
+        ----------
+        decisions, hypotheses : int array-likes of broadcastable shapes
+            Valid decision and hypothesis indices (not checked: an internal fast path).
+        """
+        d = np.asarray(decisions, dtype=np.intp)
+        h = np.asarray(hypotheses, dtype=np.intp)
+        if self._loss is None:
+            return (d != h).astype(np.float64)
+        out: NDArray[np.float64] = self._loss[d, h]
+        return out
 
     @property
     def is_01_loss(self) -> bool:
@@ -335,12 +395,20 @@ class Problem:
             return Belief._trusted(self._log_prior)
         if isinstance(n_batch, bool) or not isinstance(n_batch, (int, np.integer)) or n_batch < 1:
             raise InvalidProblem(f"n_batch: expected a positive integer, got {n_batch!r}")
+        check_batch_elements("n_batch", int(n_batch), self.n_hypotheses)
         return Belief._trusted(np.broadcast_to(self._log_prior, (int(n_batch), self.n_hypotheses)))
 
     def step_cost(self, current: ArrayLike, view: ArrayLike) -> NDArray[np.float64]:
         """Cost of taking ``view`` from ``current`` (``-1`` = not yet at any view), vectorized."""
         cur = _current_views(current, self.n_views)
         nxt = as_index_array("view", view, self.n_views, what="view")
+        try:
+            np.broadcast_shapes(cur.shape, nxt.shape)
+        except ValueError:
+            raise InvalidProblem(
+                f"current, view: shapes {cur.shape} and {nxt.shape} do not broadcast "
+                "(give one view per current view, or a scalar)"
+            ) from None
         at_start = cur < 0
         return np.where(
             at_start, self._start_costs[nxt], self._travel_costs[np.maximum(cur, 0), nxt]

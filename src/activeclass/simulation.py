@@ -307,6 +307,8 @@ def correct_decisions(
     problem: Problem, decisions: NDArray[np.intp], hypotheses: NDArray[np.intp]
 ) -> NDArray[np.bool_]:
     """Whether each decision is a best decision for its true hypothesis."""
+    if problem.has_default_loss:  # implicit 0/1 loss: only the true class is right
+        return np.asarray(decisions) == np.asarray(hypotheses)
     loss = problem.loss
     return loss[decisions, hypotheses] <= loss[:, hypotheses].min(axis=0) + 1e-12
 
@@ -396,5 +398,5 @@ def simulate(
         costs=rec.costs[: t + 1, 0].copy(),
         decision=final,
         correct=bool(correct_decisions(problem, np.array([final]), np.array([h]))[0]),
-        loss=float(problem.loss[final, h]),
+        loss=float(problem.decision_loss(final, h)),
     )

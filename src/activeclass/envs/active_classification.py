@@ -158,7 +158,7 @@ class ActiveClassificationEnv(gym.Env):
     def _finish(self, decision: int, *, forced: bool) -> tuple[float, dict[str, Any]]:
         self._done = True
         h = self._hypothesis
-        loss = float(self.problem.loss[decision, h])
+        loss = float(self.problem.decision_loss(decision, h))
         return -loss, self._info(
             decision=int(decision), hypothesis=h, loss=loss, forced_decision=forced
         )

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from activeclass.problem import Problem
+from activeclass.problem import MAX_DENSE_LOSS_ELEMENTS, Problem
 from activeclass.sweep.errors import SweepError
 
 __all__ = [
@@ -212,16 +212,17 @@ def problem_fingerprint(problem: Problem) -> str:
     ``.npz`` array it refers to does.
     """
     h = hashlib.sha256()
-    for arr in (
-        problem.likelihood,
-        problem.prior,
-        problem.travel_costs,
-        problem.start_costs,
-        problem.loss,
-    ):
+    n = problem.n_hypotheses
+    # The implicit 0/1 loss enters as its dense matrix while that is small (so keys of stores
+    # written before it was implicit stay valid), else as a marker.
+    dense = not problem.has_default_loss or n * n <= MAX_DENSE_LOSS_ELEMENTS
+    arrays = [problem.likelihood, problem.prior, problem.travel_costs, problem.start_costs]
+    for arr in [*arrays, problem.loss] if dense else arrays:
         a = np.ascontiguousarray(arr, dtype=np.float64)
         h.update(repr(a.shape).encode())
         h.update(a.tobytes())
+    if not dense:
+        h.update(f"implicit 0/1 loss ({n}, {n})".encode())
     names = [
         problem.hypotheses,
         problem.views,
