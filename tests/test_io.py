@@ -294,3 +294,125 @@ def test_every_schema_property_is_documented_in_the_module() -> None:
     # and the examples are plain YAML documents (readable without activeclass)
     for name in EXAMPLES:
         assert isinstance(yaml.safe_load(example_path(name).read_text()), dict)
+
+
+# -- untrusted problem files (issue 16) -----------------------------------------------------
+
+
+def test_arrays_path_is_confined_to_the_problem_folder(tmp_path: Path) -> None:
+    inner = tmp_path / "problems"
+    inner.mkdir()
+    np.savez(tmp_path / "outside.npz", like=np.ones((1, 1, 1)))
+    f = inner / "p.yaml"
+    for ref in ("../outside.npz", str(tmp_path / "outside.npz"), "/etc/passwd", "/dev/zero"):
+        f.write_text(f"arrays: {ref}\nlikelihood: {{npz: like}}\n")
+        with pytest.raises(ProblemFileError, match=r"p\.yaml: arrays: .* lies outside"):
+            load_problem(f)
+    # the caller may widen the folder
+    f.write_text("arrays: ../outside.npz\nlikelihood: {npz: like}\n")
+    assert load_problem(f, root=tmp_path).n_hypotheses == 1
+
+
+def test_arrays_error_does_not_reveal_what_is_there(tmp_path: Path) -> None:
+    (tmp_path / "folder.npz").mkdir()
+    f = tmp_path / "p.yaml"
+    msgs = []
+    for ref in ("folder.npz", "missing.npz"):
+        f.write_text(f"arrays: {ref}\nlikelihood: {{npz: like}}\n")
+        with pytest.raises(ProblemFileError, match="arrays: ") as info:
+            load_problem(f)
+        msgs.append(str(info.value).replace(ref, "REF"))
+    assert msgs[0] == msgs[1]
+
+
+@pytest.mark.parametrize(
+    ("writer", "match"),
+    [
+        (lambda p: p.write_bytes(b"not a zip at all"), "is not an .npz archive"),
+        (lambda p: np.save(p.with_suffix(".npy"), np.ones(3)) or p.with_suffix(".npy").rename(p),
+         "is not an .npz archive"),
+    ],
+)  # fmt: skip
+def test_garbage_npz_gets_our_message_not_numpys(tmp_path: Path, writer, match: str) -> None:
+    writer(tmp_path / "a.npz")
+    f = tmp_path / "p.yaml"
+    f.write_text("arrays: a.npz\nlikelihood: {npz: like}\n")
+    with pytest.raises(ProblemFileError, match=match) as info:
+        load_problem(f)
+    assert "pickle" not in str(info.value)
+
+
+def test_unreferenced_npz_members_are_not_read(tmp_path: Path) -> None:
+    import io as _io
+    import zipfile
+
+    np.savez(tmp_path / "a.npz", like=np.array([[[1.0], [0.0]]]))
+    buf = _io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": "<f8", "fortran_order": False, "shape": (10**6, 10**6)}
+    )
+    with zipfile.ZipFile(tmp_path / "a.npz", "a") as zf:
+        zf.writestr("huge.npy", buf.getvalue())  # 7.3 TiB claimed in a few bytes
+    f = tmp_path / "p.yaml"
+    f.write_text("arrays: a.npz\nlikelihood: {npz: like}\n")
+    assert load_problem(f).n_views == 1
+    f.write_text("arrays: a.npz\nlikelihood: {npz: like}\nprior: {npz: huge}\n")
+    with pytest.raises(ProblemFileError, match=r"prior\.npz: .*MAX_ARRAY_ELEMENTS"):
+        load_problem(f)
+
+
+def test_ragged_padding_is_bounded_before_allocating(tmp_path: Path, monkeypatch) -> None:
+    from activeclass import untrusted
+
+    monkeypatch.setattr(untrusted, "MAX_ARRAY_ELEMENTS", 100)
+    f = tmp_path / "p.yaml"
+    # view 0 has 60 outcomes, 30 more views have 1 each: 31 x 60 x 1 padded > 100
+    f.write_text(
+        "likelihood:\n  - [" + ", ".join(["[0.0]"] * 59) + ", [1.0]]\n" + "  - [[1.0]]\n" * 30
+    )
+    with pytest.raises(ProblemFileError, match=r"likelihood: .*\(31, 60, 1\).*MAX_ARRAY_ELEMENTS = 100"):
+        load_problem(f)
+
+
+def test_alias_bomb_and_deep_nesting_in_a_problem_file(tmp_path: Path) -> None:
+    from activeclass.bench.fuzz import alias_bomb
+
+    f = tmp_path / "p.yaml"
+    f.write_text(alias_bomb() + "likelihood: [[[1.0], [0.0]]]\n")
+    with pytest.raises(ProblemFileError, match=r"p\.yaml: .*MAX_NODES"):
+        load_problem(f)
+    f.write_text("likelihood: " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ProblemFileError, match=r"p\.yaml: not valid YAML"):
+        load_problem(f)
+    g = tmp_path / "p.json"
+    g.write_text('{"likelihood": ' + "[" * 5000 + "]" * 5000 + "}")
+    with pytest.raises(ProblemFileError, match=r"p\.json: nesting 5001 levels deep"):
+        load_problem(g)
+
+
+@pytest.mark.parametrize(
+    ("prior", "match"),
+    [
+        ("[1e400, 0]", r"prior\[0\]: is inf; entries must be finite"),
+        ("[" + "9" * 400 + ", 0]", r"prior: holds a number too large for a float64"),
+        ("[" + "9" * 5000 + ", 0]", r"holds a value Python cannot read"),
+        ("[0.5, -0.2]", r"prior\[1\]: is -0.2; entries must be >= 0"),
+    ],
+)
+def test_out_of_range_numbers_are_one_error(tmp_path: Path, prior: str, match: str) -> None:
+    f = tmp_path / "p.yaml"
+    f.write_text(f"likelihood: [[[1.0, 0.0], [0.0, 1.0]]]\nprior: {prior}\n")
+    with pytest.raises(ProblemFileError, match=match) as info:
+        load_problem(f)
+    assert ": =" not in str(info.value)
+
+
+def test_large_n_json_problem_loads_with_the_implicit_loss(tmp_path: Path) -> None:
+    n = 100_000
+    f = tmp_path / "big.json"
+    f.write_text(json.dumps({"likelihood": [[[0.5] * n, [0.5] * n]]}))
+    p = load_problem(f)
+    assert p.n_hypotheses == n and p.is_01_loss and p.has_default_loss
+    assert p.decision_loss([0, 1], [0, 0]).tolist() == [0.0, 1.0]
+    with pytest.raises(ac.LimitExceeded, match="MAX_DENSE_LOSS_ELEMENTS"):
+        p.loss  # noqa: B018 - the dense matrix would be 74.5 GiB

@@ -227,11 +227,51 @@ def _unknown_keys(path: Path, data: dict[Any, Any]) -> None:
             raise ProblemFileError(path, None, f"unknown key {k!r}{hint}")
 
 
+def _numeric_depth(value: Any) -> int | None:
+    """The nesting depth of a non-empty list whose leaves are all numbers at one depth, else
+    None (one linear pass; bools are not numbers, as in JSON Schema)."""
+    depths: set[int] = set()
+    todo: list[tuple[Any, int]] = [(value, 0)]
+    while todo:
+        x, d = todo.pop()
+        if isinstance(x, list):
+            if not x:
+                return None
+            todo.extend((y, d + 1) for y in x)
+        elif type(x) in (int, float):
+            depths.add(d)
+            if len(depths) > 1:
+                return None
+        else:
+            return None
+    return depths.pop() if depths else None
+
+
+def _skeleton(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with large all-number arrays shrunk to one number of the same nesting.
+
+    JSON Schema validation walks every number in Python; an array already known to be numbers
+    at a single depth can only fail the schema by its depth, which the skeleton keeps.
+    """
+    out = dict(data)
+    for f in _ARRAY_FIELDS:
+        v = out.get(f)
+        if isinstance(v, list):
+            d = _numeric_depth(v)
+            if d is not None:
+                sk: Any = 0.0
+                for _ in range(d):
+                    sk = [sk]
+                out[f] = sk
+    return out
+
+
 def _schema_check(path: Path, data: Any) -> None:
     import jsonschema
 
     if isinstance(data, dict):
         _unknown_keys(path, data)
+        data = _skeleton(data)
 
     validator = jsonschema.Draft202012Validator(schema())
     errors = list(validator.iter_errors(data))
@@ -310,6 +350,14 @@ def _likelihood(
             )
         tables = [arr[m] for m in range(arr.shape[0])]
     else:
+        # the padded size, from the list lengths, before any view is converted
+        dims = [(len(v), max((len(r) for r in v), default=0)) for v in raw]
+        try:
+            check_elements(
+                path, "likelihood", (len(raw), max(d[0] for d in dims), max(d[1] for d in dims))
+            )
+        except FileRejected as exc:
+            raise ProblemFileError(path, exc.key, exc.reason) from exc
         tables = []
         for m, view in enumerate(raw):
             widths = {len(row) for row in view}

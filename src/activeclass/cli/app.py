@@ -22,8 +22,9 @@ Commands
 ``PROBLEM`` is a ``.yaml``/``.yml``/``.json`` file or ``example:NAME``.
 
 Exit codes: 0 success, 2 bad input (a one-line message on stderr, never a traceback for a user
-error: :class:`activeclass.Error`, unreadable files, bad YAML), 130 interrupted. An unexpected
-exception is a bug and keeps its traceback.
+error: :class:`activeclass.Error` (bad values, limits), unreadable or undecodable files, bad
+YAML, input nested too deeply, numbers out of range, memory exhausted), 130 interrupted. An
+unexpected exception is a bug and keeps its traceback.
 
 Plug-in commands
 ----------------
@@ -279,6 +280,7 @@ def _validate(args: argparse.Namespace) -> int:
 def _plan(args: argparse.Namespace) -> int:
     import numpy as np
 
+    _check_tau(args.tau)
     pf = _read(args.problem)
     problem = pf.problem
     history = _observations(pf, args.observed or [])
@@ -382,6 +384,12 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_tau(tau: float | None) -> None:
+    """``--tau``: an expected loss, so >= 0 (NaN is refused too)."""
+    if tau is not None and not tau >= 0:
+        raise _UserError(f"--tau {tau:g}: must be >= 0 (an expected loss)")
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from activeclass import report
     from activeclass.stopping import Budget, ExpectedLossBelow, StopRule
@@ -399,8 +407,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     n_views = problem.n_views if args.views is None else args.views
     if n_views < 0:
         raise _UserError(f"--views {n_views}: must be >= 0")
+    if n_views > problem.n_views and not problem.allow_revisit:
+        raise _UserError(
+            f"--views {n_views}: the problem has {problem.n_views} views and does not allow "
+            "revisits (allow_revisit: true in the problem file to look again)"
+        )
     if args.episodes < 1:
         raise _UserError(f"--episodes {args.episodes}: must be >= 1")
+    _check_tau(args.tau)
+    if args.budget is not None and not args.budget >= 0:
+        raise _UserError(f"--budget {args.budget:g}: must be >= 0")
     stop: StopRule | None = None
     if args.tau is not None:
         stop = ExpectedLossBelow(args.tau)
@@ -703,6 +719,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except ac.Error as exc:
         _error(str(exc))
+    except UnicodeDecodeError as exc:  # a file that is not text, read by a plug-in
+        _error(f"cannot decode input as {exc.encoding} ({exc.reason})")
+    except RecursionError:
+        _error("input nested too deeply to process")
+    except OverflowError as exc:
+        _error(f"a number in the input is out of range ({exc})")
+    except MemoryError:
+        _error("out of memory: the input asks for more than this machine has")
     except FileNotFoundError as exc:
         _error(f"{exc.filename}: no such file" if exc.filename else str(exc))
     except OSError as exc:

@@ -210,7 +210,7 @@ def _verify_readonly(p: Path) -> None:
                 "refusing to write to it"
             )
         rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
-    except sqlite3.DatabaseError as exc:
+    except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:
         raise StoreError(f"store {str(p)!r} is corrupt or not a sweep store ({exc})") from exc
     finally:
         con.close()
@@ -352,8 +352,15 @@ class Store:
     def _read(self, sql: str, args: Sequence[Any] = ()) -> list[Any]:
         try:
             return self._con.execute(sql, args).fetchall()
-        except sqlite3.Error as exc:
+        except (sqlite3.Error, UnicodeDecodeError) as exc:  # text that is not UTF-8: corrupt
             raise StoreError(f"store {str(self.path)!r}: read failed ({exc})") from exc
+
+    def _json(self, text: Any) -> Any:
+        """A JSON column, or StoreError for a damaged one."""
+        try:
+            return json.loads(text)
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise StoreError(f"store {str(self.path)!r}: a damaged JSON column ({exc})") from exc
 
     # -- writing -----------------------------------------------------------------------------
     def plan(self, trials: Iterable[Any], sweep: str | None = None) -> int:
@@ -508,7 +515,7 @@ class Store:
         """``(key, config, error)`` of failed trials."""
         sql = "SELECT key, config, error FROM trials WHERE status = 'failed' ORDER BY recorded"
         rows = self._read(sql + ("" if limit is None else f" LIMIT {int(limit)}"))
-        return [(k, json.loads(c), e) for k, c, e in rows]
+        return [(k, self._json(c), e) for k, c, e in rows]
 
     def trials_frame(self) -> pd.DataFrame:
         """One row per finished trial: key, labels, configuration fields, status, timings."""
@@ -521,7 +528,7 @@ class Store:
         out = []
         for row in rows:
             key, config, status, error, summary, n_rows, started, finished, secs, worker, ver = row
-            cfg = json.loads(config)
+            cfg = self._json(config)
             rec = {
                 "trial": key,
                 **_config_columns(cfg, trial_labels(cfg)),
@@ -535,7 +542,7 @@ class Store:
                 "version": ver,
             }
             if summary:
-                rec.update({f"summary_{k}": v for k, v in json.loads(summary).items()})
+                rec.update({f"summary_{k}": v for k, v in self._json(summary).items()})
             out.append(rec)
         return pd.DataFrame(out)
 
@@ -547,7 +554,7 @@ class Store:
             "SELECT key, config, result FROM trials WHERE status = 'done' ORDER BY key"
         )
         for key, config, blob in cur:
-            yield key, json.loads(config), decode_table(blob)
+            yield key, self._json(config), decode_table(blob)
 
     def results_frame(self) -> pd.DataFrame:
         """The tidy table of every done trial: trial columns, then the evaluation columns.
