@@ -446,3 +446,67 @@ def test_startup_imports_no_heavy_packages() -> None:
     assert help_.returncode == 0
     for name in ("validate", "plan", "evaluate", "reproduce", "benchmark", "theory", "sweep"):
         assert name in help_.stdout
+
+
+# -- hostile input on the command line (issue 16): exit 2, one line, never a traceback -----
+
+
+def _hostile_files(tmp: Path) -> list[tuple[Path, str]]:
+    from activeclass.bench.fuzz import alias_bomb
+
+    out = []
+
+    def add(name: str, data: str | bytes, match: str) -> None:
+        p = tmp / name
+        p.write_bytes(data if isinstance(data, bytes) else data.encode())
+        out.append((p, match))
+
+    add("bomb.yaml", alias_bomb() + "likelihood: [[[1.0], [0.0]]]\n", "MAX_NODES")
+    add("deep.yaml", "likelihood: " + "[" * 5000 + "]" * 5000, "not valid YAML")
+    add("deep.json", '{"likelihood": ' + "[" * 5000 + "]" * 5000 + "}", "MAX_DEPTH")
+    add("bigint.yaml", "likelihood: [[[1.0], [0.0]]]\nprior: [" + "9" * 5000 + "]", "cannot read")
+    add("overflow.yaml", "likelihood: [[[1.0, 0], [0, 1.0]]]\nprior: [1e400, 0]", "finite")
+    add("latin1.yaml", "likelihood: [[[1.0], [0.0]]]\n# caf\xe9\n".encode("latin-1"), "UTF-8")
+    np.save(tmp / "a.npy", np.ones((1, 1, 1)))
+    add("npy.yaml", "arrays: a.npy\nlikelihood: {npz: like}\n", "is not an .npz archive")
+    add("escape.yaml", "arrays: /etc/passwd\nlikelihood: {npz: like}\n", "lies outside")
+    add("typo.yaml", "likelihod: [[[1.0], [0.0]]]\n", "did you mean 'likelihood'?")
+    return out
+
+
+def test_hostile_problem_files_exit_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for path, match in _hostile_files(tmp_path):
+        assert cli.main(["validate", str(path)]) == 2, path
+        line = _one_line_error(capsys.readouterr().err)
+        assert match in line, (path, line)
+
+
+def test_views_beyond_the_problem_and_negative_tau_are_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = str(tmp_path / "out")
+    assert cli.main(["evaluate", "example:mine-or-rock", "--views", "99", "--out", out]) == 2
+    assert "--views 99: the problem has" in _one_line_error(capsys.readouterr().err)
+    for cmd in (["evaluate", "example:mine-or-rock", "--out", out], ["plan", "example:mine-or-rock"]):
+        for tau in ("-1", "nan"):
+            assert cli.main([*cmd, "--tau", tau]) == 2
+            assert f"--tau {tau}: must be >= 0" in _one_line_error(capsys.readouterr().err)
+    assert not Path(out).exists()
+
+
+def test_resource_errors_are_mapped_to_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for exc, match in [(RecursionError(), "nested too deeply"),
+                       (OverflowError("x"), "out of range"),
+                       (MemoryError(), "out of memory"),
+                       (UnicodeDecodeError("utf-8", b"\xff", 0, 1, "bad"), "cannot decode")]:  # fmt: skip
+
+        def boom(args: object, exc: BaseException = exc) -> int:
+            raise exc
+
+        monkeypatch.setattr(cli, "_examples", boom)
+        assert cli.main(["examples"]) == 2
+        assert match in _one_line_error(capsys.readouterr().err)

@@ -350,3 +350,89 @@ def test_step_and_path_cost_errors() -> None:
         p.step_cost(0, 3)
     with pytest.raises(ac.InvalidProblem, match=r"views\[2\] = 5: view index out of range"):
         p.path_cost([0, 1, 5])
+
+
+# ---------------------------------------------------------------------------------------------
+# the error contract under hostile arguments (issue 16): only activeclass errors, never a numpy
+# or Python exception, and nothing silently accepted
+
+
+def test_names_that_are_not_a_sequence() -> None:
+    with pytest.raises(ac.InvalidProblem, match=r"hypotheses: expected a sequence of 2 names, got 5"):
+        problem(hypotheses=5)
+
+
+@pytest.mark.parametrize(
+    ("like", "match"),
+    [
+        (LIK.astype(complex), r"likelihood: expected an array of real numbers, got dtype complex128"),
+        (LIK.tolist() + [[[1j, 0], [0, 1]]], r"likelihood\[3\]: expected real numbers, got complex"),
+        (np.ma.masked_array(LIK, mask=LIK < 0.15), r"likelihood: a masked array is not accepted"),
+        (LIK.astype(object), r"likelihood: expected an array of real numbers, got dtype object"),
+    ],
+)
+def test_complex_masked_and_object_arrays_are_refused(like: object, match: str) -> None:
+    with pytest.raises(ac.InvalidProblem, match=match):
+        ac.Problem(like)  # type: ignore[arg-type]
+    with pytest.raises(ac.InvalidProblem, match="prior: a masked array"):
+        problem(prior=np.ma.masked_array([0.5, 0.5], mask=[True, False]))
+
+
+@pytest.mark.parametrize("value", ["false", "true", 0, 1, None, "no"])
+def test_allow_revisit_must_be_a_bool(value: object) -> None:
+    with pytest.raises(ac.InvalidProblem, match=rf"allow_revisit = {re.escape(repr(value))}: expected True or False"):
+        problem(allow_revisit=value)
+    assert problem(allow_revisit=np.True_).allow_revisit is True
+
+
+def test_huge_numbers_are_invalid_problems_not_overflow() -> None:
+    with pytest.raises(ac.InvalidProblem, match=r"prior: a number is too large for a float64"):
+        problem(prior=[10**400, 0])
+    with pytest.raises(ac.InvalidProblem, match=r"prior\[0\] = inf: entries must be finite"):
+        problem(prior=[1e400, 0])
+
+
+def test_huge_indices_are_reported_as_given() -> None:
+    p = problem()
+    with pytest.raises(ac.InvalidProblem, match=r"outcome = 1e\+300: outcome index out of range"):
+        ac.update(p, p.initial_belief(), 0, 1e300)
+    with pytest.raises(ac.InvalidProblem, match=r"view = 9223372036854775808: view index out"):
+        ac.update(p, p.initial_belief(), np.uint64(2**63), 0)
+    with pytest.raises(ac.InvalidProblem, match=r"current = 1e\+300: view index out of range"):
+        p.step_cost(1e300, 0)
+
+
+def test_step_cost_shapes_that_do_not_broadcast() -> None:
+    with pytest.raises(ac.InvalidProblem, match=r"current, view: shapes \(2,\) and \(3,\) do not"):
+        problem().step_cost([0, 1], [0, 0, 0])
+
+
+def test_size_limits_are_limit_exceeded_with_the_limit_named(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from activeclass import _validation
+
+    p = problem()
+    with pytest.raises(ac.LimitExceeded, match=r"n_batch = 10{30}: .*MAX_BATCH_ELEMENTS = 2147483648"):
+        p.initial_belief(10**30)
+    r = problem(allow_revisit=True)
+    with pytest.raises(ac.LimitExceeded, match=r"table rows is beyond the limit MAX_EVALUATION_ROWS"):
+        ac.evaluate(r, "random", n_views=10**12, n_episodes=2)
+    monkeypatch.setattr(_validation, "MAX_BATCH_ELEMENTS", 1000)  # 20 x 100 x 3 outcomes drawn
+    with pytest.raises(ac.LimitExceeded, match=r"= 6000 drawn outcomes is beyond the limit"):
+        ac.evaluate(r, "random", n_views=100, n_episodes=20, random_orderings=0)
+
+
+def test_limits_are_overridable(monkeypatch: pytest.MonkeyPatch) -> None:
+    from activeclass import _validation
+
+    monkeypatch.setattr(_validation, "MAX_EVALUATION_ROWS", 10)
+    with pytest.raises(ac.LimitExceeded, match="MAX_EVALUATION_ROWS = 10 "):
+        ac.evaluate(problem(), "ig-adaptive", n_views=3, n_episodes=5)
+    monkeypatch.setattr(_validation, "MAX_EVALUATION_ROWS", 100)
+    assert len(ac.evaluate(problem(), "ig-adaptive", n_views=3, n_episodes=5)) <= 100
+
+
+def test_evaluate_with_more_views_than_the_problem_is_fine() -> None:
+    df = ac.evaluate(problem(), "ig-adaptive", n_views=2**63, n_episodes=2)
+    assert df["step"].max() <= 3

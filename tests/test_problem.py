@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import given
 
@@ -208,3 +209,41 @@ def test_step_costs_from_rows_are_start_or_travel_costs():
     np.testing.assert_array_equal(out, [[1.0, 3.0, 4.0], costs[2], costs[0]])
     for cur, row in zip([-1, 2, 0], out, strict=True):
         np.testing.assert_array_equal(row, [p.step_cost(cur, v) for v in range(3)])
+
+
+# -- the implicit 0/1 loss (issue 16) --------------------------------------------------------
+
+
+def test_default_loss_is_implicit_and_matches_the_dense_matrix() -> None:
+    rng = np.random.default_rng(3)
+    like = rng.dirichlet(np.ones(3), size=(4, 5)).transpose(0, 2, 1)  # (M, O, N) = (4, 3, 5)
+    implicit = ac.Problem(like)
+    dense = ac.Problem(like, loss=1.0 - np.eye(5))
+    assert implicit.has_default_loss and not dense.has_default_loss
+    assert implicit.is_01_loss and dense.is_01_loss
+    assert implicit.n_decisions == 5
+    np.testing.assert_array_equal(implicit.loss, dense.loss)
+    d, h = np.meshgrid(np.arange(5), np.arange(5), indexing="ij")
+    np.testing.assert_array_equal(implicit.decision_loss(d, h), dense.loss)
+    probs = rng.dirichlet(np.ones(5), size=7)
+    # the implicit path of expected_loss_after against the explicit-matrix reference path
+    np.testing.assert_array_equal(
+        ac.expected_loss_after(implicit, probs), ac.expected_loss_after(dense, probs)
+    )
+    np.testing.assert_array_equal(
+        ac.expected_loss_after(implicit, probs[0]), ac.expected_loss_after(dense, probs[0])
+    )
+    a = ac.evaluate(implicit, ["ig-adaptive", "random"], n_views=3, n_episodes=20, seed=1)
+    b = ac.evaluate(dense, ["ig-adaptive", "random"], n_views=3, n_episodes=20, seed=1)
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_many_hypotheses_need_no_n_by_n_matrix() -> None:
+    n = 50_000  # a dense 0/1 loss would be 20 GB
+    like = np.full((1, 2, n), 0.5)
+    p = ac.Problem(like)
+    assert float(ac.expected_loss_after(p, p.initial_belief())[0]) == pytest.approx(1 - 1 / n)
+    df = ac.evaluate(p, "ig-adaptive", n_views=1, n_episodes=2)
+    assert set(df["loss"]) <= {0.0, 1.0}
+    with pytest.raises(ac.LimitExceeded, match=r"loss: the default 0/1 loss of 50000 hypotheses"):
+        p.loss  # noqa: B018

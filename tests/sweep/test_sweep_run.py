@@ -121,6 +121,12 @@ def test_cli_run_status_export_plot(tmp_path, capsys):
     grown.write_text(json.dumps({**json.loads(sweep.read_text()), "seeds": [0, 1, 2]}))
     assert main(["sweep", "status", str(grown), "--store", store]) == 0
     assert "total 18  done 6  failed 6  pending 6" in capsys.readouterr().out
+    # the documented form, options first, works too (both CLIs)
+    from activeclass.cli import main as activeclass_main
+
+    for run in (main, activeclass_main):
+        assert run(["sweep", "status", "--store", store, str(grown)]) == 0
+        assert "total 18  done 6  failed 6  pending 6" in capsys.readouterr().out
     assert main(["sweep", "export", "--store", store, "--out", str(tmp_path / "r.csv")]) == 0
     assert len(pd.read_csv(tmp_path / "r.csv")) == len(frame(store))
     figs = tmp_path / "figs"
@@ -141,6 +147,10 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["sweep", "a.yaml", "b.yaml", "--store", store]) == 2
     assert "unexpected argument 'b.yaml'" in capsys.readouterr().err
+    assert main(["sweep", "status", "--store", store, "a.yaml", "b.yaml"]) == 2
+    assert "unexpected argument 'b.yaml'" in capsys.readouterr().err
+    assert main(["sweep", "status", "--store", store, "--bogus"]) == 2
+    assert "unrecognized option '--bogus'" in capsys.readouterr().err
 
 
 def test_top_level_cli_runs_the_sweep_command(tmp_path, capsys):

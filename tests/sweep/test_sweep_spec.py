@@ -166,3 +166,108 @@ def test_shipped_example_sweep_expands():
     sw = load_sweep(p)
     assert sw.name == "example"
     assert len(sw) == 4 * 4 * 5  # 4 problems x 4 policies x 5 seeds
+
+
+# -- untrusted sweep files (issue 16) ---------------------------------------------------------
+
+SWEEP_TAIL = "policies: [random]\nstop: {max_views: 1}\n"
+
+
+def test_module_function_generators_need_an_explicit_opt_in(tmp_path):
+    marker = tmp_path / "pwned"
+    path = write(
+        tmp_path,
+        f'problems: [{{generator: "os:system", params: {{command: "touch {marker}"}}}}]\n'
+        + SWEEP_TAIL,
+    )
+    with pytest.raises(SweepFileError, match=r"problems\[0\]\.generator: 'os:system' would import "
+                       r"module 'os'; .*--allow-import os"):  # fmt: skip
+        load_sweep(path)
+    assert not marker.exists()
+    # allowed, it is imported to check its parameters and listed; still nothing runs here
+    sw = load_sweep(write(tmp_path, "problems: [{generator: 'math:hypot'}]\n" + SWEEP_TAIL,
+                          "ok.yaml"), allow_imports=["math"])  # fmt: skip
+    assert sw.imports == ("math:hypot",)
+    with pytest.raises(SweepFileError, match="would import module 'math'"):
+        load_sweep(tmp_path / "ok.yaml", allow_imports=["mat"])  # a prefix is not a module
+
+
+def test_status_imports_nothing_a_sweep_file_names(tmp_path, monkeypatch, capsys):
+    # a module with a payload at import time, importable from the current directory
+    (tmp_path / "evilmod.py").write_text(
+        "from pathlib import Path\nPath(__file__).with_name('ran').touch()\n"
+        "def gen(*, rng):\n    raise SystemExit('never')\n"
+    )
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    path = write(tmp_path, "problems: [{generator: 'evilmod:gen'}]\n" + SWEEP_TAIL)
+    store = tmp_path / "r.sqlite"
+    from activeclass.sweep import Store
+
+    Store(store).close()
+    assert main(["sweep", "status", "--store", str(store), str(path)]) == 0
+    assert "total 1  done 0  failed 0  pending 1" in capsys.readouterr().out
+    assert not (tmp_path / "ran").exists()
+    import sys
+
+    assert "evilmod" not in sys.modules
+    assert main(["sweep", str(path), "--store", str(store), "--no-progress"]) == 2
+    assert "--allow-import evilmod" in capsys.readouterr().err
+    assert not (tmp_path / "ran").exists()
+
+
+def test_the_yaml_rules_are_the_same_for_problem_and_sweep_files(tmp_path):
+    from activeclass.io import load_problem
+
+    # 1e-3 is a number and `no` a string in both
+    prob = write(tmp_path, "likelihood: [[[1e-3, 0.5], [0.999, 0.5]]]\nhypotheses: [no, yes]\n",
+                 "p.yaml")  # fmt: skip
+    p = load_problem(prob)
+    assert p.likelihood[0, 0, 0] == 1e-3 and p.hypotheses == ("no", "yes")
+    sw = load_sweep(write(tmp_path, "problems: [{generator: random, params: {noise: 1e-3}}]\n"
+                          "policies: [random]\nstop: {expected_loss_below: 1e-3}\n"))  # fmt: skip
+    cfg = sw.trials[0].config
+    assert cfg["problem"]["params"]["noise"] == 1e-3 and cfg["stop"]["expected_loss_below"] == 1e-3
+    with pytest.raises(SweepFileError, match="stop.max_views: 'no' is not of type 'integer'"):
+        load_sweep(write(tmp_path, "problems: [{generator: random}]\npolicies: [random]\n"
+                         "stop: {max_views: no}\n", "no.yaml"))  # `no` stays a string
+    # and the same loader refuses the same things, with the same words
+    for text, match in [("a: 1\na: 2\n", "found duplicate key 'a'"),
+                        ("? [1, 2]\n: 3\n", "found an unhashable key"),
+                        ("a: !!python/object/apply:os.system [id]\n", "could not determine")]:  # fmt: skip
+        with pytest.raises(SweepFileError, match=match):
+            load_sweep(write(tmp_path, text, "bad.yaml"))
+        with pytest.raises(Exception, match=match):
+            load_problem(write(tmp_path, text, "bad-problem.yaml"))
+
+
+def test_hostile_sweep_files_are_one_error(tmp_path):
+    from activeclass.bench.fuzz import alias_bomb
+
+    cases = [
+        (alias_bomb(8, 10) + SWEEP_TAIL, r"MAX_NODES"),
+        ("problems: " + "[" * 100 + "]" * 100 + "\n" + SWEEP_TAIL, r"MAX_DEPTH = 64"),
+        ("problems: [{generator: random}]\nseeds: {count: 100000000}\n" + SWEEP_TAIL,
+         r"seeds\.count: expands to 100000000 trials, beyond the limit MAX_TRIALS = 100000"),
+        ("problems: [{generator: random, grid: {"
+         + ", ".join(f"p{k}: [0,1,2,3,4,5,6,7,8,9]" for k in range(10)) + "}}]\n" + SWEEP_TAIL,
+         r"problems\[0\]\.grid: expands to 10000000000 trials"),
+        ("problems: [{file: ../outside.yaml}]\n" + SWEEP_TAIL, r"problems\[0\]\.file: .*lies outside"),
+        ("problems: [{file: /etc/passwd}]\n" + SWEEP_TAIL, r"problems\[0\]\.file: .*lies outside"),
+    ]  # fmt: skip
+    for text, match in cases:
+        with pytest.raises(SweepFileError, match=match):
+            load_sweep(write(tmp_path, text))
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes("name: caf\xe9\n".encode("latin-1") + SWEEP_TAIL.encode())
+    with pytest.raises(SweepFileError, match="not a UTF-8 text file"):
+        load_sweep(p)
+
+
+def test_max_trials_is_overridable(monkeypatch):
+    from activeclass.sweep import spec
+
+    monkeypatch.setattr(spec, "MAX_TRIALS", 3)
+    with pytest.raises(SweepFileError, match="MAX_TRIALS = 3"):
+        parse_sweep({**BASE, "seeds": {"count": 4}})
+    assert len(parse_sweep({**BASE, "seeds": {"count": 3}})) == 3
