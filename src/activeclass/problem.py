@@ -47,7 +47,12 @@ def _readonly(arr: NDArray[Any]) -> NDArray[Any]:
 
 def _current_views(current: ArrayLike, n_views: int) -> NDArray[np.intp]:
     """Validate ``current`` view indices, where ``-1`` means "not at any view yet"."""
-    cur = np.asarray(current)
+    if np.ma.isMaskedArray(current):
+        raise InvalidProblem("current: a masked array is not accepted (its mask would be ignored)")
+    try:
+        cur = np.asarray(current)
+    except (TypeError, ValueError):  # ragged nesting
+        cur = np.asarray(None)
     if np.issubdtype(cur.dtype, np.floating):
         integral = bool(np.all(np.isfinite(cur))) and bool(np.all(np.mod(cur, 1) == 0))
     else:
@@ -423,7 +428,7 @@ class Problem:
             Row ``b`` is ``start_costs`` when ``current[b] == -1``, else
             ``travel_costs[current[b]]``.
         """
-        cur = np.asarray(current, dtype=np.intp).reshape(-1)
+        cur = _current_views(current, self.n_views).reshape(-1)
         return np.where(
             (cur < 0)[:, None], self._start_costs[None, :], self._travel_costs[np.maximum(cur, 0)]
         )

@@ -44,6 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 import zipfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -370,7 +371,8 @@ def _npz_input(i: int, rng: np.random.Generator, work: Path) -> None:
             np.lib.format.write_array_header_1_0(
                 buf, {"descr": "<f8", "fortran_order": False, "shape": shape}
             )
-        with zipfile.ZipFile(work / "a.npz", "a") as zf:
+        with warnings.catch_warnings(), zipfile.ZipFile(work / "a.npz", "a") as zf:
+            warnings.simplefilter("ignore")  # a duplicate member name is part of the attack
             zf.writestr("like.npy" if rng.random() < 0.5 else "prior.npy", buf.getvalue())
         data = bytearray((work / "a.npz").read_bytes())
     (work / "a.npz").write_bytes(bytes(data))
@@ -569,8 +571,6 @@ def _classify(run: Callable[[], None]) -> tuple[str, str]:
 
 def _worker(category: str, start: int, stop: int, seed: int) -> None:
     """Run inputs ``start..stop-1`` of ``category``; one JSON line per input on stdout."""
-    import warnings
-
     warnings.simplefilter("ignore")  # warnings are not errors here; exceptions are classified
     runner = _RUNNERS[category]
     root = Path(tempfile.mkdtemp(prefix="acfuzz-"))
