@@ -489,7 +489,10 @@ def test_views_beyond_the_problem_and_negative_tau_are_errors(
     out = str(tmp_path / "out")
     assert cli.main(["evaluate", "example:mine-or-rock", "--views", "99", "--out", out]) == 2
     assert "--views 99: the problem has" in _one_line_error(capsys.readouterr().err)
-    for cmd in (["evaluate", "example:mine-or-rock", "--out", out], ["plan", "example:mine-or-rock"]):
+    for cmd in (
+        ["evaluate", "example:mine-or-rock", "--out", out],
+        ["plan", "example:mine-or-rock"],
+    ):
         for tau in ("-1", "nan"):
             assert cli.main([*cmd, "--tau", tau]) == 2
             assert f"--tau {tau}: must be >= 0" in _one_line_error(capsys.readouterr().err)

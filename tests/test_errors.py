@@ -358,15 +358,23 @@ def test_step_and_path_cost_errors() -> None:
 
 
 def test_names_that_are_not_a_sequence() -> None:
-    with pytest.raises(ac.InvalidProblem, match=r"hypotheses: expected a sequence of 2 names, got 5"):
+    with pytest.raises(
+        ac.InvalidProblem, match=r"hypotheses: expected a sequence of 2 names, got 5"
+    ):
         problem(hypotheses=5)
 
 
 @pytest.mark.parametrize(
     ("like", "match"),
     [
-        (LIK.astype(complex), r"likelihood: expected an array of real numbers, got dtype complex128"),
-        (LIK.tolist() + [[[1j, 0], [0, 1]]], r"likelihood\[3\]: expected real numbers, got complex"),
+        (
+            LIK.astype(complex),
+            r"likelihood: expected an array of real numbers, got dtype complex128",
+        ),
+        (
+            [*LIK.tolist(), [[1j, 0], [0, 1]]],
+            r"likelihood\[3\]: expected real numbers, got complex",
+        ),
         (np.ma.masked_array(LIK, mask=LIK < 0.15), r"likelihood: a masked array is not accepted"),
         (LIK.astype(object), r"likelihood: expected an array of real numbers, got dtype object"),
     ],
@@ -380,7 +388,10 @@ def test_complex_masked_and_object_arrays_are_refused(like: object, match: str) 
 
 @pytest.mark.parametrize("value", ["false", "true", 0, 1, None, "no"])
 def test_allow_revisit_must_be_a_bool(value: object) -> None:
-    with pytest.raises(ac.InvalidProblem, match=rf"allow_revisit = {re.escape(repr(value))}: expected True or False"):
+    with pytest.raises(
+        ac.InvalidProblem,
+        match=rf"allow_revisit = {re.escape(repr(value))}: expected True or False",
+    ):
         problem(allow_revisit=value)
     assert problem(allow_revisit=np.True_).allow_revisit is True
 
@@ -413,10 +424,14 @@ def test_size_limits_are_limit_exceeded_with_the_limit_named(
     from activeclass import _validation
 
     p = problem()
-    with pytest.raises(ac.LimitExceeded, match=r"n_batch = 10{30}: .*MAX_BATCH_ELEMENTS = 2147483648"):
+    with pytest.raises(
+        ac.LimitExceeded, match=r"n_batch = 10{30}: .*MAX_BATCH_ELEMENTS = 2147483648"
+    ):
         p.initial_belief(10**30)
     r = problem(allow_revisit=True)
-    with pytest.raises(ac.LimitExceeded, match=r"table rows is beyond the limit MAX_EVALUATION_ROWS"):
+    with pytest.raises(
+        ac.LimitExceeded, match=r"table rows is beyond the limit MAX_EVALUATION_ROWS"
+    ):
         ac.evaluate(r, "random", n_views=10**12, n_episodes=2)
     monkeypatch.setattr(_validation, "MAX_BATCH_ELEMENTS", 1000)  # 20 x 100 x 3 outcomes drawn
     with pytest.raises(ac.LimitExceeded, match=r"= 6000 drawn outcomes is beyond the limit"):

@@ -142,7 +142,10 @@ def test_npz_is_loaded_without_pickle(tmp_path: Path) -> None:
     np.savez(tmp_path / "a.npz", likelihood=np.array([{"a": 1}], dtype=object))
     f = tmp_path / "p.yaml"
     f.write_text("arrays: a.npz\nlikelihood: {npz: likelihood}\n")
-    with pytest.raises(ProblemFileError, match=r"p\.yaml: likelihood\.npz: array 'likelihood' in a\.npz has dtype object, expected real"):
+    with pytest.raises(
+        ProblemFileError,
+        match=r"p\.yaml: likelihood\.npz: array 'likelihood' in a\.npz has dtype object, expected real",
+    ):
         load_problem(f)
 
 
@@ -160,7 +163,11 @@ BAD = [
         r"likelihood[0][*][1]",
         "view 0, hypothesis 1 sum to 0.9",
     ),
-    ("likelihood: [[[1.1, 0.5], [-0.1, 0.5]]]\n", "likelihood[0][1][0]", "is -0.1; probabilities must be >= 0"),
+    (
+        "likelihood: [[[1.1, 0.5], [-0.1, 0.5]]]\n",
+        "likelihood[0][1][0]",
+        "is -0.1; probabilities must be >= 0",
+    ),
     ("likelihood: [[[.nan, 0.5], [0.5, 0.5]]]\n", "likelihood[0][0][0]", "must be finite"),
     ("likelihood: [[[1.0, a], [0.0, 1.0]]]\n", "likelihood[0][0][1]", "is not of type 'number'"),
     ("likelihood: [[[1.0, 0.0], [0.0]]]\n", "likelihood[0][1]", "has 1 entries"),
@@ -222,7 +229,11 @@ BAD = [
         "is not of type 'boolean'",
     ),
     ("likelihood: {npz: likelihood}\n", "likelihood.npz", "no 'arrays' key"),
-    ("arrays: missing.npz\nlikelihood: {npz: likelihood}\n", "arrays", "no readable regular file there"),
+    (
+        "arrays: missing.npz\nlikelihood: {npz: likelihood}\n",
+        "arrays",
+        "no readable regular file there",
+    ),
     ("- 1\n- 2\n", None, "expected a mapping"),
     (
         "likelihood: [[[1.0], [0.0]]]\nlikelihood: [[[1.0], [0.0]]]\n",
@@ -258,7 +269,9 @@ def test_npz_key_errors(tmp_path: Path) -> None:
     with pytest.raises(ProblemFileError, match=r"likelihood\.npz: no array 'likelihood' in a\.npz"):
         load_problem(f)
     f.write_text("arrays: a.npz\nlikelihood: {npz: words}\n")
-    with pytest.raises(ProblemFileError, match=r"likelihood\.npz: array 'words' in a\.npz has dtype"):
+    with pytest.raises(
+        ProblemFileError, match=r"likelihood\.npz: array 'words' in a\.npz has dtype"
+    ):
         load_problem(f)
     np.savez(tmp_path / "a.npz", like=np.ones((2, 2)))
     f.write_text("arrays: a.npz\nlikelihood: {npz: like}\n")
@@ -370,7 +383,9 @@ def test_ragged_padding_is_bounded_before_allocating(tmp_path: Path, monkeypatch
     f.write_text(
         "likelihood:\n  - [" + ", ".join(["[0.0]"] * 59) + ", [1.0]]\n" + "  - [[1.0]]\n" * 30
     )
-    with pytest.raises(ProblemFileError, match=r"likelihood: .*\(31, 60, 1\).*MAX_ARRAY_ELEMENTS = 100"):
+    with pytest.raises(
+        ProblemFileError, match=r"likelihood: .*\(31, 60, 1\).*MAX_ARRAY_ELEMENTS = 100"
+    ):
         load_problem(f)
 
 

@@ -109,7 +109,7 @@ def test_confined_file(tmp_path: Path) -> None:
     kw = {"file": "p.yaml", "key": "arrays"}
     assert confined_file(inner, "a.npz", **kw) == (inner / "a.npz").resolve()
     for ref in ("../secret.npz", str(tmp_path / "secret.npz"), "/etc/passwd"):
-        with pytest.raises(FileRejected, match="lies outside .*must stay inside the folder"):
+        with pytest.raises(FileRejected, match=r"lies outside .*must stay inside the folder"):
             confined_file(inner, ref, **kw)
     # a root lets the caller widen the folder
     assert confined_file(inner, "../secret.npz", root=tmp_path, **kw).name == "secret.npz"

@@ -58,9 +58,7 @@ def as_float_array(
             "the masked entries first"
         )
     if isinstance(value, np.ndarray) and value.dtype.kind not in "biuf":
-        raise InvalidProblem(
-            f"{name}: expected an array of real numbers, got dtype {value.dtype}"
-        )
+        raise InvalidProblem(f"{name}: expected an array of real numbers, got dtype {value.dtype}")
     try:
         raw = np.asarray(value)
         if raw.dtype.kind == "c" or (

@@ -223,7 +223,11 @@ def _unknown_keys(path: Path, data: dict[Any, Any]) -> None:
     for k in data:
         if k not in allowed:
             near = difflib.get_close_matches(str(k), allowed, n=1)
-            hint = f"; did you mean {near[0]!r}?" if near else f"; the allowed keys are {', '.join(allowed)}"
+            hint = (
+                f"; did you mean {near[0]!r}?"
+                if near
+                else f"; the allowed keys are {', '.join(allowed)}"
+            )
             raise ProblemFileError(path, None, f"unknown key {k!r}{hint}")
 
 
@@ -440,7 +444,9 @@ def _floats(path: Path, key: str, raw: Any) -> NDArray[np.float64]:
             path, key, f"holds a number too large for a float64 ({exc})"
         ) from exc
     except (TypeError, ValueError) as exc:
-        raise ProblemFileError(path, key, f"expected numbers in a rectangular table ({exc})") from exc
+        raise ProblemFileError(
+            path, key, f"expected numbers in a rectangular table ({exc})"
+        ) from exc
 
 
 def _names(

@@ -228,9 +228,7 @@ class Problem:
             check_nonnegative("loss", lo)
         self._loss = None if lo is None else _readonly(lo)
         self._dense_loss: NDArray[np.float64] | None = self._loss
-        self._is_01 = lo is None or (
-            lo.shape[0] == n and bool(np.array_equal(lo, 1.0 - np.eye(n)))
-        )
+        self._is_01 = lo is None or (lo.shape[0] == n and bool(np.array_equal(lo, 1.0 - np.eye(n))))
         n_dec = n if lo is None else lo.shape[0]
 
         # names

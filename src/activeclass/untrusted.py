@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+
 from activeclass.errors import InvalidArgument
 
 __all__ = [
@@ -189,7 +190,7 @@ def read_text(path: str | Path) -> str:
 _Base: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-class Loader(_Base):  # type: ignore[misc]
+class Loader(_Base):
     """``yaml.SafeLoader`` (libyaml when available) with YAML 1.2 scalars and unique keys.
 
     Rejects duplicate keys, reads ``1e-3`` as a float, and only ``true``/``false`` as booleans
@@ -324,7 +325,7 @@ def parse_yaml(text: str, *, file: str | Path = "<string>") -> Any:
     """
     try:
         _bound_events(file, text)
-        return yaml.load(text, Loader=Loader)  # noqa: S506 - Loader is a SafeLoader
+        return yaml.load(text, Loader=Loader)
     except yaml.YAMLError as exc:
         raise FileRejected(file, None, _yaml_error(exc)) from exc
     except (ValueError, OverflowError) as exc:  # e.g. int("1" * 5000)

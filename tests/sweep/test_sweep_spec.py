@@ -228,9 +228,14 @@ def test_the_yaml_rules_are_the_same_for_problem_and_sweep_files(tmp_path):
                           "policies: [random]\nstop: {expected_loss_below: 1e-3}\n"))  # fmt: skip
     cfg = sw.trials[0].config
     assert cfg["problem"]["params"]["noise"] == 1e-3 and cfg["stop"]["expected_loss_below"] == 1e-3
-    with pytest.raises(SweepFileError, match="stop.max_views: 'no' is not of type 'integer'"):
-        load_sweep(write(tmp_path, "problems: [{generator: random}]\npolicies: [random]\n"
-                         "stop: {max_views: no}\n", "no.yaml"))  # `no` stays a string
+    with pytest.raises(SweepFileError, match=r"stop\.max_views: 'no' is not of type 'integer'"):
+        load_sweep(
+            write(
+                tmp_path,
+                "problems: [{generator: random}]\npolicies: [random]\nstop: {max_views: no}\n",
+                "no.yaml",
+            )
+        )  # `no` stays a string
     # and the same loader refuses the same things, with the same words
     for text, match in [("a: 1\na: 2\n", "found duplicate key 'a'"),
                         ("? [1, 2]\n: 3\n", "found an unhashable key"),

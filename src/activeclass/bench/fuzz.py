@@ -350,12 +350,13 @@ def _npz_input(i: int, rng: np.random.Generator, work: Path) -> None:
     from activeclass.io import load_problem
 
     doc = _valid_doc(rng)
-    arrays = {"like": np.asarray(doc["likelihood"], dtype=float)}
+    arrays: dict[str, Any] = {"like": np.asarray(doc["likelihood"], dtype=float)}
     if "prior" in doc:
         arrays["prior"] = np.asarray(doc["prior"])
     r = rng.random()
     if r < 0.2:
-        arrays["like"] = arrays["like"].astype([np.complex128, object, "U3", np.int8][i % 4])
+        dtypes: list[Any] = [np.complex128, object, "U3", np.int8]
+        arrays["like"] = arrays["like"].astype(dtypes[i % 4])
     np.savez(work / "a.npz", **arrays)
     data = bytearray((work / "a.npz").read_bytes())
     r = rng.random()
@@ -771,7 +772,7 @@ def main(argv: list[str] | None = None) -> int:
     only = set(args.only.split(",")) if args.only else None
     scale = 0.1 if args.quick else 1.0
     t0 = time.perf_counter()
-    rows = []
+    rows: list[dict[str, Any]] = []
     findings: list[str] = []
     for cat, n in CATEGORIES.items():
         if only and cat not in only:
@@ -798,7 +799,7 @@ def main(argv: list[str] | None = None) -> int:
           f"timeout {TIMEOUT:g} s per input, {time.perf_counter() - t0:.0f} s in all")  # fmt: skip
     widths = [max(len(h), 12) for h in head]
     print("  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)))
-    total = {h: 0 for h in head[1:]}
+    total: dict[str, Any] = {h: 0 for h in head[1:]}
     for r in rows:
         print("  ".join(str(r[h]).ljust(w) for h, w in zip(head, widths, strict=True)))
         for h in head[1:]:

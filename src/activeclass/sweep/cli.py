@@ -94,7 +94,6 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
-
 def run(args: argparse.Namespace) -> int:
     """Dispatch ``sweep`` to run / status / export / plot."""
     words = list(args.words)
@@ -154,7 +153,11 @@ def _run(args: argparse.Namespace, file: str) -> int:
         st = store.status(sweep.keys())
     print(
         f"sweep {sweep.name}: {rep.done} done, {rep.failed} failed, {rep.skipped} already done "
-        + (f"({rep.elsewhere} left to another sweep running on the store) " if rep.elsewhere else "")
+        + (
+            f"({rep.elsewhere} left to another sweep running on the store) "
+            if rep.elsewhere
+            else ""
+        )
         + f"of {rep.total} trials on {rep.backend} in {rep.seconds:.2f} s"
         + (f" ({rep.rate:.1f} trials/s)" if rep.done + rep.failed else "")
     )

@@ -288,7 +288,9 @@ def run_sweep(
     RunReport
     """
     _check_backend(workers, scheduler, dask)  # before the store is touched
-    if window is not None and (isinstance(window, bool) or not isinstance(window, int) or window < 1):
+    if window is not None and (
+        isinstance(window, bool) or not isinstance(window, int) or window < 1
+    ):
         raise SweepError(f"window = {window!r}: expected a positive integer")
     owns = not isinstance(store, Store)
     st = Store(store) if not isinstance(store, Store) else store

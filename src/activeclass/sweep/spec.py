@@ -489,9 +489,7 @@ def parse_sweep(
         probs = [
             s
             for i, src in enumerate(data["problems"])
-            for s in _sources(
-                src, f"problems[{i}]", base, source, allow_imports, check_sources
-            )
+            for s in _sources(src, f"problems[{i}]", base, source, allow_imports, check_sources)
         ]
         pols = [
             p
