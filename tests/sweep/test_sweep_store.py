@@ -212,3 +212,28 @@ def test_export_csv_and_parquet(tmp_path):
     pq = pd.read_parquet(tmp_path / "r.parquet")
     assert len(pq) == len(ref)
     np.testing.assert_array_equal(pq["entropy"], ref["entropy"])
+
+
+def test_reading_a_store_leaves_no_side_files(tmp_path):
+    p = tmp_path / "s.sqlite"
+    filled_store(p).close()
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.sqlite"]
+    with Store(p, readonly=True) as st:
+        assert st.status().done > 0
+        with pytest.raises(StoreError, match="read-only"):
+            st.plan(parse_sweep(SWEEP).trials)
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.sqlite"]
+
+
+def test_a_key_that_does_not_decode_is_refused_at_open(tmp_path):
+    p = tmp_path / "s.sqlite"
+    filled_store(p).close()
+    con = sqlite3.connect(p)
+    con.execute("UPDATE planned SET key = CAST(X'ff00fe' AS TEXT) WHERE rowid = 1")
+    con.commit()
+    con.close()
+    before = digest(p)
+    with pytest.raises(StoreError, match="corrupt or not a sweep store"):
+        Store(p, readonly=True)
+    assert digest(p) == before
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.sqlite"]

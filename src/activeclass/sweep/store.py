@@ -193,6 +193,25 @@ def check_store_file(path: str | Path) -> bool:
     return True
 
 
+def _reader(p: Path) -> sqlite3.Connection:
+    """A connection that refuses writes (``query_only``).
+
+    Opened read-write when the file allows it, so that closing the last connection folds the
+    log back and removes the ``-wal``/``-shm`` files as a writer's close does (a ``mode=ro``
+    connection leaves them behind); ``mode=ro`` otherwise.
+    """
+    kw: dict[str, Any] = {
+        "isolation_level": None,
+        "timeout": _BUSY_MS / 1000,
+        "check_same_thread": False,
+    }
+    if os.access(p, os.W_OK) and os.access(p.parent, os.W_OK):
+        con = sqlite3.connect(p.resolve().as_uri() + "?mode=rw", uri=True, **kw)
+        con.execute("PRAGMA query_only = ON")
+        return con
+    return sqlite3.connect(p.resolve().as_uri() + "?mode=ro", uri=True, **kw)
+
+
 def _verify_readonly(p: Path) -> None:
     """quick_check and the meta rows, through a read-only connection."""
     uri = p.resolve().as_uri() + "?mode=ro"
@@ -210,6 +229,10 @@ def _verify_readonly(p: Path) -> None:
                 "refusing to write to it"
             )
         rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
+        # every key must decode: a damaged key is found here, before the store is trusted
+        for table in ("planned", "trials"):
+            for _ in con.execute(f"SELECT key FROM {table}"):
+                pass
     except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:
         raise StoreError(f"store {str(p)!r} is corrupt or not a sweep store ({exc})") from exc
     finally:
@@ -258,14 +281,7 @@ class Store:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             if readonly:
-                uri = self.path.resolve().as_uri() + "?mode=ro"
-                self._con = sqlite3.connect(
-                    uri,
-                    uri=True,
-                    isolation_level=None,
-                    timeout=_BUSY_MS / 1000,
-                    check_same_thread=False,
-                )
+                self._con = _reader(self.path)
             else:
                 self._con = sqlite3.connect(
                     self.path,
