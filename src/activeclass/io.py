@@ -77,6 +77,7 @@ from activeclass.errors import InvalidProblem
 from activeclass.observation import LIKELIHOOD_TOL
 from activeclass.problem import PRIOR_TOL, Problem
 from activeclass.untrusted import (
+    FileErrorMixin,
     FileRejected,
     check_elements,
     confined_file,
@@ -104,7 +105,7 @@ _ARRAY_FIELDS = ("likelihood", "prior", "costs", "start_costs", "loss")
 _SUFFIXES = (".yaml", ".yml", ".json")
 
 
-class ProblemFileError(InvalidProblem):
+class ProblemFileError(FileErrorMixin, InvalidProblem):
     """A problem file is unreadable or invalid.
 
     Attributes
@@ -116,13 +117,6 @@ class ProblemFileError(InvalidProblem):
     reason : str
         The message without the file and key.
     """
-
-    def __init__(self, file: str | Path, key: str | None, reason: str) -> None:
-        self.file = str(file)
-        self.key = key
-        self.reason = reason
-        where = f"{self.file}: {key}" if key else self.file
-        super().__init__(f"{where}: {reason}")
 
 
 @dataclass(frozen=True)

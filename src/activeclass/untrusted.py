@@ -50,6 +50,7 @@ __all__ = [
     "MAX_FILE_BYTES",
     "MAX_NODES",
     "MAX_NPZ_BYTES",
+    "FileErrorMixin",
     "FileRejected",
     "Loader",
     "check_elements",
@@ -73,15 +74,16 @@ MAX_ARRAY_ELEMENTS = 2**25
 MAX_NPZ_BYTES = 2**30
 
 
-class FileRejected(InvalidArgument):
-    """A file (or an entry of it) is refused; readers re-raise it with their own error class.
+class FileErrorMixin(Exception):
+    """An error at a file, or at a key path in it: ``"<file>: <key>: <reason>"``.
 
     Attributes
     ----------
     file : str
     key : str or None
-        The key path in the file the problem is at (``arrays``, ``likelihood.npz``).
+        The key path in the file the problem is at (``arrays``, ``likelihood[3][1]``).
     reason : str
+        The message without the file and key.
     """
 
     def __init__(self, file: str | Path, key: str | None, reason: str) -> None:
@@ -90,6 +92,10 @@ class FileRejected(InvalidArgument):
         self.reason = reason
         where = f"{self.file}: {key}" if key else self.file
         super().__init__(f"{where}: {reason}")
+
+
+class FileRejected(FileErrorMixin, InvalidArgument):
+    """A file (or an entry of it) is refused; readers re-raise it with their own error class."""
 
 
 def limit_reason(name: str, got: int | str) -> str:

@@ -41,6 +41,7 @@ the store never needs a shared file system.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import secrets
@@ -342,27 +343,32 @@ class Store:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _write(
-        self, sql: str, rows: Iterable[Sequence[Any]], *also: tuple[str, Sequence[Any]]
-    ) -> int:
-        """``executemany(sql, rows)`` and the ``also`` statements in one transaction; the
-        number of rows the first changed."""
+    @contextlib.contextmanager
+    def _transaction(self, what: str) -> Iterator[sqlite3.Connection]:
+        """``BEGIN IMMEDIATE`` ... ``COMMIT`` (``ROLLBACK`` on any error); StoreError on failure."""
         if self.readonly:
             raise StoreError(f"store {str(self.path)!r} is open read-only")
         con = self._con
         try:
             con.execute("BEGIN IMMEDIATE")
             try:
-                cur = con.executemany(sql, rows)
-                n = cur.rowcount
-                for stmt, args in also:
-                    con.execute(stmt, args)
+                yield con
                 con.execute("COMMIT")
             except BaseException:
                 con.execute("ROLLBACK")
                 raise
         except sqlite3.Error as exc:
-            raise StoreError(f"store {str(self.path)!r}: write failed ({exc})") from exc
+            raise StoreError(f"store {str(self.path)!r}: {what} failed ({exc})") from exc
+
+    def _write(
+        self, sql: str, rows: Iterable[Sequence[Any]], *also: tuple[str, Sequence[Any]]
+    ) -> int:
+        """``executemany(sql, rows)`` and the ``also`` statements in one transaction; the
+        number of rows the first changed."""
+        with self._transaction("write") as con:
+            n = con.executemany(sql, rows).rowcount
+            for stmt, args in also:
+                con.execute(stmt, args)
         return int(n)
 
     def _read(self, sql: str, args: Sequence[Any] = ()) -> list[Any]:
@@ -406,41 +412,30 @@ class Store:
             Claimed now (or already held by ``owner``), finished already, and held by another
             running sweep.
         """
-        if self.readonly:
-            raise StoreError(f"store {str(self.path)!r} is open read-only")
         now = time.time()
         granted: list[str] = []
         finished: list[str] = []
         taken: list[str] = []
-        con = self._con
-        try:
-            con.execute("BEGIN IMMEDIATE")
-            try:
-                for key in keys:
-                    row = con.execute("SELECT status FROM trials WHERE key = ?", (key,)).fetchone()
-                    if row is not None and row[0] in skip:
-                        finished.append(key)
+        with self._transaction("claim") as con:
+            for key in keys:
+                row = con.execute("SELECT status FROM trials WHERE key = ?", (key,)).fetchone()
+                if row is not None and row[0] in skip:
+                    finished.append(key)
+                    continue
+                held = con.execute(
+                    "SELECT owner, expires FROM claims WHERE key = ?", (key,)
+                ).fetchone()
+                if held is not None and held[0] != owner:
+                    if held[1] > now and not _owner_dead(held[0]):
+                        taken.append(key)
                         continue
-                    held = con.execute(
-                        "SELECT owner, expires FROM claims WHERE key = ?", (key,)
-                    ).fetchone()
-                    if held is not None and held[0] != owner:
-                        if held[1] > now and not _owner_dead(held[0]):
-                            taken.append(key)
-                            continue
-                    con.execute(
-                        "INSERT INTO claims (key, owner, expires) VALUES (?, ?, ?)"
-                        " ON CONFLICT (key) DO UPDATE SET owner = excluded.owner,"
-                        " expires = excluded.expires",
-                        (key, owner, now + lease),
-                    )
-                    granted.append(key)
-                con.execute("COMMIT")
-            except BaseException:
-                con.execute("ROLLBACK")
-                raise
-        except sqlite3.Error as exc:
-            raise StoreError(f"store {str(self.path)!r}: claim failed ({exc})") from exc
+                con.execute(
+                    "INSERT INTO claims (key, owner, expires) VALUES (?, ?, ?)"
+                    " ON CONFLICT (key) DO UPDATE SET owner = excluded.owner,"
+                    " expires = excluded.expires",
+                    (key, owner, now + lease),
+                )
+                granted.append(key)
         return granted, finished, taken
 
     def renew(self, owner: str, *, lease: float = LEASE_SECONDS) -> int:
