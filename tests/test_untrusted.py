@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import activeclass as ac
 from activeclass import untrusted
@@ -182,3 +184,53 @@ def test_truncated_npz_is_one_error(tmp_path: Path) -> None:
     with pytest.raises(FileRejected) as info:
         read_npz(p, {"x": "likelihood.npz"}, file="p.yaml", key="arrays")
     assert isinstance(info.value, ac.Error)
+
+
+def test_merge_keys_and_tagged_collections_take_pyyaml_path() -> None:
+    assert parse_yaml("b: &b {x: 1}\nd: {<<: *b, y: 2}\n") == {"b": {"x": 1}, "d": {"x": 1, "y": 2}}
+    assert parse_yaml("- !!set {a, b}\n") == [{"a", "b"}]
+    with pytest.raises(FileRejected, match="MAX_NODES"):  # still bounded first
+        parse_yaml("m: {<<: {z: 1}}\n" + alias_bomb())
+
+
+yaml_scalars = st.one_of(
+    st.sampled_from(["0", "-0", "010", "1_000", "0x1F", "1:30", "1e5", "1.", ".5", "-1.5E+3",
+                     "1e400", "no", "on", "true", "False", "~", "null", "2001-12-14", "'1'",
+                     "!!str 3", "\"a\\tb\"", ".inf", "-.inf", ".nan", "+1", "0.5e-3"]),
+    st.from_regex(r"-?[0-9]{1,6}(\.[0-9]{0,4})?([eE][-+]?[0-9]{1,3})?", fullmatch=True),
+    st.text("abcxyz_-", min_size=1, max_size=5),
+)  # fmt: skip
+
+
+def _yaml_doc() -> st.SearchStrategy[str]:
+    return st.recursive(
+        yaml_scalars,
+        lambda c: st.one_of(
+            st.lists(c, max_size=4).map(lambda xs: "[" + ", ".join(xs) + "]"),
+            st.lists(st.tuples(st.text("kpq", min_size=1, max_size=3), c), max_size=4).map(
+                lambda kv: "{" + ", ".join(f"{k}: {v}" for k, v in kv) + "}"
+            ),
+        ),
+        max_leaves=15,
+    )
+
+
+@given(_yaml_doc())
+def test_the_one_pass_loader_equals_pyyaml_with_the_same_rules(text: str) -> None:
+    """Reference equivalence: the event-stream builder against ``yaml.load(text, Loader)``."""
+    import math
+
+    import yaml
+
+    try:
+        want = yaml.load(text, Loader=untrusted.Loader)
+    except yaml.YAMLError:
+        with pytest.raises(FileRejected):
+            parse_yaml(text)
+        return
+    got = parse_yaml(text)
+    same = got == want or (repr(got) == repr(want) and "nan" in repr(got))
+    assert same, (text, got, want)
+    assert type(got) is type(want)
+    if isinstance(want, float) and math.isnan(want):
+        assert math.isnan(got)

@@ -260,35 +260,111 @@ def _yaml_error(exc: yaml.YAMLError) -> str:
     return f"not valid YAML{where}: {problem}"
 
 
-def _bound_events(file: str | Path, text: str) -> None:
-    """Count values after alias expansion and the nesting depth from the event stream.
+# Plain decimal numbers (most of a problem file), resolved without the resolver's regex list;
+# the forms YAML 1.1 reads otherwise (leading zeros are octal, underscores, 0x1F, sexagesimal
+# 1:30) take the general path.
+_FAST_INT = re.compile(r"-?(?:0|[1-9][0-9]*)\Z")
+_FAST_FLOAT = re.compile(r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][-+]?[0-9]+)?\Z")
+_SEQ = "tag:yaml.org,2002:seq"
+_MAP = "tag:yaml.org,2002:map"
+_STR = "tag:yaml.org,2002:str"
+_MERGE = "tag:yaml.org,2002:merge"
 
-    Nothing is built: an alias adds the size of its anchor, known when the anchor closed, so an
-    alias bomb is refused after reading a few hundred bytes. An alias to a node that is still
-    open (a recursive structure) is refused too.
+
+class _Slow(Exception):
+    """The document needs PyYAML's own composer (a merge key, or a tagged collection)."""
+
+
+def _too_deep(file: str | Path, depth: int) -> FileRejected:
+    return FileRejected(file, None, limit_reason("MAX_DEPTH", f"nesting {depth} levels deep"))
+
+
+def _too_many(file: str | Path, total: int) -> FileRejected:
+    return FileRejected(
+        file, None, limit_reason("MAX_NODES", f"over {total - 1} values after alias expansion")
+    )
+
+
+def _from_events(file: str | Path, text: str, *, build: bool) -> Any:
+    """One pass over the event stream: bound the document and (``build``) build it.
+
+    The values are counted after alias expansion, and the nesting depth measured: an alias
+    adds the size of its anchor, known when the anchor closed, so an alias bomb is refused after
+    a few hundred bytes, before anything is built. With ``build`` the document is built from the
+    events directly (no node graph) with :class:`Loader`'s resolver and scalar constructors, so
+    the result is what ``yaml.load(text, Loader)`` gives (a test checks it).
+
+    Raises
+    ------
+    FileRejected
+        Beyond a limit, or an alias to a node still open (a recursive structure).
+    yaml.YAMLError
+        Not YAML, a duplicate or unhashable key, a tag with no constructor.
+    _Slow
+        ``build`` and the document holds a merge key or a tagged collection.
     """
-    # per open collection: [anchor, expanded size, height below it]
+    loader = Loader("")
+    resolve = loader.resolve
+    scalar_tags = {t: c for t, c in Loader.yaml_constructors.items() if t not in (_SEQ, _MAP, None)}
+    # per open collection: [anchor, expanded size, height below it, container, pending key]
     stack: list[list[Any]] = []
     sizes: dict[str, tuple[int, int]] = {}
+    objects: dict[str, Any] = {}
     total = 0
+    docs = 0
+    root: Any = None
     max_nodes, max_depth = MAX_NODES, MAX_DEPTH
+    no_key = object()
     for ev in yaml.parse(text, Loader=Loader):
         if isinstance(ev, yaml.CollectionStartEvent):
-            stack.append([ev.anchor, 1, 0])
             total += 1
-            if len(stack) > max_depth:
-                raise FileRejected(
-                    file, None, limit_reason("MAX_DEPTH", f"nesting {len(stack)} levels deep")
-                )
+            if len(stack) >= max_depth:
+                raise _too_deep(file, len(stack) + 1)
             if total > max_nodes:
-                raise FileRejected(file, None, limit_reason("MAX_NODES", "the document's values"))
+                raise _too_many(file, total)
+            container: Any = None
+            if build:
+                seq = isinstance(ev, yaml.SequenceStartEvent)
+                tag = ev.tag
+                if tag is not None and tag != "!" and tag != (_SEQ if seq else _MAP):
+                    raise _Slow()
+                container = [] if seq else {}
+            stack.append([ev.anchor, 1, 0, container, no_key])
+            if build and ev.anchor is not None:
+                objects[ev.anchor] = container
             continue
+        value: Any = None
         if isinstance(ev, yaml.CollectionEndEvent):
-            anchor, size, height = stack.pop()
+            anchor, size, height, value, _ = stack.pop()
             node = (size, height + 1)
         elif isinstance(ev, yaml.ScalarEvent):
             anchor, node = ev.anchor, (1, 0)
             total += 1
+            if build:
+                tag = ev.tag
+                plain = tag is None and ev.style is None
+                if plain and _FAST_INT.match(ev.value):
+                    value = int(ev.value)  # what the int resolver and constructor give
+                elif plain and _FAST_FLOAT.match(ev.value):
+                    value = float(ev.value)  # what the float resolver and constructor give
+                else:
+                    if tag is None or tag == "!":
+                        tag = resolve(yaml.ScalarNode, ev.value, ev.implicit)
+                    if tag == _STR:
+                        value = ev.value
+                    elif tag == _MERGE:
+                        raise _Slow()  # a merge key: PyYAML's flatten_mapping does it
+                    else:
+                        construct = scalar_tags.get(tag)
+                        if construct is None:
+                            raise yaml.constructor.ConstructorError(
+                                None, None,
+                                f"could not determine a constructor for the tag {tag!r}",
+                                ev.start_mark,
+                            )  # fmt: skip
+                        value = construct(loader, yaml.ScalarNode(tag, ev.value))
+                if anchor is not None:
+                    objects[anchor] = value
         elif isinstance(ev, yaml.AliasEvent):
             anchor = None
             if ev.anchor not in sizes:
@@ -299,24 +375,52 @@ def _bound_events(file: str | Path, text: str) -> None:
             node = sizes[ev.anchor]
             total += node[0]
             if len(stack) + node[1] > max_depth:
-                raise FileRejected(
-                    file,
-                    None,
-                    limit_reason("MAX_DEPTH", f"nesting {len(stack) + node[1]} levels deep"),
-                )
-        else:  # stream and document start/end
+                raise _too_deep(file, len(stack) + node[1])
+            value = objects.get(ev.anchor)
+        elif isinstance(ev, yaml.DocumentStartEvent):
+            docs += 1
+            if docs > 1:
+                raise yaml.composer.ComposerError(
+                    None, None, "expected a single document in the stream, found another",
+                    ev.start_mark,
+                )  # fmt: skip
+            continue
+        else:  # stream start/end, document end
             continue
         if total > max_nodes:
-            raise FileRejected(
-                file,
-                None,
-                limit_reason("MAX_NODES", f"over {max_nodes} values after alias expansion"),
-            )
+            raise _too_many(file, total)
         if anchor is not None:
             sizes[anchor] = node
-        if stack:
-            stack[-1][1] += node[0]
-            stack[-1][2] = max(stack[-1][2], node[1])
+        if not stack:
+            root = value
+            continue
+        top = stack[-1]
+        top[1] += node[0]
+        top[2] = max(top[2], node[1])
+        if not build:
+            continue
+        parent = top[3]
+        if isinstance(parent, list):
+            parent.append(value)
+        elif top[4] is no_key:
+            try:
+                hash(value)
+            except TypeError:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", None,
+                    f"found an unhashable key (a {type(value).__name__}); keys must be scalars",
+                    ev.start_mark,
+                ) from None  # fmt: skip
+            if value in parent:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", None, f"found duplicate key {value!r}",
+                    ev.start_mark,
+                )  # fmt: skip
+            top[4] = value
+        else:
+            parent[top[4]] = value
+            top[4] = no_key
+    return root
 
 
 def parse_yaml(text: str, *, file: str | Path = "<string>") -> Any:
@@ -330,8 +434,11 @@ def parse_yaml(text: str, *, file: str | Path = "<string>") -> Any:
         Python object, or a number Python refuses (an integer of more than 4,300 digits).
     """
     try:
-        _bound_events(file, text)
-        return yaml.load(text, Loader=Loader)
+        try:
+            return _from_events(file, text, build=True)
+        except _Slow:  # merge keys or tagged collections: bound first, then PyYAML builds it
+            _from_events(file, text, build=False)
+            return yaml.load(text, Loader=Loader)
     except yaml.YAMLError as exc:
         raise FileRejected(file, None, _yaml_error(exc)) from exc
     except (ValueError, OverflowError) as exc:  # e.g. int("1" * 5000)

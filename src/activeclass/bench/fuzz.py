@@ -672,6 +672,11 @@ def resource_cases() -> dict[str, str]:
             "text = 'likelihood:\\n- [' + rows + ']\\n' + '- [[1]]\\n' * 40000\n"
             "(work/'p.yaml').write_text(text)\nload_problem(work/'p.yaml')"
         ),
+        "ragged-padding-13GiB-json": (
+            "like = [[[0]] * 39999 + [[1]]] + [[[1]]] * 40000\n"
+            "(work/'p.json').write_text(json.dumps({'likelihood': like}))\n"
+            "load_problem(work/'p.json')"
+        ),
         "large-n-100k-loads (accepted)": (
             "n = 100_000\n(work/'p.json').write_text(json.dumps({'likelihood': [[[0.5]*n, [0.5]*n]]}))\n"
             "p = load_problem(work/'p.json')\nassert p.n_hypotheses == n and p.has_default_loss\n"
