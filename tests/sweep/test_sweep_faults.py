@@ -169,7 +169,7 @@ def test_two_concurrent_runners_execute_each_trial_once(tmp_path):
         assert st.trials_frame()["worker"].nunique() == 2  # and both did work
 
 
-def test_claims_of_a_dead_runner_return_and_live_ones_are_respected(tmp_path):
+def test_claims_of_a_dead_runner_return_and_live_ones_are_respected(tmp_path, capsys):
     sw = parse_sweep(slow_sweep([0, 1, 2], 0.0), allow_imports=ALLOW)
     keys = sw.keys()
     with Store(tmp_path / "s.sqlite") as st:
@@ -187,6 +187,11 @@ def test_claims_of_a_dead_runner_return_and_live_ones_are_respected(tmp_path):
         assert st.claim(keys[1:2], me, lease=-1)[2] == keys[1:2]  # lease only on the claim
         st.claim(keys[1:2], alive, lease=-1)  # the live owner's lease expires
         assert st.claim(keys[1:2], me)[0] == keys[1:2]  # and then it returns
+        st.plan(sw.trials)
+    from activeclass.sweep.cli import main
+
+    assert main(["sweep", "status", "--store", str(tmp_path / "s.sqlite")]) == 0
+    assert "pending 3 (claimed by a running sweep: 3)" in capsys.readouterr().out
 
 
 # -- Dask ------------------------------------------------------------------------------------

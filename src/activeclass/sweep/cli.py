@@ -175,11 +175,15 @@ def _status(args: argparse.Namespace, file: str | None) -> int:
         keys = load_sweep(file, check_sources=False).keys()  # imports nothing
     with Store(args.store, readonly=True) as store:
         st = store.status(keys)
+        claimed = [k for k in store.claims() if keys is None or k in set(keys)]
         fails = store.failures(limit=10)
         if keys is not None:
             wanted = set(keys)
             fails = [f for f in fails if f[0] in wanted]
-    print(f"total {st.total}  done {st.done}  failed {st.failed}  pending {st.pending}")
+    print(
+        f"total {st.total}  done {st.done}  failed {st.failed}  pending {st.pending}"
+        + (f" (claimed by a running sweep: {len(claimed)})" if claimed else "")
+    )
     if fails:
         from activeclass.sweep.spec import trial_labels
 
