@@ -269,6 +269,9 @@ _SEQ = "tag:yaml.org,2002:seq"
 _MAP = "tag:yaml.org,2002:map"
 _STR = "tag:yaml.org,2002:str"
 _MERGE = "tag:yaml.org,2002:merge"
+_SCALAR, _ALIAS, _DOC_START = yaml.ScalarEvent, yaml.AliasEvent, yaml.DocumentStartEvent
+_SEQ_START, _SEQ_END = yaml.SequenceStartEvent, yaml.SequenceEndEvent
+_MAP_START, _MAP_END = yaml.MappingStartEvent, yaml.MappingEndEvent
 
 
 class _Slow(Exception):
@@ -316,7 +319,8 @@ def _from_events(file: str | Path, text: str, *, build: bool) -> Any:
     max_nodes, max_depth = MAX_NODES, MAX_DEPTH
     no_key = object()
     for ev in yaml.parse(text, Loader=Loader):
-        if isinstance(ev, yaml.CollectionStartEvent):
+        kind = type(ev)  # the parser makes these exact classes; `is` is faster than isinstance
+        if kind is _SEQ_START or kind is _MAP_START:
             total += 1
             if len(stack) >= max_depth:
                 raise _too_deep(file, len(stack) + 1)
@@ -324,7 +328,7 @@ def _from_events(file: str | Path, text: str, *, build: bool) -> Any:
                 raise _too_many(file, total)
             container: Any = None
             if build:
-                seq = isinstance(ev, yaml.SequenceStartEvent)
+                seq = kind is _SEQ_START
                 tag = ev.tag
                 if tag is not None and tag != "!" and tag != (_SEQ if seq else _MAP):
                     raise _Slow()
@@ -334,15 +338,12 @@ def _from_events(file: str | Path, text: str, *, build: bool) -> Any:
                 objects[ev.anchor] = container
             continue
         value: Any = None
-        if isinstance(ev, yaml.CollectionEndEvent):
-            anchor, size, height, value, _ = stack.pop()
-            node = (size, height + 1)
-        elif isinstance(ev, yaml.ScalarEvent):
+        if kind is _SCALAR:
             anchor, node = ev.anchor, (1, 0)
             total += 1
             if build:
                 tag = ev.tag
-                plain = tag is None and ev.style is None
+                plain = tag is None and not ev.style  # None or "" (libyaml): a plain scalar
                 if plain and _FAST_INT.match(ev.value):
                     value = int(ev.value)  # what the int resolver and constructor give
                 elif plain and _FAST_FLOAT.match(ev.value):
@@ -365,7 +366,10 @@ def _from_events(file: str | Path, text: str, *, build: bool) -> Any:
                         value = construct(loader, yaml.ScalarNode(tag, ev.value))
                 if anchor is not None:
                     objects[anchor] = value
-        elif isinstance(ev, yaml.AliasEvent):
+        elif kind is _SEQ_END or kind is _MAP_END:
+            anchor, size, height, value, _ = stack.pop()
+            node = (size, height + 1)
+        elif kind is _ALIAS:
             anchor = None
             if ev.anchor not in sizes:
                 raise FileRejected(
@@ -377,7 +381,7 @@ def _from_events(file: str | Path, text: str, *, build: bool) -> Any:
             if len(stack) + node[1] > max_depth:
                 raise _too_deep(file, len(stack) + node[1])
             value = objects.get(ev.anchor)
-        elif isinstance(ev, yaml.DocumentStartEvent):
+        elif kind is _DOC_START:
             docs += 1
             if docs > 1:
                 raise yaml.composer.ComposerError(
