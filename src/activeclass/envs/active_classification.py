@@ -199,7 +199,7 @@ class ActiveClassificationEnv(gym.Env):
         self._done = True
         self._decision = int(decision)
         h = self._hypothesis
-        loss = float(self.problem.loss[decision, h])
+        loss = float(self.problem.decision_loss(decision, h))
         return -loss, self._info(
             decision=int(decision), hypothesis=h, loss=loss, forced_decision=forced
         )
