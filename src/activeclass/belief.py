@@ -9,14 +9,17 @@ never underflow. A belief has shape ``(N,)`` or, for ``B`` simultaneous episodes
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from activeclass._validation import as_float_array, as_index_array, check_finite, check_nonnegative
 from activeclass.errors import ImpossibleObservation, InvalidProblem
-from activeclass.problem import Problem
+
+if TYPE_CHECKING:
+    # only for annotations: problem.py imports this module (Problem.initial_belief)
+    from activeclass.problem import Problem
 
 __all__ = ["BELIEF_TOL", "Belief", "as_probs", "logsumexp", "update"]
 

@@ -9,7 +9,7 @@ An unknown object has one of ``N`` hypotheses ``h`` with prior ``P(h)``. Viewing
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,11 +22,9 @@ from activeclass._validation import (
     check_nonnegative,
     format_index,
 )
+from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
 from activeclass.observation import ObservationModel, TabularModel
-
-if TYPE_CHECKING:
-    from activeclass.belief import Belief
 
 __all__ = ["PRIOR_TOL", "Problem"]
 
@@ -329,8 +327,6 @@ class Problem:
     # -- helpers -----------------------------------------------------------------------------
     def initial_belief(self, n_batch: int | None = None) -> Belief:
         """The prior as a :class:`~activeclass.Belief`, of shape ``(N,)`` or ``(n_batch, N)``."""
-        from activeclass.belief import Belief
-
         if n_batch is None:
             return Belief._trusted(self._log_prior)
         if isinstance(n_batch, bool) or not isinstance(n_batch, (int, np.integer)) or n_batch < 1:

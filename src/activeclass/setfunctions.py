@@ -28,11 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._ties import TIE_TOL
 from activeclass._validation import as_index_array
 from activeclass.belief import Belief, as_probs
 from activeclass.errors import InvalidProblem, LimitExceeded
 from activeclass.observation import neg_xlogx as entr
-from activeclass.policies.base import TIE_TOL
 from activeclass.problem import Problem
 
 __all__ = ["GreedyResult", "SetGain", "greedy_order", "set_information_gain"]

@@ -25,15 +25,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from activeclass._ties import TIE_TOL
 from activeclass.belief import Belief, as_belief
 from activeclass.errors import InvalidProblem
 from activeclass.problem import Problem
 
 __all__ = ["TIE_TOL", "Policy", "StepContext", "argmax_available", "history_context"]
-
-#: Scores within this (relative) tolerance of the best count as ties, broken by the lowest view
-#: index, so rounding differences between batched and single evaluation never change a choice.
-TIE_TOL = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
