@@ -19,6 +19,8 @@ from activeclass import policies
         ("lookahead-3", policies.Lookahead),
         ("cost-aware", policies.CostAware),
         ("path-rh", policies.PathRecedingHorizon),
+        ("gbs", policies.GeneralizedBinarySearch),
+        ("ec2", policies.EC2),
     ],
 )
 def test_make_by_name_keeps_the_name(name, cls):
@@ -36,14 +38,32 @@ def test_make_passes_instances_through_and_kwargs_to_factories():
 
 
 def test_unknown_names_and_bad_kwargs_are_clear_errors():
-    with pytest.raises(ac.InvalidProblem, match=r"unknown policy 'nope'.*available"):
-        policies.make("nope")
-    with pytest.raises(ac.InvalidProblem, match="'random'"):
-        policies.make("random", depth=3)
-    with pytest.raises(ac.InvalidProblem, match="depth"):
+    # a policy name or option is not a problem description: InvalidArgument, not InvalidProblem
+    for call, match in [
+        (lambda: policies.make("nope"), r"unknown policy 'nope'.*available"),
+        (lambda: policies.make("random", depth=3), "'random'"),
+        (lambda: policies.make("lookahead-2", foo=1), "lookahead-2"),
+        (lambda: policies.make(policies.Random(), seed=1), "keyword arguments"),
+        (lambda: policies.make(3), "policy: expected a name"),
+        (lambda: policies.register("random", policies.Random), "already registered"),
+    ]:
+        with pytest.raises(ac.InvalidArgument, match=match) as err:
+            call()
+        assert not isinstance(err.value, ac.InvalidProblem)
+    with pytest.raises(ac.InvalidArgument, match="depth"):
         policies.make("lookahead-0")
-    with pytest.raises(ac.InvalidProblem, match="already registered"):
-        policies.register("random", policies.Random)
+
+
+def test_gbs_and_ec2_are_registered_when_the_package_loads():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, activeclass.policies as p; "
+        "print(all(n in p.available() for n in ('gbs', 'ec2')), 'activeclass.theory' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True", "False"]
 
 
 def test_register_a_new_policy():

@@ -149,7 +149,7 @@ def test_bad_arguments_get_clear_errors():
     ):
         with pytest.raises(ac.InvalidProblem, match="number"):
             factory()
-    with pytest.raises(ac.InvalidProblem, match="lookahead-2"):
+    with pytest.raises(ac.InvalidArgument, match="lookahead-2"):
         ac.policies.make("lookahead-2", foo=1)
     with pytest.raises(ac.InvalidProblem, match="one hypothesis"):
         ac.simulate(p, "random", hypothesis=[0, 1], n_views=1, rng=np.random.default_rng(0))

@@ -9,14 +9,18 @@ from typing import Any
 
 from activeclass.policies.base import Policy, StepContext, argmax_available, history_context
 from activeclass.policies.basic import FixedOrder, OrderedPolicy, Random, SortedBy
+from activeclass.policies.ec2 import EC2
+from activeclass.policies.gbs import GeneralizedBinarySearch
 from activeclass.policies.greedy import CostAware, GreedyExpectedLoss, GreedyInformationGain
 from activeclass.policies.lookahead import Lookahead
 from activeclass.policies.path import PathRecedingHorizon
 from activeclass.policies.registry import _register_pattern, available, make, register
 
 __all__ = [
+    "EC2",
     "CostAware",
     "FixedOrder",
+    "GeneralizedBinarySearch",
     "GreedyExpectedLoss",
     "GreedyInformationGain",
     "Lookahead",
@@ -41,6 +45,8 @@ register("ig-nonadaptive", lambda **kw: GreedyInformationGain(adaptive=False, **
 register("expected-loss", GreedyExpectedLoss)
 register("cost-aware", CostAware)
 register("path-rh", PathRecedingHorizon)
+register("gbs", GeneralizedBinarySearch)
+register("ec2", EC2)
 
 
 def _lookahead(match: Any, kwargs: dict[str, Any]) -> Policy:
@@ -48,16 +54,3 @@ def _lookahead(match: Any, kwargs: dict[str, Any]) -> Policy:
 
 
 _register_pattern(r"lookahead-(\d+)", _lookahead)
-
-
-def __getattr__(name: str) -> Any:
-    # GeneralizedBinarySearch and EC2 live in optional-heavy modules; import on first access.
-    if name == "GeneralizedBinarySearch":
-        from activeclass.policies.gbs import GeneralizedBinarySearch
-
-        return GeneralizedBinarySearch
-    if name == "EC2":
-        from activeclass.policies.ec2 import EC2
-
-        return EC2
-    raise AttributeError(f"module 'activeclass.policies' has no attribute {name!r}")

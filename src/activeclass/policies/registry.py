@@ -1,35 +1,29 @@
 """One registry of policies by name, used for every output table and figure.
 
 ``make("ig-adaptive")`` builds a policy from its name; ``lookahead-<depth>`` takes the depth from
-the name. Experiments and extensions add their own with :func:`register`. Names registered
-lazily (``gbs``, ``ec2`` from the theory package) are imported on first use.
+the name. Experiments and extensions add their own with :func:`register`. A bad name or option is
+an :class:`~activeclass.InvalidArgument` (it is not a problem description).
 """
 
 from __future__ import annotations
 
-import importlib
 import re
 from collections.abc import Callable
 from typing import Any
 
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidArgument
 from activeclass.policies.base import Policy
 
 __all__ = ["available", "make", "register"]
 
 _FACTORIES: dict[str, Callable[..., Policy]] = {}
-# name -> "module:attribute" imported on first use (keeps optional code out of start-up)
-_LAZY: dict[str, str] = {
-    "gbs": "activeclass.policies.gbs:GeneralizedBinarySearch",
-    "ec2": "activeclass.policies.ec2:EC2",
-}
 _PATTERNS: list[tuple[re.Pattern[str], Callable[[re.Match[str], dict[str, Any]], Policy]]] = []
 
 
 def register(name: str, factory: Callable[..., Policy], *, overwrite: bool = False) -> None:
     """Register ``factory(**kwargs) -> Policy`` under ``name``."""
-    if not overwrite and (name in _FACTORIES or name in _LAZY):
-        raise InvalidProblem(f"policy name {name!r} is already registered")
+    if not overwrite and name in _FACTORIES:
+        raise InvalidArgument(f"policy name {name!r} is already registered")
     _FACTORIES[name] = factory
 
 
@@ -41,7 +35,7 @@ def _register_pattern(
 
 def available() -> list[str]:
     """Registered policy names (patterns shown with a placeholder)."""
-    return sorted({*_FACTORIES, *_LAZY, "lookahead-<depth>"})
+    return sorted({*_FACTORIES, "lookahead-<depth>"})
 
 
 def make(policy: str | Policy, **kwargs: Any) -> Policy:
@@ -54,26 +48,20 @@ def make(policy: str | Policy, **kwargs: Any) -> Policy:
     """
     if isinstance(policy, Policy):
         if kwargs:
-            raise InvalidProblem("keyword arguments apply only when a policy is given by name")
+            raise InvalidArgument("keyword arguments apply only when a policy is given by name")
         return policy
     if not isinstance(policy, str):
-        raise InvalidProblem(f"policy: expected a name or a Policy instance, got {policy!r}")
-    if policy not in _FACTORIES and policy in _LAZY:
-        mod, attr = _LAZY[policy].split(":")
-        try:
-            _FACTORIES[policy] = getattr(importlib.import_module(mod), attr)
-        except (ImportError, AttributeError) as exc:
-            raise InvalidProblem(f"policy {policy!r} is not available: {exc}") from exc
+        raise InvalidArgument(f"policy: expected a name or a Policy instance, got {policy!r}")
     if policy in _FACTORIES:
         try:
             return _FACTORIES[policy](**kwargs)
         except TypeError as exc:
-            raise InvalidProblem(f"policy {policy!r}: {exc}") from exc
+            raise InvalidArgument(f"policy {policy!r}: {exc}") from exc
     for pat, factory in _PATTERNS:
         match = pat.fullmatch(policy)
         if match:
             try:
                 return factory(match, kwargs)
             except TypeError as exc:
-                raise InvalidProblem(f"policy {policy!r}: {exc}") from exc
-    raise InvalidProblem(f"unknown policy {policy!r}; available: {', '.join(available())}")
+                raise InvalidArgument(f"policy {policy!r}: {exc}") from exc
+    raise InvalidArgument(f"unknown policy {policy!r}; available: {', '.join(available())}")
