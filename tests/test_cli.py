@@ -398,10 +398,10 @@ def fake_plugins(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         cli,
         "PLUGINS",
         {
-            "reproduce": ("fakeplug.cli:register", "fakeplug.nothere:register"),
+            "reproduce": ("fakeplug.cli:register",),
             "benchmark": ("fakeplug.legacy:register",),
             "dataset": ("fakeplug.broken:register",),
-            "bench": ("fakeplug.nothere:register",),
+            "bench": ("fakeplug.broken:register",),
         },
     )
 
@@ -416,19 +416,28 @@ def test_plugins_register_into_groups(capsys: pytest.CaptureFixture[str], fake_p
     assert cli.main(["reproduce"]) == 2  # a group without a sub-command prints its help
 
 
-def test_missing_plugins_are_skipped_with_a_reason(
+def test_plugins_missing_a_dependency_are_skipped_with_a_reason(
     capsys: pytest.CaptureFixture[str], fake_plugins
 ) -> None:
     assert cli.main(["bench", "--quick"]) == 2
     line = _one_line_error(capsys.readouterr().err)
-    assert "the 'bench' command is not available: fakeplug.nothere is not installed yet" in line
+    assert "the 'bench' command is not available: fakeplug.broken needs" in line
     assert cli.main(["dataset", "manifest", "x"]) == 2
     assert "needs 'a_module_that_does_not_exist_anywhere'" in _one_line_error(
         capsys.readouterr().err
     )
     assert cli.main(["plugins"]) == 0
     out = capsys.readouterr().out
-    assert "fakeplug.cli:register" in out and "not installed yet" in out
+    assert "fakeplug.cli:register" in out and "which is not installed" in out
+
+
+def test_a_plugin_entry_naming_no_module_is_a_bug_not_a_skip(
+    monkeypatch: pytest.MonkeyPatch, fake_plugins
+) -> None:
+    # the package's own entries must exist; a typo there raises instead of hiding the command
+    monkeypatch.setattr(cli, "PLUGINS", {"bench": ("fakeplug.nothere:register",)})
+    with pytest.raises(ModuleNotFoundError, match=r"fakeplug\.nothere"):
+        cli.main(["bench", "--quick"])
 
 
 def test_startup_imports_no_heavy_packages() -> None:

@@ -3,14 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import activeclass as ac
 from activeclass.models import Categorical, FeatureModel, Gaussian
-
-pytestmark = pytest.mark.skipif(
-    not hasattr(ac, "evaluate"), reason="the evaluation harness (issue 3) is not available"
-)
 
 
 def mixed_problem() -> ac.Problem:

@@ -41,9 +41,9 @@ code (raise :class:`activeclass.Error` for a user error; the CLI prints it and e
 
 Plug-ins are imported lazily, only when their command is used (``activeclass --help`` imports
 none), so start-up stays fast and never pulls in matplotlib, OpenCV or scikit-learn; a plug-in
-module must itself import heavy packages only inside its ``run``. A plug-in whose module does not
-exist yet, or fails to import (a missing optional dependency), is skipped; using its command then
-prints why and exits 2. A module without ``register`` but with ``HELP``, ``add_arguments(parser)``
+module must itself import heavy packages only inside its ``run``. A plug-in that fails to import
+(a missing optional dependency) is skipped; using its command then prints why and exits 2. An
+entry naming a module that does not exist is a bug and raises. A module without ``register`` but with ``HELP``, ``add_arguments(parser)``
 and ``run_from_args(args)`` is wired as one sub-command named after its package (so
 ``activeclass.experiments.polyhedra.cli`` gives ``reproduce polyhedra``).
 
@@ -122,9 +122,8 @@ def _load_entry(entry: str) -> tuple[Callable[[Any], None] | None, str]:
         mod = importlib.import_module(mod_name)
     except ModuleNotFoundError as exc:
         parts = mod_name.split(".")
-        prefixes = {".".join(parts[: i + 1]) for i in range(len(parts))}
-        if exc.name in prefixes:
-            return None, f"{mod_name} is not installed yet"
+        if exc.name in {".".join(parts[: i + 1]) for i in range(len(parts))}:
+            raise  # the entry names a module that does not exist: a bug, not a user's setup
         return None, f"{mod_name} needs {exc.name!r}, which is not installed"
     except ImportError as exc:
         return None, f"{mod_name} failed to import: {exc}"
