@@ -14,13 +14,13 @@ from activeclass.theory import (
     random_noiseless_instance,
     random_noisy_instance,
 )
-from activeclass.theory.submodularity import issue_counterexample_problem
+from activeclass.theory.submodularity import adaptive_submodularity_counterexample
 
 
 def test_information_gain_is_not_adaptive_submodular_noiseless() -> None:
     # 4 equiprobable hypotheses: T1 = {h1} vs rest gains H(1/4, 3/4) = 0.5623 nats a priori,
     # but ln 2 = 0.6931 once T2 = {h1, h2} vs {h3, h4} has shown {h1, h2}.
-    rep = check_adaptive(issue_counterexample_problem(), "information-gain")
+    rep = check_adaptive(adaptive_submodularity_counterexample(), "information-gain")
     assert rep.monotone and not rep.submodular
     v = rep.submodularity
     assert v is not None and v.view == 0 and v.before == () and v.after == ((1, 1),)
@@ -71,11 +71,11 @@ def test_expected_loss_is_not_submodular_in_general() -> None:
 
 
 def test_monotonicity_violation_is_reported() -> None:
-    p = issue_counterexample_problem()
+    p = adaptive_submodularity_counterexample()
     rep = check_set_function(p, lambda prob, views: -len(views))
     assert not rep.monotone and rep.monotonicity is not None
 
 
 def test_bad_objective() -> None:
     with pytest.raises(ac.InvalidProblem, match="objective"):
-        check_adaptive(issue_counterexample_problem(), "entropy-ish")
+        check_adaptive(adaptive_submodularity_counterexample(), "entropy-ish")

@@ -6,7 +6,7 @@ bench`` uses :func:`run` for its ``ig_step`` rows. Everything runs with one BLAS
 threaded matrix-vector product can be anywhere from 2x faster to 10x slower than a single-threaded
 one, depending on the load from other processes.
 
-Measured (issue 2 target: ratio <= 2):
+Measured (target: ratio <= 2):
 
 - ``information_gain`` for one belief at N = M = 1000, O = 2 vs ``L.reshape(M*O, N) @ b``;
 - the batched path for B = 1024 beliefs vs ``beliefs @ L.reshape(M*O, N).T``;

@@ -99,13 +99,16 @@ def _optimal(args: argparse.Namespace) -> int:
 
 def _checks(args: argparse.Namespace) -> int:
     from activeclass.theory import checks
-    from activeclass.theory.submodularity import check_adaptive, issue_counterexample_problem
+    from activeclass.theory.submodularity import (
+        adaptive_submodularity_counterexample,
+        check_adaptive,
+    )
 
     ss = np.random.SeedSequence(args.seed)
     streams = [np.random.default_rng(s) for s in ss.spawn(12)]
     n = int(args.n)
-    print("== submodularity (issue's noiseless counterexample) ==")
-    p = issue_counterexample_problem()
+    print("== submodularity (the noiseless counterexample: two nested tests) ==")
+    p = adaptive_submodularity_counterexample()
     for obj in ("information-gain", "version-space", "ec2", "expected-loss"):
         print(check_adaptive(p, obj))
     print("== paper claim: IG equals Bayes-risk reduction (2 hypotheses, 0/1 loss) ==")

@@ -48,9 +48,9 @@ __all__ = [
     "SubmodularityReport",
     "Violation",
     "adaptive_gain",
+    "adaptive_submodularity_counterexample",
     "check_adaptive",
     "check_set_function",
-    "issue_counterexample_problem",
     "set_function_values",
 ]
 
@@ -151,7 +151,7 @@ class SubmodularityReport:
         return "\n".join(lines)
 
 
-def issue_counterexample_problem() -> Problem:
+def adaptive_submodularity_counterexample() -> Problem:
     """Four equiprobable hypotheses and two noiseless tests: T1 = {h1} vs rest, T2 = {h1, h2}
     vs {h3, h4} (outcome 1 = inside the set)."""
     t1 = [[0, 1, 1, 1], [1, 0, 0, 0]]
@@ -225,7 +225,7 @@ def check_adaptive(
 
     Examples
     --------
-    >>> rep = check_adaptive(issue_counterexample_problem(), "information-gain")
+    >>> rep = check_adaptive(adaptive_submodularity_counterexample(), "information-gain")
     >>> rep.submodular
     False
     >>> v = rep.submodularity
@@ -376,7 +376,7 @@ def check_set_function(
 
     Examples
     --------
-    >>> rep = check_set_function(issue_counterexample_problem(), "information-gain")
+    >>> rep = check_set_function(adaptive_submodularity_counterexample(), "information-gain")
     >>> rep.monotone, rep.submodular
     (True, True)
     """

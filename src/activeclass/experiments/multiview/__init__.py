@@ -1,4 +1,4 @@
-"""Active classification on real multi-view image sets (issue 8).
+"""Active classification on real multi-view image sets.
 
 Any labelled set of images with view angles (a manifest CSV, or the turntable and COIL readers)
 becomes an :class:`activeclass.Problem`: image descriptors, a nearest-neighbour classifier, and
