@@ -11,6 +11,7 @@ from __future__ import annotations
 from activeclass import policies, stopping
 from activeclass.belief import Belief, update
 from activeclass.errors import (
+    ConformanceError,
     Error,
     ImpossibleObservation,
     InfeasibleTarget,
@@ -36,6 +37,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Belief",
+    "ConformanceError",
     "Episode",
     "Error",
     "ImpossibleObservation",
@@ -65,7 +67,7 @@ __all__ = [
 
 def __getattr__(name: str) -> object:
     # Modules with optional dependencies (plot -> matplotlib) load on first access only.
-    if name in ("plot", "io", "report", "theory", "models", "envs", "bench"):
+    if name in ("plot", "io", "report", "theory", "models", "envs", "bench", "utils"):
         import importlib
 
         return importlib.import_module(f"activeclass.{name}")

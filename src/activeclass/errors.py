@@ -8,6 +8,7 @@ that already catches ``ValueError`` keeps working.
 from __future__ import annotations
 
 __all__ = [
+    "ConformanceError",
     "Error",
     "ImpossibleObservation",
     "InfeasibleTarget",
@@ -47,3 +48,18 @@ class InfeasibleTarget(Error, ValueError):
 
 class LimitExceeded(Error, ValueError):
     """An exact computation was refused because the instance is beyond its documented limit."""
+
+
+class ConformanceError(Error, AssertionError):
+    """A policy or observation model breaks its contract (:mod:`activeclass.utils` checkers).
+
+    The message names the check, the subject and the counterexample (episode, step, view,
+    belief row, the values that disagree). ``check`` holds the check's name and ``details``
+    the counterexample as a dictionary. It derives from :class:`AssertionError` so test
+    runners report it as a failed test rather than an error.
+    """
+
+    def __init__(self, check: str, message: str, details: dict[str, object] | None = None):
+        super().__init__(f"{check}: {message}")
+        self.check = check
+        self.details = dict(details or {})

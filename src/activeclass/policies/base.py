@@ -13,7 +13,11 @@ Contract
   ``select_batch`` so that episodes can be batched in any grouping.
 * Randomness at a step comes from ``ctx.u``, one uniform number per episode drawn from that
   episode's own stream, so the batched and the one-at-a-time runs choose identically.
-* A returned view must be available (``ctx.available``); ``-1`` means "stop here".
+* A returned view must be available (``ctx.available``); ``-1`` means "stop here". A policy
+  returns ``-1`` only when no view is available unless it sets :attr:`Policy.may_stop` (it stops
+  once nothing is left to learn, or follows an order that leaves views out).
+
+:func:`activeclass.utils.check_policy` tests every rule above on a policy of your own.
 """
 
 from __future__ import annotations
@@ -160,10 +164,13 @@ class Policy:
     stochastic : bool
         Whether choices depend on ``ctx.u``; the harness runs stochastic policies over more
         episodes (the paper's "averaged over 100 random orderings").
+    may_stop : bool
+        Whether :meth:`select_batch` may return ``-1`` while views are still available.
     """
 
     name: str = "policy"
     stochastic: bool = False
+    may_stop: bool = False
 
     def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
         """Prepare for episodes on ``problem`` (default: nothing to prepare)."""

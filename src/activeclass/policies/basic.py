@@ -54,10 +54,16 @@ class OrderedPolicy(Policy):
 
     With revisits allowed the order is followed step by step and cyclically
     (``order[step % len(order)]``; entries may repeat a view), and the episode stops when that
-    entry is not available. Subclasses set ``self.order`` in :meth:`reset`.
+    entry is not available. Subclasses set ``self.order`` in :meth:`reset` through
+    :meth:`_set_order`, which also sets :attr:`may_stop` (true with revisits, or when the order
+    leaves views out).
     """
 
     order: NDArray[np.intp] | None = None
+
+    def _set_order(self, problem: Problem, order: NDArray[np.intp]) -> None:
+        self.order = order
+        self.may_stop = problem.allow_revisit or np.unique(order).size < problem.n_views
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         order = self.order
@@ -93,7 +99,7 @@ class FixedOrder(OrderedPolicy):
 
     def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
         if self._given is None:
-            self.order = np.arange(problem.n_views, dtype=np.intp)
+            self._set_order(problem, np.arange(problem.n_views, dtype=np.intp))
         else:
             order = as_index_array("order", self._given, problem.n_views, what="view").ravel()
             if order.size == 0:
@@ -102,7 +108,7 @@ class FixedOrder(OrderedPolicy):
                 raise InvalidProblem(
                     f"order: {order.tolist()} repeats a view, but the problem does not allow revisits"
                 )
-            self.order = order
+            self._set_order(problem, order)
 
 
 class SortedBy(OrderedPolicy):
@@ -136,4 +142,7 @@ class SortedBy(OrderedPolicy):
                 f"key: expected one score per view, shape ({problem.n_views},), got {score.shape}"
             )
         check_finite("key", score)
-        self.order = np.argsort(-score if self.descending else score, kind="stable").astype(np.intp)
+        self._set_order(
+            problem,
+            np.argsort(-score if self.descending else score, kind="stable").astype(np.intp),
+        )

@@ -92,6 +92,7 @@ class EC2(Policy):
         self.max_realizations = int(max_realizations)
         self.n_samples = int(n_samples)
         self.stop_when_done = bool(stop_when_done)
+        self.may_stop = self.stop_when_done
         self.name = name
         self._problem: Problem | None = None
         self.exact = False

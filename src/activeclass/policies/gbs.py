@@ -76,6 +76,7 @@ class GeneralizedBinarySearch(Policy):
 
     def __init__(self, *, stop_when_done: bool = True, name: str = "gbs") -> None:
         self.stop_when_done = bool(stop_when_done)
+        self.may_stop = self.stop_when_done
         self.name = name
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:

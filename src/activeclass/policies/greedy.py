@@ -60,7 +60,7 @@ class GreedyInformationGain(Policy):
         res = greedy_order(
             problem, k, lazy=True, max_tuples=self.max_tuples, n_samples=self.n_samples, rng=rng
         )
-        self.order = np.array(res.order, dtype=np.intp)
+        OrderedPolicy._set_order(self, problem, np.array(res.order, dtype=np.intp))  # type: ignore[arg-type]
         self.result = res
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:

@@ -1,0 +1,563 @@
+"""Conformance checks of the :class:`~activeclass.policies.Policy` contract.
+
+Every check resets the policy, runs a batch of episodes on the problem through a small driver
+(the same steps as :func:`activeclass.simulation.run_episodes`: beliefs in log space, one
+uniform number per episode and step, a pre-drawn world per episode) and, at every step, asks
+the policy again in other ways that the contract says must give the same answer. Besides the
+states the episodes reach, every step adds a *masked* state: the same beliefs with a random
+part of the available views withdrawn (as a travel budget would), one row with no view
+available and one with a single view available.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from activeclass._validation import check_int
+from activeclass.belief import Belief, logsumexp
+from activeclass.errors import Error, InvalidArgument
+from activeclass.policies.base import Policy, StepContext
+from activeclass.policies.registry import make
+from activeclass.problem import Problem
+from activeclass.simulation import draw_realization
+from activeclass.utils._checks import CheckReport, fail, fmt_array, run_checks
+
+__all__ = [
+    "POLICY_CHECKS",
+    "check_policy",
+    "check_policy_batched_equals_single",
+    "check_policy_grouping_independent",
+    "check_policy_output",
+    "check_policy_returns_available",
+    "check_policy_seeded",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class _State:
+    """One call of ``select_batch`` in the driver and what it returned."""
+
+    label: str  # "step 2" or "step 2 (masked)"
+    episodes: NDArray[np.intp]  # (B,) episode index of each row
+    belief: Belief  # (B, N)
+    ctx: StepContext
+    chosen: NDArray[np.intp]  # (B,)
+
+
+def _settings(problem: Problem, n_episodes: int, n_views: int | None, seed: int) -> int:
+    if not isinstance(problem, Problem):
+        raise InvalidArgument(f"problem: expected an activeclass.Problem, got {problem!r:.60}")
+    check_int("n_episodes", n_episodes, minimum=1)
+    check_int("seed", seed, minimum=0)
+    if n_views is None:
+        return problem.n_views
+    check_int("n_views", n_views, minimum=1)
+    return int(n_views) if problem.allow_revisit else min(int(n_views), problem.n_views)
+
+
+def _copy_ctx(ctx: StepContext) -> dict[str, Any]:
+    return {
+        k: None if getattr(ctx, k) is None else np.array(getattr(ctx, k), copy=True)
+        for k in ("available", "current", "taken", "cost", "u", "views", "outcomes", "budget")
+    }
+
+
+def _select(
+    policy: Policy, problem: Problem, belief: Belief, ctx: StepContext, where: str
+) -> NDArray[np.intp]:
+    """``policy.select_batch`` with the output checks of :func:`check_policy_output`."""
+    name = "check_policy_output"
+    before_lp = np.array(belief.log_probs, copy=True)
+    before = _copy_ctx(ctx)
+    try:
+        raw = policy.select_batch(problem, belief, ctx)
+    except Error as exc:
+        raise fail(name, f"policy {policy.name!r} raised at {where}: {exc}", where=where) from exc
+    out = np.asarray(raw)
+    b, m = ctx.n_batch, problem.n_views
+    if out.shape != (b,):
+        raise fail(
+            name,
+            f"policy {policy.name!r} returned shape {out.shape} at {where}, expected ({b},)",
+            where=where,
+        )
+    if out.dtype.kind not in "iu":
+        raise fail(
+            name,
+            f"policy {policy.name!r} returned dtype {out.dtype} at {where}, expected integers",
+            where=where,
+        )
+    bad = (out < -1) | (out >= m)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise fail(
+            name,
+            f"policy {policy.name!r} returned view {int(out[i])} for row {i} at {where}; views "
+            f"are 0..{m - 1}, or -1 to stop",
+            where=where,
+            row=i,
+            view=int(out[i]),
+        )
+    if not np.array_equal(before_lp, belief.log_probs, equal_nan=True):
+        raise fail(name, f"policy {policy.name!r} changed the belief it was given at {where}")
+    after = _copy_ctx(ctx)
+    for k, v in before.items():
+        w = after[k]
+        if (v is None) != (w is None) or (
+            v is not None and not np.array_equal(v, w, equal_nan=v.dtype.kind == "f")
+        ):
+            raise fail(name, f"policy {policy.name!r} changed ctx.{k} at {where}", field=k)
+    return out.astype(np.intp)
+
+
+def _take(ctx: StepContext, rows: NDArray[np.intp]) -> StepContext:
+    """The context of the given rows, in that order."""
+    return StepContext(
+        available=ctx.available[rows],
+        current=ctx.current[rows],
+        step=ctx.step,
+        taken=ctx.taken[rows],
+        cost=ctx.cost[rows],
+        u=ctx.u[rows],
+        views=ctx.views[rows],
+        outcomes=ctx.outcomes[rows],
+        budget=None if ctx.budget is None else ctx.budget[rows],
+    )
+
+
+def _trace(
+    policy: Policy,
+    problem: Problem,
+    *,
+    n_episodes: int,
+    n_views: int | None,
+    seed: int,
+    u_shift: float = 0.0,
+) -> list[_State]:
+    """Reset ``policy`` and run ``n_episodes`` episodes, recording every ``select_batch`` call.
+
+    ``u_shift`` moves every uniform number by that amount (mod 1), to test that a
+    non-stochastic policy ignores them.
+    """
+    t_max = _settings(problem, n_episodes, n_views, seed)
+    reset_ss, world_ss, mask_ss = np.random.SeedSequence(seed).spawn(3)
+    try:
+        policy.reset(problem, rng=np.random.default_rng(reset_ss))
+    except Error as exc:
+        raise fail("check_policy_output", f"policy {policy.name!r} raised in reset: {exc}") from exc
+    world = np.random.default_rng(world_ss)
+    mask_rng = np.random.default_rng(mask_ss)
+    m, n, b = problem.n_views, problem.n_hypotheses, int(n_episodes)
+    revisit = problem.allow_revisit
+    possible = np.flatnonzero(problem.prior > 0)
+    truth = possible[np.arange(b) % possible.size]  # every class the prior allows
+    real = np.stack([draw_realization(problem, int(h), t_max, rng=world) for h in truth])
+    u_all = (world.random((b, t_max)) + u_shift) % 1.0
+    oshape = real.shape[(3 if revisit else 2) :]
+
+    lp = np.broadcast_to(problem.log_prior, (b, n)).copy()
+    taken = np.zeros((b, m), dtype=bool)
+    looks = np.zeros((b, m), dtype=np.intp)
+    current = np.full(b, -1, dtype=np.intp)
+    cost = np.zeros(b)
+    active = np.ones(b, dtype=bool)
+    hist_v = np.zeros((b, t_max), dtype=np.intp)
+    hist_o = np.zeros((b, t_max, *oshape), dtype=real.dtype)
+    states: list[_State] = []
+    for t in range(t_max):
+        avail_all = np.ones((b, m), dtype=bool) if revisit else ~taken
+        active &= avail_all.any(axis=1)
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+
+        def ctx_for(
+            avail: NDArray[np.bool_], rows: NDArray[np.intp] = idx, t: int = t
+        ) -> StepContext:
+            return StepContext(
+                available=avail,
+                current=current[rows].copy(),
+                step=t,
+                taken=taken[rows].copy(),
+                cost=cost[rows].copy(),
+                u=u_all[rows, t].copy(),
+                views=hist_v[rows, :t].copy(),
+                outcomes=hist_o[rows, :t].copy(),
+            )
+
+        belief = Belief._trusted(lp[idx].copy())
+        ctx = ctx_for(avail_all[idx].copy())
+        label = f"step {t}"
+        chosen = _select(policy, problem, belief, ctx, label)
+        states.append(_State(label, idx.copy(), belief, ctx, chosen))
+
+        # the same beliefs with some views withdrawn, one row with none and one with one left
+        masked = ctx.available & (mask_rng.random(ctx.available.shape) < 0.5)
+        masked[0] = False
+        if idx.size > 1:
+            keep = np.flatnonzero(ctx.available[1])
+            masked[1] = False
+            masked[1, keep[mask_rng.integers(keep.size)]] = True
+        mctx = ctx_for(masked)
+        mlabel = f"step {t} (masked)"
+        states.append(
+            _State(mlabel, idx.copy(), belief, mctx, _select(policy, problem, belief, mctx, mlabel))
+        )
+
+        # advance the episodes with the batched choice (invalid choices end the episode here;
+        # check_policy_returns_available reports them)
+        ok = chosen >= 0
+        ok[ok] = ctx.available[np.flatnonzero(ok), chosen[ok]]
+        active[idx[~ok]] = False
+        go, v = idx[ok], chosen[ok]
+        if go.size == 0:
+            break
+        o = real[go, looks[go, v], v] if revisit else real[go, v]
+        new = lp[go] + problem.model.log_likelihood(v, o)
+        lp[go] = new - logsumexp(new)[:, None]
+        cost[go] += np.where(
+            current[go] < 0,
+            problem.start_costs[v],
+            problem.travel_costs[np.maximum(current[go], 0), v],
+        )
+        current[go] = v
+        taken[go, v] = True
+        looks[go, v] += 1
+        hist_v[go, t] = v
+        hist_o[go, t] = o
+    return states
+
+
+def _describe(state: _State, row: int) -> dict[str, Any]:
+    return {
+        "where": state.label,
+        "episode": int(state.episodes[row]),
+        "belief": state.belief.probs[row].copy(),
+        "available": state.ctx.available[row].copy(),
+        "history": state.ctx.views[row].tolist(),
+    }
+
+
+def _context_text(d: dict[str, Any]) -> str:
+    return (
+        f"episode {d['episode']} at {d['where']} (views taken {d['history']}, belief "
+        f"{fmt_array(d['belief'])}, available {fmt_array(np.flatnonzero(d['available']))})"
+    )
+
+
+def check_policy_output(
+    policy: Policy,
+    problem: Problem,
+    *,
+    n_episodes: int = 12,
+    n_views: int | None = None,
+    seed: int = 0,
+) -> tuple[tuple[str, str], ...]:
+    """``reset`` and ``select_batch`` run without error, ``select_batch`` returns an integer
+    array of shape ``(B,)`` with entries in ``-1 .. M-1`` and leaves the belief and the context
+    it was given unchanged.
+
+    Parameters
+    ----------
+    policy : Policy
+    problem : Problem
+        The problem to run episodes on (small: the checks call the policy many times).
+    n_episodes : int, default 12
+        Episodes run together; the true hypotheses cycle over those the prior allows.
+    n_views : int, optional
+        Views per episode (default every view; needed with revisits).
+    seed : int, default 0
+        Seeds the reset stream, the worlds, the uniform numbers and the masks.
+
+    Returns
+    -------
+    tuple of (str, str)
+        Parts skipped and why (empty when everything ran).
+
+    Raises
+    ------
+    ConformanceError
+        Naming the step, the row and the value.
+    """
+    _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed)
+    return ()
+
+
+def check_policy_returns_available(
+    policy: Policy,
+    problem: Problem,
+    *,
+    n_episodes: int = 12,
+    n_views: int | None = None,
+    seed: int = 0,
+) -> tuple[tuple[str, str], ...]:
+    """Every returned view is available (``ctx.available``), and ``-1`` (stop) comes only when
+    no view is available, unless the policy declares ``may_stop = True`` (a policy that stops
+    once nothing is left to learn, or an order that leaves views out).
+
+    Parameters and errors as :func:`check_policy_output`.
+    """
+    may_stop = bool(getattr(policy, "may_stop", False))
+    for st in _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed):
+        rows = np.arange(st.ctx.n_batch)
+        picked = st.chosen >= 0
+        bad = picked.copy()
+        bad[picked] = ~st.ctx.available[rows[picked], st.chosen[picked]]
+        if bad.any():
+            i = int(np.argmax(bad))
+            d = _describe(st, i)
+            raise fail(
+                "check_policy_returns_available",
+                f"policy {policy.name!r} chose view {int(st.chosen[i])}, which is not available, "
+                f"for {_context_text(d)}",
+                view=int(st.chosen[i]),
+                **d,
+            )
+        early = ~picked & st.ctx.available.any(axis=1)
+        if early.any() and not may_stop:
+            i = int(np.argmax(early))
+            d = _describe(st, i)
+            raise fail(
+                "check_policy_returns_available",
+                f"policy {policy.name!r} returned -1 (stop) while views are available, for "
+                f"{_context_text(d)}; a policy that stops early sets may_stop = True",
+                view=-1,
+                **d,
+            )
+    return ()
+
+
+def check_policy_batched_equals_single(
+    policy: Policy,
+    problem: Problem,
+    *,
+    n_episodes: int = 12,
+    n_views: int | None = None,
+    seed: int = 0,
+) -> tuple[tuple[str, str], ...]:
+    """The choice for a batch, row by row, equals the choice for each episode alone: through
+    ``select_batch`` on a batch of one and, for a policy that does not use ``ctx.u``
+    (``stochastic = False``), through the single-episode ``select``.
+
+    Parameters and errors as :func:`check_policy_output`.
+    """
+    name = "check_policy_batched_equals_single"
+    skipped: tuple[tuple[str, str], ...] = ()
+    if policy.stochastic:
+        skipped = ((name, "select: a stochastic policy draws u from its reset stream there"),)
+    for st in _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed):
+        for i in range(st.ctx.n_batch):
+            one = Belief._trusted(st.belief.log_probs[i : i + 1])
+            alone = int(_select(policy, problem, one, st.ctx.row(i), st.label)[0])
+            if alone != int(st.chosen[i]):
+                d = _describe(st, i)
+                raise fail(
+                    name,
+                    f"policy {policy.name!r} chose view {int(st.chosen[i])} in a batch of "
+                    f"{st.ctx.n_batch} but {alone} for the episode alone, {_context_text(d)}",
+                    batched=int(st.chosen[i]),
+                    single=alone,
+                    **d,
+                )
+            if policy.stochastic:
+                continue
+            try:
+                via_select = int(
+                    policy.select(
+                        problem,
+                        Belief._trusted(st.belief.log_probs[i]),
+                        st.ctx.history(i),
+                        available=st.ctx.available[i],
+                    )
+                )
+            except Error as exc:
+                raise fail(name, f"policy {policy.name!r}: select raised {exc}") from exc
+            if via_select != int(st.chosen[i]):
+                d = _describe(st, i)
+                raise fail(
+                    name,
+                    f"policy {policy.name!r} chose view {int(st.chosen[i])} through select_batch "
+                    f"but {via_select} through select, {_context_text(d)}",
+                    batched=int(st.chosen[i]),
+                    single=via_select,
+                    **d,
+                )
+    return skipped
+
+
+def check_policy_grouping_independent(
+    policy: Policy,
+    problem: Problem,
+    *,
+    n_episodes: int = 12,
+    n_views: int | None = None,
+    seed: int = 0,
+) -> tuple[tuple[str, str], ...]:
+    """The same episodes grouped differently (reversed, then split into two batches of
+    unequal size) get the same choices.
+
+    Parameters and errors as :func:`check_policy_output`.
+    """
+    name = "check_policy_grouping_independent"
+    if n_episodes < 2:
+        return ((name, "needs n_episodes >= 2"),)
+    for st in _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed):
+        b = st.ctx.n_batch
+        if b < 2:
+            continue
+        perm = np.arange(b)[::-1].copy()
+        cut = max(1, b // 3)
+        got = np.concatenate(
+            [
+                _select(
+                    policy,
+                    problem,
+                    Belief._trusted(st.belief.log_probs[part]),
+                    _take(st.ctx, part),
+                    st.label,
+                )
+                for part in (perm[:cut], perm[cut:])
+            ]
+        )
+        want = st.chosen[perm]
+        if not np.array_equal(got, want):
+            j = int(np.argmax(got != want))
+            i = int(perm[j])
+            d = _describe(st, i)
+            raise fail(
+                name,
+                f"policy {policy.name!r} chose view {int(want[j])} for an episode in one batch "
+                f"of {b} but {int(got[j])} when the batch was reordered and split, "
+                f"{_context_text(d)}",
+                batched=int(want[j]),
+                regrouped=int(got[j]),
+                **d,
+            )
+    return ()
+
+
+def check_policy_seeded(
+    policy: Policy,
+    problem: Problem,
+    *,
+    n_episodes: int = 12,
+    n_views: int | None = None,
+    seed: int = 0,
+) -> tuple[tuple[str, str], ...]:
+    """The same seed gives the same choices (reset again, every episode replayed), and a
+    policy declaring ``stochastic = False`` chooses the same with other uniform numbers
+    ``ctx.u``.
+
+    Parameters and errors as :func:`check_policy_output`.
+    """
+    name = "check_policy_seeded"
+    kw = {"n_episodes": n_episodes, "n_views": n_views, "seed": seed}
+    first = _trace(policy, problem, **kw)  # type: ignore[arg-type]
+    runs = [("with the same seed", _trace(policy, problem, **kw))]  # type: ignore[arg-type]
+    if not policy.stochastic:
+        runs.append(
+            (
+                "with other uniform numbers ctx.u (the policy says stochastic = False)",
+                _trace(policy, problem, u_shift=0.5, **kw),  # type: ignore[arg-type]
+            )
+        )
+    for how, again in runs:
+        for a, b in zip(first, again, strict=False):
+            if a.label != b.label or not np.array_equal(a.chosen, b.chosen):
+                if a.label != b.label or a.chosen.shape != b.chosen.shape:
+                    raise fail(
+                        name,
+                        f"policy {policy.name!r}: episodes took another course {how} "
+                        f"(first difference at {a.label})",
+                    )
+                i = int(np.argmax(a.chosen != b.chosen))
+                d = _describe(a, i)
+                raise fail(
+                    name,
+                    f"policy {policy.name!r} chose view {int(a.chosen[i])}, then {int(b.chosen[i])} "
+                    f"{how}, {_context_text(d)}",
+                    first=int(a.chosen[i]),
+                    second=int(b.chosen[i]),
+                    **d,
+                )
+        if len(first) != len(again):
+            raise fail(name, f"policy {policy.name!r}: episodes ran another number of steps {how}")
+    return ()
+
+
+#: Every policy check, in the order :func:`check_policy` runs them.
+POLICY_CHECKS = (
+    check_policy_output,
+    check_policy_returns_available,
+    check_policy_batched_equals_single,
+    check_policy_grouping_independent,
+    check_policy_seeded,
+)
+
+
+def check_policy(
+    policy: Policy | str,
+    problem: Problem,
+    *,
+    n_episodes: int = 12,
+    n_views: int | None = None,
+    seed: int = 0,
+) -> CheckReport:
+    """Check that a policy honours the :class:`~activeclass.policies.Policy` contract.
+
+    Run it on your own policy before using it in :func:`activeclass.evaluate` (like
+    scikit-learn's ``check_estimator`` or Gymnasium's ``check_env``). The checks, each also
+    callable alone (:data:`POLICY_CHECKS`):
+
+    * :func:`check_policy_output`: ``select_batch`` returns ``(B,)`` integers in ``-1..M-1``
+      and changes none of its inputs;
+    * :func:`check_policy_returns_available`: returned views are available; ``-1`` only when
+      none is (unless ``policy.may_stop``);
+    * :func:`check_policy_batched_equals_single`: a batch's choices equal the one-episode
+      choices row by row (``select_batch`` on one row, and ``select``);
+    * :func:`check_policy_grouping_independent`: regrouping the episodes changes no choice;
+    * :func:`check_policy_seeded`: the same seed gives the same choices; a non-stochastic
+      policy ignores ``ctx.u``.
+
+    Parameters
+    ----------
+    policy : Policy or registry name
+    problem : Problem
+        A small problem: the checks call the policy a few hundred times.
+    n_episodes, n_views, seed
+        As :func:`check_policy_output`.
+
+    Returns
+    -------
+    CheckReport
+        The checks that passed and the parts skipped.
+
+    Raises
+    ------
+    ConformanceError
+        At the first broken rule, naming the check, the episode, the step, the belief row and
+        the views that disagree.
+
+    Examples
+    --------
+    >>> import activeclass as ac
+    >>> from activeclass.utils import check_policy
+    >>> p = ac.Problem([[[0.9, 0.2], [0.1, 0.8]], [[0.6, 0.3], [0.4, 0.7]]])
+    >>> print(check_policy("ig-adaptive", p))  # doctest: +ELLIPSIS
+    ig-adaptive: 5 checks passed
+    ...
+    """
+    pol = make(policy)
+    return run_checks(
+        pol.name,
+        POLICY_CHECKS,
+        pol,
+        problem,
+        n_episodes=n_episodes,
+        n_views=n_views,
+        seed=seed,
+    )
