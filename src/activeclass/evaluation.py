@@ -2,13 +2,17 @@
 
 :func:`evaluate` runs every policy on the same episodes (the same true hypotheses and the same
 world realizations, episode by episode: common random numbers) and returns a
-:class:`pandas.DataFrame` with one row per policy x episode x step.
+:class:`pandas.DataFrame` with one row per policy x episode x step. It is four steps, each a
+function of its own: :func:`_check_inputs` (every argument check), :func:`_draw_worlds` (the
+episodes, a frozen :class:`Worlds`), then per policy the batched :func:`_run_batched` or the
+reference :func:`_run_reference` (a loop of :func:`activeclass.simulate`, bit-identical).
 """
 
 from __future__ import annotations
 
 import zlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,7 +35,7 @@ from activeclass.stopping import StopRule, as_stop
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["COLUMNS", "episode_rng", "evaluate", "reset_rng"]
+__all__ = ["COLUMNS", "Worlds", "episode_rng", "evaluate", "reset_rng"]
 
 #: Columns of the table :func:`evaluate` returns, before user metrics.
 COLUMNS = (
@@ -162,6 +166,87 @@ def evaluate(
     """
     import pandas as pd  # imported here to keep `import activeclass` light for the CLI
 
+    inputs = _check_inputs(
+        problem,
+        policies,
+        n_views=n_views,
+        stop=stop,
+        n_episodes=n_episodes,
+        seed=seed,
+        hypotheses=hypotheses,
+        observations=observations,
+        metrics=metrics,
+        random_orderings=random_orderings,
+        batch_size=batch_size,
+    )
+    worlds = _draw_worlds(problem, inputs, seed=seed, batched=batched)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = sum(inputs.episodes_of(p) for p in inputs.policies)
+        bar = tqdm(total=total, desc="evaluate", unit="episode")
+    frames = []
+    for pol in inputs.policies:
+        pol.reset(problem, rng=reset_rng(seed, pol.name))
+        if batched:
+            frames += _run_batched(problem, pol, inputs, worlds, batch_size=batch_size, bar=bar)
+        else:
+            frames += _run_reference(problem, pol, inputs, worlds, seed=seed, bar=bar)
+    if bar is not None:
+        bar.close()
+    df = pd.concat(frames, ignore_index=True)
+    df.attrs.update(
+        hypotheses=list(problem.hypotheses),
+        views=list(problem.views),
+        decisions=list(problem.decisions),
+        seed=int(seed),
+    )
+    return df
+
+
+@dataclass(frozen=True, eq=False)
+class _Inputs:
+    """What :func:`_check_inputs` accepted, in the harness's terms."""
+
+    policies: list[Policy]
+    rule: StopRule
+    t_max: int  # the most views any episode can take
+    n_episodes: int  # per deterministic policy
+    random_orderings: int
+    #: recorded outcomes (n_instances, M, ...) when replaying, else None
+    observations: NDArray[Any] | None
+    #: true hypothesis index per instance (replay) or per cycle of episodes, or None (prior)
+    hypotheses: NDArray[np.intp] | None
+    metrics: dict[str, NDArray[np.float64]]  # (n_instances or N, M) each
+
+    @property
+    def replay(self) -> bool:
+        return self.observations is not None
+
+    def episodes_of(self, policy: Policy) -> int:
+        """Episodes ``policy`` runs (stochastic policies at least ``random_orderings``)."""
+        if policy.stochastic:
+            return max(self.n_episodes, self.random_orderings)
+        return self.n_episodes
+
+
+def _check_inputs(
+    problem: Problem,
+    policies: str | Policy | Sequence[str | Policy],
+    *,
+    n_views: int | None,
+    stop: StopRule | None,
+    n_episodes: int | None,
+    seed: int,
+    hypotheses: ArrayLike | None,
+    observations: ArrayLike | None,
+    metrics: Mapping[str, ArrayLike] | None,
+    random_orderings: int,
+    batch_size: int,
+) -> _Inputs:
+    """Every check of :func:`evaluate`'s arguments, in one place; raises ``InvalidProblem``."""
     pols = _policies(policies)
     rule = as_stop(stop, n_views)
     t_max = step_bound(problem, rule)
@@ -173,14 +258,14 @@ def evaluate(
             f"metrics: expected a mapping of name -> array, got {type(metrics).__name__}"
         )
 
-    replay = observations is not None
+    obs: NDArray[Any] | None = None
     inst_h: NDArray[np.intp] | None
-    if replay:
+    if observations is not None:
         if problem.allow_revisit:
             raise InvalidProblem(
                 "observations: replaying recorded outcomes needs allow_revisit=False"
             )
-        obs: NDArray[Any] = np.asarray(observations)
+        obs = np.asarray(observations)
         if obs.ndim < 2 or obs.shape[1] != problem.n_views:
             raise InvalidProblem(
                 f"observations: expected shape (n_instances, {problem.n_views}, ...), got {obs.shape}"
@@ -216,15 +301,15 @@ def evaluate(
             )
         n_inst = 0
     if n_episodes is None:
-        n_episodes = n_inst if replay else 100
+        n_episodes = n_inst if obs is not None else 100
     check_int("n_episodes", n_episodes, minimum=1)
 
     met: dict[str, NDArray[np.float64]] = {}
     for k, v in (metrics or {}).items():
         arr = as_float_array(f"metrics[{k!r}]", v, ndim=2)
-        rows_expected = n_inst if replay else problem.n_hypotheses
+        rows_expected = n_inst if obs is not None else problem.n_hypotheses
         if arr.shape != (rows_expected, problem.n_views):
-            what = "n_instances" if replay else "n_hypotheses"
+            what = "n_instances" if obs is not None else "n_hypotheses"
             raise InvalidProblem(
                 f"metrics[{k!r}]: expected shape ({what}={rows_expected}, {problem.n_views}), "
                 f"got {arr.shape}"
@@ -233,21 +318,64 @@ def evaluate(
         if k in COLUMNS:
             raise InvalidProblem(f"metrics: name {k!r} clashes with a standard column")
         met[k] = arr
+    return _Inputs(
+        policies=pols,
+        rule=rule,
+        t_max=t_max,
+        n_episodes=int(n_episodes),
+        random_orderings=int(random_orderings),
+        observations=obs,
+        hypotheses=inst_h,
+        metrics=met,
+    )
 
-    max_eps = max([n_episodes] + [max(n_episodes, random_orderings) for p in pols if p.stochastic])
 
-    # Per-episode world: true hypothesis, instance, realization and policy uniforms, shared by
-    # every policy (common random numbers).
+@dataclass(frozen=True, eq=False)
+class Worlds:
+    """The episodes every policy of one :func:`evaluate` call faces (common random numbers).
+
+    Episode ``e`` is drawn from :func:`episode_rng` ``(seed, e)``: its true hypothesis (from the
+    prior unless given), then its policy and outcome streams.
+
+    Attributes
+    ----------
+    truth : int ndarray of shape (E,)
+        True hypothesis of each episode.
+    instance : int ndarray of shape (E,)
+        Replayed instance of each episode, ``-1`` when outcomes are sampled.
+    realizations : ndarray of shape (E, M, ...) or, with revisits, (E, T, M, ...), or None
+        What every view shows in each episode (the recorded outcomes when replaying). ``None``
+        on the reference path with sampled outcomes: :func:`activeclass.simulate` draws the same
+        realization from the episode's own stream.
+    policy_u : float ndarray of shape (E, T)
+        The policy's uniform number per episode and step.
+    metrics : dict of name -> float ndarray of shape (E, M)
+        Each metric's per-view values for each episode's instance (or true hypothesis).
+    """
+
+    truth: NDArray[np.intp]
+    instance: NDArray[np.intp]
+    realizations: NDArray[Any] | None
+    policy_u: NDArray[np.float64]
+    metrics: dict[str, NDArray[np.float64]]
+
+
+def _draw_worlds(problem: Problem, inputs: _Inputs, *, seed: int, batched: bool) -> Worlds:
+    """Draw the world of every episode any policy runs (the most a stochastic policy needs)."""
+    max_eps = max(inputs.episodes_of(p) for p in inputs.policies)
+    t_max = inputs.t_max
+    inst_h = inputs.hypotheses
     truth = np.empty(max_eps, dtype=np.intp)
     instance = np.full(max_eps, -1, dtype=np.intp)
     realization: list[Any] = []
     policy_u = np.empty((max_eps, t_max))
     cdf = np.cumsum(problem.prior)
+    obs = inputs.observations
     for e in range(max_eps):
         g = episode_rng(seed, e)
-        if replay:
-            assert inst_h is not None
-            instance[e] = e % n_inst
+        if obs is not None:
+            assert inst_h is not None  # _check_inputs requires hypotheses with observations
+            instance[e] = e % obs.shape[0]
             truth[e] = inst_h[instance[e]]
         elif inst_h is not None:
             truth[e] = inst_h[e % inst_h.size]
@@ -256,80 +384,97 @@ def evaluate(
                 int(np.searchsorted(cdf, g.random() * cdf[-1], side="right")), cdf.size - 1
             )
         pu, orng = _episode_streams(g)
-        if not replay and batched:
+        if obs is None and batched:
             realization.append(draw_realization(problem, int(truth[e]), t_max, rng=orng))
         policy_u[e] = pu.random(t_max)
-    if replay:
-        real_all = obs[instance]
+    real: NDArray[Any] | None = None
+    if obs is not None:
+        real = obs[instance]
     elif batched:
-        real_all = np.stack(realization)
-    met_rows = {k: v[instance] if replay else v[truth] for k, v in met.items()}
-
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        total = sum(max(n_episodes, random_orderings) if p.stochastic else n_episodes for p in pols)
-        bar = tqdm(total=total, desc="evaluate", unit="episode")
-
-    frames = []
-    for pol in pols:
-        n_eps = max(n_episodes, random_orderings) if pol.stochastic else n_episodes
-        pol.reset(problem, rng=reset_rng(seed, pol.name))
-        if batched:
-            for s in range(0, n_eps, batch_size):
-                sl = slice(s, min(s + batch_size, n_eps))
-                rec = run_episodes(
-                    problem,
-                    pol,
-                    truth[sl],
-                    real_all[sl],
-                    policy_u[sl],
-                    rule,
-                    metrics={k: v[sl] for k, v in met_rows.items()},
-                )
-                frames.append(
-                    _frame(
-                        problem,
-                        pol.name,
-                        rec,
-                        np.arange(sl.start, sl.stop),
-                        truth[sl],
-                        instance[sl],
-                    )
-                )
-                if bar is not None:
-                    bar.update(sl.stop - sl.start)
-        else:
-            for e in range(n_eps):
-                ep_obs = obs[instance[e]] if replay else None
-                rng_e = episode_rng(seed, e)
-                ep = simulate(
-                    problem,
-                    pol,
-                    hypothesis=int(truth[e]),
-                    stop=rule,
-                    rng=rng_e,
-                    observations=ep_obs,
-                    reset=False,
-                )
-                frames.append(
-                    _episode_frame(
-                        problem, ep, e, int(instance[e]), {k: v[e] for k, v in met_rows.items()}
-                    )
-                )
-                if bar is not None:
-                    bar.update(1)
-    if bar is not None:
-        bar.close()
-    df = pd.concat(frames, ignore_index=True)
-    df.attrs.update(
-        hypotheses=list(problem.hypotheses),
-        views=list(problem.views),
-        decisions=list(problem.decisions),
-        seed=int(seed),
+        real = np.stack(realization)
+    rows = instance if obs is not None else truth
+    return Worlds(
+        truth=truth,
+        instance=instance,
+        realizations=real,
+        policy_u=policy_u,
+        metrics={k: v[rows] for k, v in inputs.metrics.items()},
     )
-    return df
+
+
+def _run_batched(
+    problem: Problem,
+    pol: Policy,
+    inputs: _Inputs,
+    worlds: Worlds,
+    *,
+    batch_size: int,
+    bar: Any,
+) -> list[pd.DataFrame]:
+    """The fast path: ``pol``'s episodes in batches of ``batch_size`` through run_episodes."""
+    assert worlds.realizations is not None  # _draw_worlds draws them for the batched path
+    frames = []
+    n_eps = inputs.episodes_of(pol)
+    for s in range(0, n_eps, batch_size):
+        sl = slice(s, min(s + batch_size, n_eps))
+        rec = run_episodes(
+            problem,
+            pol,
+            worlds.truth[sl],
+            worlds.realizations[sl],
+            worlds.policy_u[sl],
+            inputs.rule,
+            metrics={k: v[sl] for k, v in worlds.metrics.items()},
+        )
+        frames.append(
+            _frame(
+                problem,
+                pol.name,
+                rec,
+                np.arange(sl.start, sl.stop),
+                worlds.truth[sl],
+                worlds.instance[sl],
+            )
+        )
+        if bar is not None:
+            bar.update(sl.stop - sl.start)
+    return frames
+
+
+def _run_reference(
+    problem: Problem,
+    pol: Policy,
+    inputs: _Inputs,
+    worlds: Worlds,
+    *,
+    seed: int,
+    bar: Any,
+) -> list[pd.DataFrame]:
+    """The reference path: one :func:`activeclass.simulate` call per episode."""
+    frames = []
+    obs = inputs.observations
+    for e in range(inputs.episodes_of(pol)):
+        ep = simulate(
+            problem,
+            pol,
+            hypothesis=int(worlds.truth[e]),
+            stop=inputs.rule,
+            rng=episode_rng(seed, e),
+            observations=None if obs is None else obs[worlds.instance[e]],
+            reset=False,
+        )
+        frames.append(
+            _episode_frame(
+                problem,
+                ep,
+                e,
+                int(worlds.instance[e]),
+                {k: v[e] for k, v in worlds.metrics.items()},
+            )
+        )
+        if bar is not None:
+            bar.update(1)
+    return frames
 
 
 def _outcome_column(outcomes: NDArray[Any]) -> Any:
