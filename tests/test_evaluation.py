@@ -159,3 +159,60 @@ def test_evaluate_errors():
         ac.evaluate(p, "fixed", n_views=1, hypotheses=["nope"])
     with pytest.raises(ac.InvalidProblem, match="n_episodes"):
         ac.evaluate(p, "fixed", n_views=1, n_episodes=0)
+
+
+def test_metric_values_count_once_per_view_with_revisits():
+    p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 2), allow_revisit=True)
+    df = ac.evaluate(
+        p,
+        ac.policies.FixedOrder([0, 0, 1]),
+        n_views=3,
+        n_episodes=2,
+        metrics={"px": np.array([[1.0, 10.0], [1.0, 10.0]])},
+    )
+    slow = ac.evaluate(
+        p,
+        ac.policies.FixedOrder([0, 0, 1]),
+        n_views=3,
+        n_episodes=2,
+        metrics={"px": np.array([[1.0, 10.0], [1.0, 10.0]])},
+        batched=False,
+    )
+    assert df[df.episode == 0].px.tolist() == [0, 1, 1, 11]
+    assert df.px.tolist() == slow.px.tolist()
+
+
+def test_bad_run_settings_get_clear_errors():
+    p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), prior=[1.0, 0.0])
+    for kw, match in [
+        ({"seed": -1}, "seed"),
+        ({"seed": "a"}, "seed"),
+        ({"seed": 1.5}, "seed"),
+        ({"batch_size": 0}, "batch_size"),
+        ({"hypotheses": []}, "at least one"),
+        ({"random_orderings": -5}, "random_orderings"),
+        ({"metrics": [1]}, "mapping"),
+        ({"hypotheses": [1]}, "prior 0"),
+    ]:
+        with pytest.raises(ac.InvalidProblem, match=match):
+            ac.evaluate(p, "random", n_views=1, **kw)
+    with pytest.raises(ac.InvalidProblem, match="policies"):
+        ac.evaluate(p, None, n_views=1)
+
+
+def _registered_policies(m: int) -> list[ac.policies.Policy]:
+    names = [("lookahead-2" if n == "lookahead-<depth>" else n) for n in ac.policies.available()]
+    key = {"sorted": {"key": np.linspace(0.0, 1.0, m)}}
+    return [ac.policies.make(n, **key.get(n, {})) for n in names]
+
+
+@pytest.mark.parametrize("revisit", [False, True])
+def test_batched_path_equals_looping_simulate_for_every_registered_policy(revisit):
+    # the registry, not a hand-kept list: a newly registered policy is held to the same rule
+    p = _problem(m=4, n=3, allow_revisit=revisit)
+    pols = _registered_policies(p.n_views)
+    assert {"sorted", "gbs", "ec2"} <= {q.name for q in pols}
+    kw = dict(n_views=4, n_episodes=6, seed=5, random_orderings=7)
+    fast = ac.evaluate(p, pols, **kw)
+    slow = ac.evaluate(p, _registered_policies(p.n_views), batched=False, **kw)
+    pd.testing.assert_frame_equal(fast, slow, check_exact=True)

@@ -138,3 +138,9 @@ def test_policy_choosing_an_unavailable_view_is_an_error():
 def test_a_select_only_policy_runs_in_the_batched_harness():
     df = ac.evaluate(_problem(), _SelectOnly(), n_views=3, n_episodes=4)
     assert df[df.step > 0].groupby("episode").view.apply(list).tolist() == [[5, 4, 3]] * 4
+
+
+def test_simulate_takes_one_hypothesis():
+    p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), prior=[1.0, 0.0])
+    with pytest.raises(ac.InvalidProblem, match="one hypothesis"):
+        ac.simulate(p, "random", hypothesis=[0, 1], n_views=1, rng=np.random.default_rng(0))

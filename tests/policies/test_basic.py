@@ -7,6 +7,7 @@ import pytest
 
 import activeclass as ac
 from activeclass.policies import FixedOrder, Random, SortedBy, StepContext
+from problems import decisive_problem
 
 
 def _ctx(available: np.ndarray, u: np.ndarray) -> StepContext:
@@ -104,3 +105,31 @@ def test_sorted_by_callable_and_bad_key():
     assert ep.views.tolist() == [0, 1]
     with pytest.raises(ac.InvalidProblem, match="one score per view"):
         ac.simulate(p, SortedBy([1.0, 2.0]), hypothesis=0, n_views=1, rng=np.random.default_rng(0))
+
+
+def test_random_does_not_always_take_the_decisive_view_first():
+    df = ac.evaluate(decisive_problem(), "random", n_views=1, n_episodes=1, seed=0)
+    first = df[df.step == 1].view
+    assert len(first) == 100  # random_orderings
+    assert 0.05 < (first == 3).mean() < 0.35  # about 1/6
+
+
+@pytest.mark.parametrize(
+    ("policy", "expected"),
+    [
+        (ac.policies.FixedOrder([2, 0, 1]), [2, 0, 1, 2, 0, 1]),
+        (ac.policies.SortedBy([1.0, 3.0, 2.0]), [1, 2, 0, 1, 2, 0]),
+    ],
+)
+def test_ordered_policies_follow_their_order_with_revisits(policy, expected):
+    p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), allow_revisit=True)
+    ep = ac.simulate(p, policy, hypothesis=0, n_views=6, rng=np.random.default_rng(0))
+    assert ep.views.tolist() == expected
+
+
+def test_fixed_order_needs_a_view_and_a_reset():
+    p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), prior=[1.0, 0.0])
+    with pytest.raises(ac.InvalidProblem, match="at least one view"):
+        ac.evaluate(p, ac.policies.FixedOrder([]), n_views=1)
+    with pytest.raises(ac.InvalidProblem, match="reset"):
+        ac.policies.FixedOrder().select(p, p.initial_belief(), [])

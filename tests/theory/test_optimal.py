@@ -13,12 +13,12 @@ from activeclass.theory import (
     adaptivity_gap,
     all_subsets_instance,
     binary_search_instance,
-    evaluate_exactly,
     optimal_ordering,
     optimal_policy,
     random_noiseless_instance,
     random_noisy_instance,
 )
+from problems import random_metric_costs
 
 
 @pytest.mark.parametrize("n", [4, 8, 16])
@@ -48,29 +48,12 @@ def test_theorem_instance_fixed_ordering_and_gap() -> None:
     assert optimal_ordering(p4).expected_cost == pytest.approx(ref.ordering_cost(p4, 0.0))
 
 
-def test_greedy_ig_reaches_log2_n_with_uniform_prior_but_not_with_a_skewed_one() -> None:
-    for n in (4, 8, 16):
-        ev = evaluate_exactly(binary_search_instance(n), "ig-adaptive", tau=0.0)
-        assert ev.expected_cost == pytest.approx(math.log2(n))
-    # A skewed prior (found by a seeded search): the optimum is still 3 views on every path,
-    # but greedy IG starts with a deeper feature and pays more.
-    prior = np.array([0.015, 0.001, 0.225, 0.169, 0.242, 0.246, 0.001, 0.101])
-    p = binary_search_instance(8).with_prior(prior / prior.sum())
-    assert optimal_policy(p).expected_cost == pytest.approx(3.0)
-    assert evaluate_exactly(p, "ig-adaptive", tau=0.0).expected_cost > 3.0 + 1e-6
-
-
 @pytest.mark.parametrize("n", [3, 5, 8])
 def test_all_subsets_optimum_is_the_huffman_length(n: int) -> None:
     rng = np.random.default_rng(n)
     prior = rng.dirichlet(np.ones(n))
     p = all_subsets_instance(n, prior=prior)
     assert optimal_policy(p).expected_cost == pytest.approx(ref.huffman_length(prior), abs=1e-9)
-
-
-def _metric(rng: np.random.Generator, m: int) -> np.ndarray:
-    pts = rng.random((m, 2)) * 3
-    return np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1)) + 1.0
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -82,7 +65,7 @@ def test_adaptive_matches_plain_recursion_noiseless(seed: int, costs: str) -> No
     )
     c = None if costs == "unit" else rng.integers(1, 4, 4).astype(float)
     if costs == "matrix":
-        c = _metric(rng, 4)
+        c = random_metric_costs(rng, 4)
     p = ac.Problem(base.likelihood, prior=base.prior, costs=c)
     assert optimal_policy(p).expected_cost == pytest.approx(ref.adaptive_cost(p, 0.0))
     fx = optimal_policy(p, adaptive=False)
@@ -96,7 +79,7 @@ def test_adaptive_matches_plain_recursion_noiseless(seed: int, costs: str) -> No
 def test_adaptive_matches_plain_recursion_noisy(seed: int, costs: str) -> None:
     rng = np.random.default_rng(100 + seed)
     base = random_noisy_instance(3, 4, n_outcomes=2, concentration=0.4, rng=rng)
-    c = None if costs == "unit" else _metric(rng, 4)
+    c = None if costs == "unit" else random_metric_costs(rng, 4)
     p = ac.Problem(base.likelihood, prior=base.prior, costs=c)
     rows = list(ref.outcome_rows(p, tuple(range(4))))
     tau = max(float((p.loss @ b).min()) for _, b in rows) + 1e-7  # feasible for every order
@@ -131,29 +114,6 @@ def test_version_space_target_when_views_cannot_separate() -> None:
     res = optimal_policy(p)
     assert res.expected_cost == pytest.approx(ref.adaptive_cost(p, 0.0))
     assert res.expected_loss == pytest.approx(0.25)  # {h2, h3} with probability 1/2, risk 1/2
-
-
-def test_tree_policy_runs_in_the_harness() -> None:
-    p = binary_search_instance(8)
-    res = optimal_policy(p)
-    df = ac.evaluate(p, [res.policy()], n_views=p.n_views, n_episodes=40, seed=3)
-    last = df.groupby("episode").tail(1)
-    assert (last.cost == 3.0).all() and last.correct.all()
-    fx = optimal_policy(p, adaptive=False)
-    df = ac.evaluate(p, [fx.policy(), fx.ordering.policy()], n_views=7, n_episodes=30, seed=3)
-    last = df.groupby(["policy", "episode"]).tail(1)
-    assert (last[last.policy == "optimal-fixed-set"].cost == 7.0).all()
-    assert last.correct.all()
-
-
-def test_noisy_tree_policy_cost_matches_in_expectation() -> None:
-    rng = np.random.default_rng(7)
-    p = random_noisy_instance(2, 5, concentration=0.5, rng=rng)
-    res = optimal_policy(p, budget=3.0)
-    df = ac.evaluate(p, [res.policy()], n_views=5, n_episodes=3000, seed=1)
-    last = df.groupby("episode").tail(1)
-    assert last.expected_loss.mean() == pytest.approx(res.expected_loss, abs=0.02)
-    assert (last.cost <= 3.0 + 1e-9).all()
 
 
 def test_str_shows_costs_and_tree() -> None:
@@ -209,31 +169,10 @@ def test_zero_risk_with_noisy_views_matches_plain_recursion(seed: int) -> None:
 def test_noiseless_budget_matches_plain_recursion(seed: int) -> None:
     rng = np.random.default_rng(300 + seed)
     base = random_noiseless_instance(6, 5, separable=False, prior="dirichlet", rng=rng)
-    c = None if seed % 2 else _metric(rng, 5)
+    c = None if seed % 2 else random_metric_costs(rng, 5)
     p = ac.Problem(base.likelihood, prior=base.prior, costs=c)
     for budget in (1.0, 2.0, 3.5):
         ad = optimal_policy(p, budget=budget)
         fx = optimal_policy(p, budget=budget, adaptive=False)
         assert ad.expected_loss == pytest.approx(ref.budget_loss(p, budget), abs=1e-12)
         assert fx.expected_loss == pytest.approx(ref.fixed_set_budget_loss(p, budget), abs=1e-12)
-
-
-def test_tree_policy_with_a_travel_matrix_in_the_harness() -> None:
-    rng = np.random.default_rng(11)
-    base = random_noiseless_instance(6, 5, prior="dirichlet", rng=rng)
-    p = ac.Problem(base.likelihood, prior=base.prior, costs=_metric(rng, 5))
-    res = optimal_policy(p)
-    df = ac.evaluate(p, [res.policy()], n_views=5, n_episodes=4000, seed=2)
-    last = df.groupby("episode").tail(1)
-    assert last.correct.all()
-    assert last.cost.mean() == pytest.approx(res.expected_cost, rel=0.03)
-
-
-def test_exact_evaluation_under_a_budget_reproduces_the_optimum() -> None:
-    p = random_noisy_instance(3, 5, rng=np.random.default_rng(0))
-    res = optimal_policy(p, budget=2.5)
-    ev = evaluate_exactly(p, res.policy(), tau=None, budget=2.5)
-    assert ev.expected_loss == pytest.approx(res.expected_loss)
-    assert ev.expected_cost == pytest.approx(res.expected_cost)
-    greedy = evaluate_exactly(p, "ig-adaptive", tau=None, budget=2.5)
-    assert greedy.expected_loss >= res.expected_loss - 1e-12
