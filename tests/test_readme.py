@@ -38,3 +38,32 @@ def test_api_tour_harness_values():
     )
     ep = ac.simulate(problem, "ig-adaptive", hypothesis=0, n_views=1, rng=np.random.default_rng(0))
     assert ep.views.tolist() == [0] and ep.decision == 0
+
+
+def test_conformance_checker_example():
+    from activeclass.utils import check_observation_model, check_policy
+
+    problem = _problem(hypotheses=["mine", "rock"])
+
+    class GainPerView(ac.policies.Policy):
+        name = "my-gain"
+
+        def select_batch(self, problem, belief, ctx):
+            ig = ac.information_gain(problem, belief)
+            return ac.policies.argmax_available(ig, ctx.available)
+
+    class AlwaysFirst(ac.policies.Policy):
+        name = "always-first"
+
+        def select_batch(self, problem, belief, ctx):
+            return np.zeros(ctx.n_batch, dtype=np.intp)
+
+    assert str(check_policy(GainPerView(), problem)).startswith("my-gain: 5 checks passed")
+    assert str(check_observation_model(problem.model)).startswith("TabularModel: 6 checks passed")
+    with pytest.raises(ac.ConformanceError) as err:
+        check_policy(AlwaysFirst(), problem)
+    assert str(err.value) == (
+        "check_policy_returns_available: policy 'always-first' chose view 0, which is not "
+        "available, for episode 0 at step 0 (masked) (views taken [], belief [0.5, 0.5], "
+        "available [])"
+    )
