@@ -80,17 +80,20 @@ class StepContext:
 
     def row(self, i: int) -> StepContext:
         """The context of episode ``i`` alone, as a batch of one."""
-        s = slice(i, i + 1)
+        return self.take(slice(i, i + 1))
+
+    def take(self, rows: slice | NDArray[np.intp]) -> StepContext:
+        """The context of the episodes ``rows`` (a slice or an index array), in that order."""
         return StepContext(
-            available=self.available[s],
-            current=self.current[s],
+            available=self.available[rows],
+            current=self.current[rows],
             step=self.step,
-            taken=self.taken[s],
-            cost=self.cost[s],
-            u=self.u[s],
-            views=self.views[s],
-            outcomes=self.outcomes[s],
-            budget=None if self.budget is None else self.budget[s],
+            taken=self.taken[rows],
+            cost=self.cost[rows],
+            u=self.u[rows],
+            views=self.views[rows],
+            outcomes=self.outcomes[rows],
+            budget=None if self.budget is None else self.budget[rows],
         )
 
     def history(self, i: int) -> list[tuple[int, Any]]:

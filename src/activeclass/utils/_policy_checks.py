@@ -1,9 +1,9 @@
 """Conformance checks of the :class:`~activeclass.policies.Policy` contract.
 
-Every check resets the policy, runs a batch of episodes on the problem through a small driver
-(the same steps as :func:`activeclass.simulation.run_episodes`: beliefs in log space, one
-uniform number per episode and step, a pre-drawn world per episode) and, at every step, asks
-the policy again in other ways that the contract says must give the same answer. Besides the
+Every check resets the policy, runs a batch of episodes on the problem through the harness's
+own engine (:func:`activeclass.simulation.run_episodes`, a pre-drawn world and one uniform
+number per episode and step), records every call of ``select_batch`` and asks the policy again,
+in the other ways the contract says must give the same answer. Besides the
 states the episodes reach, every step adds a *masked* state: the same beliefs with a random
 part of the available views withdrawn (as a travel budget would), one row with no view
 available and one with a single view available.
@@ -11,19 +11,20 @@ available and one with a single view available.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from activeclass._validation import check_int
-from activeclass.belief import Belief, logsumexp
+from activeclass.belief import Belief
 from activeclass.errors import Error, InvalidArgument
 from activeclass.policies.base import Policy, StepContext
 from activeclass.policies.registry import make
 from activeclass.problem import Problem
-from activeclass.simulation import draw_realization
+from activeclass.simulation import draw_realization, run_episodes
+from activeclass.stopping import MaxViews
 from activeclass.utils._checks import CheckReport, fail, fmt_array, run_checks
 
 __all__ = [
@@ -114,19 +115,56 @@ def _select(
     return out.astype(np.intp)
 
 
-def _take(ctx: StepContext, rows: NDArray[np.intp]) -> StepContext:
-    """The context of the given rows, in that order."""
-    return StepContext(
-        available=ctx.available[rows],
-        current=ctx.current[rows],
-        step=ctx.step,
-        taken=ctx.taken[rows],
-        cost=ctx.cost[rows],
-        u=ctx.u[rows],
-        views=ctx.views[rows],
-        outcomes=ctx.outcomes[rows],
-        budget=None if ctx.budget is None else ctx.budget[rows],
-    )
+class _Recorder(Policy):
+    """Wraps the policy under test inside :func:`run_episodes` and records every call.
+
+    At every step it also asks the policy about a *masked* copy of the state. A choice that is
+    not available (or a ``-1`` the policy may not return) ends that episode here instead of
+    raising inside the engine; :func:`check_policy_returns_available` reports it.
+    """
+
+    def __init__(self, policy: Policy, episodes: int, mask_rng: np.random.Generator) -> None:
+        self.inner = policy
+        self.name = policy.name
+        self.states: list[_State] = []
+        self._mask_rng = mask_rng
+        self._rows = np.arange(episodes)
+        self._may_stop = bool(getattr(policy, "may_stop", False))
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        # run_episodes passes the active episodes in index order; recover their indices from
+        # the context's length and which ones have stopped (their rows are gone)
+        idx = self._active(ctx)
+        label = f"step {ctx.step}"
+        chosen = _select(self.inner, problem, belief, ctx, label)
+        self.states.append(_State(label, idx, belief, ctx, chosen))
+
+        masked = ctx.available & (self._mask_rng.random(ctx.available.shape) < 0.5)
+        masked[0] = False  # a row with no view available
+        if ctx.n_batch > 1:  # and one with a single view
+            keep = np.flatnonzero(ctx.available[1])
+            masked[1] = False
+            masked[1, keep[self._mask_rng.integers(keep.size)]] = True
+        mctx = replace(ctx, available=masked)
+        mlabel = f"step {ctx.step} (masked)"
+        self.states.append(
+            _State(mlabel, idx, belief, mctx, _select(self.inner, problem, belief, mctx, mlabel))
+        )
+
+        ok = chosen >= 0
+        ok[ok] = ctx.available[np.flatnonzero(ok), chosen[ok]]
+        self._rows = idx[ok]
+        return np.where(ok, chosen, -1).astype(np.intp)
+
+    def _active(self, ctx: StepContext) -> NDArray[np.intp]:
+        # Without a budget every running episode has taken the same number of views, so the
+        # engine stops none of them between two calls: the rows are the ones kept last time.
+        if self._rows.size != ctx.n_batch:
+            raise RuntimeError(
+                f"check_policy driver: expected {self._rows.size} running episodes, the engine "
+                f"passed {ctx.n_batch}"
+            )
+        return self._rows.copy()
 
 
 def _trace(
@@ -138,10 +176,11 @@ def _trace(
     seed: int,
     u_shift: float = 0.0,
 ) -> list[_State]:
-    """Reset ``policy`` and run ``n_episodes`` episodes, recording every ``select_batch`` call.
+    """Reset ``policy``, run ``n_episodes`` episodes through
+    :func:`~activeclass.simulation.run_episodes` and record every ``select_batch`` call.
 
-    ``u_shift`` moves every uniform number by that amount (mod 1), to test that a
-    non-stochastic policy ignores them.
+    The true hypotheses cycle over those the prior allows. ``u_shift`` moves every uniform
+    number by that amount (mod 1), to test that a non-stochastic policy ignores them.
     """
     t_max = _settings(problem, n_episodes, n_views, seed)
     reset_ss, world_ss, mask_ss = np.random.SeedSequence(seed).spawn(3)
@@ -150,86 +189,14 @@ def _trace(
     except Error as exc:
         raise fail("check_policy_output", f"policy {policy.name!r} raised in reset: {exc}") from exc
     world = np.random.default_rng(world_ss)
-    mask_rng = np.random.default_rng(mask_ss)
-    m, n, b = problem.n_views, problem.n_hypotheses, int(n_episodes)
-    revisit = problem.allow_revisit
+    b = int(n_episodes)
     possible = np.flatnonzero(problem.prior > 0)
-    truth = possible[np.arange(b) % possible.size]  # every class the prior allows
+    truth = possible[np.arange(b) % possible.size]
     real = np.stack([draw_realization(problem, int(h), t_max, rng=world) for h in truth])
-    u_all = (world.random((b, t_max)) + u_shift) % 1.0
-    oshape = real.shape[(3 if revisit else 2) :]
-
-    lp = np.broadcast_to(problem.log_prior, (b, n)).copy()
-    taken = np.zeros((b, m), dtype=bool)
-    looks = np.zeros((b, m), dtype=np.intp)
-    current = np.full(b, -1, dtype=np.intp)
-    cost = np.zeros(b)
-    active = np.ones(b, dtype=bool)
-    hist_v = np.zeros((b, t_max), dtype=np.intp)
-    hist_o = np.zeros((b, t_max, *oshape), dtype=real.dtype)
-    states: list[_State] = []
-    for t in range(t_max):
-        avail_all = np.ones((b, m), dtype=bool) if revisit else ~taken
-        active &= avail_all.any(axis=1)
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-
-        def ctx_for(
-            avail: NDArray[np.bool_], rows: NDArray[np.intp] = idx, t: int = t
-        ) -> StepContext:
-            return StepContext(
-                available=avail,
-                current=current[rows].copy(),
-                step=t,
-                taken=taken[rows].copy(),
-                cost=cost[rows].copy(),
-                u=u_all[rows, t].copy(),
-                views=hist_v[rows, :t].copy(),
-                outcomes=hist_o[rows, :t].copy(),
-            )
-
-        belief = Belief._trusted(lp[idx].copy())
-        ctx = ctx_for(avail_all[idx].copy())
-        label = f"step {t}"
-        chosen = _select(policy, problem, belief, ctx, label)
-        states.append(_State(label, idx.copy(), belief, ctx, chosen))
-
-        # the same beliefs with some views withdrawn, one row with none and one with one left
-        masked = ctx.available & (mask_rng.random(ctx.available.shape) < 0.5)
-        masked[0] = False
-        if idx.size > 1:
-            keep = np.flatnonzero(ctx.available[1])
-            masked[1] = False
-            masked[1, keep[mask_rng.integers(keep.size)]] = True
-        mctx = ctx_for(masked)
-        mlabel = f"step {t} (masked)"
-        states.append(
-            _State(mlabel, idx.copy(), belief, mctx, _select(policy, problem, belief, mctx, mlabel))
-        )
-
-        # advance the episodes with the batched choice (invalid choices end the episode here;
-        # check_policy_returns_available reports them)
-        ok = chosen >= 0
-        ok[ok] = ctx.available[np.flatnonzero(ok), chosen[ok]]
-        active[idx[~ok]] = False
-        go, v = idx[ok], chosen[ok]
-        if go.size == 0:
-            break
-        o = real[go, looks[go, v], v] if revisit else real[go, v]
-        new = lp[go] + problem.model.log_likelihood(v, o)
-        lp[go] = new - logsumexp(new)[:, None]
-        cost[go] += np.where(
-            current[go] < 0,
-            problem.start_costs[v],
-            problem.travel_costs[np.maximum(current[go], 0), v],
-        )
-        current[go] = v
-        taken[go, v] = True
-        looks[go, v] += 1
-        hist_v[go, t] = v
-        hist_o[go, t] = o
-    return states
+    u = (world.random((b, t_max)) + u_shift) % 1.0
+    rec = _Recorder(policy, b, np.random.default_rng(mask_ss))
+    run_episodes(problem, rec, truth, real, u, MaxViews(t_max))
+    return rec.states
 
 
 def _describe(state: _State, row: int) -> dict[str, Any]:
@@ -417,7 +384,7 @@ def check_policy_grouping_independent(
                     policy,
                     problem,
                     Belief._trusted(st.belief.log_probs[part]),
-                    _take(st.ctx, part),
+                    st.ctx.take(part),
                     st.label,
                 )
                 for part in (perm[:cut], perm[cut:])
