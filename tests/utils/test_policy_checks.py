@@ -46,6 +46,42 @@ PROBLEMS = {
 }
 
 
+def _feature_problem(continuous: bool) -> ac.Problem:
+    from activeclass.models import Categorical, FeatureModel, Gaussian
+
+    second = (
+        Gaussian(mean=[1.0, 1.6], std=[0.3, 0.5])
+        if continuous
+        else Categorical([[0.7, 0.3], [0.1, 0.9]])
+    )
+    model = FeatureModel(
+        [Categorical([[0.2, 0.8], [0.6, 0.4]]), second],
+        visibility=[[[1, 1], [0, 0]], [[0, 0], [1, 0.4]], [[1, 1], [1, 1]]],
+    )
+    return ac.Problem(model)
+
+
+PROBLEMS["features"] = lambda: _feature_problem(continuous=False)
+PROBLEMS["features-continuous"] = lambda: _feature_problem(continuous=True)
+
+# (problem, policy) pairs where the policy refuses the problem with a clear activeclass.Error
+# in reset or select (gbs and ec2 need a tabular problem; lookahead enumerates outcomes).
+REFUSES = {
+    ("features", "gbs"),
+    ("features", "ec2"),
+    ("features-continuous", "gbs"),
+    ("features-continuous", "ec2"),
+    ("features-continuous", "lookahead-2"),
+}
+# Contract breaches the checker found and that are not fixed yet (strict: an xpass fails).
+BREACHES = {
+    ("features-continuous", "path-rh"): (
+        "path-rh seeds its Monte Carlo set objective from ctx.u although stochastic is False, "
+        "so select (u = 0) disagrees with the harness"
+    ),
+}
+
+
 def _registered() -> list[str]:
     return [("lookahead-2" if n == "lookahead-<depth>" else n) for n in policies.available()]
 
@@ -53,6 +89,12 @@ def _registered() -> list[str]:
 def _make(name: str, problem: ac.Problem) -> Policy:
     if name == "sorted":  # the only built-in factory that needs an argument
         return policies.make(name, key=np.linspace(0.0, 1.0, problem.n_views))
+    # fewer Monte Carlo samples where a set objective is estimated (continuous models): the
+    # contract does not depend on the estimate's accuracy, and the test takes seconds
+    if name == "ig-nonadaptive":
+        return policies.make(name, n_samples=64)
+    if name == "path-rh":
+        return policies.make(name, n_samples=16)
     return policies.make(name)
 
 
@@ -64,11 +106,38 @@ def test_the_parametrization_covers_the_registry() -> None:
 
 @pytest.mark.parametrize("problem_name", sorted(PROBLEMS))
 @pytest.mark.parametrize("name", _registered())
-def test_every_registered_policy_conforms(name: str, problem_name: str) -> None:
+def test_every_registered_policy_conforms(
+    name: str, problem_name: str, request: pytest.FixtureRequest
+) -> None:
     problem = PROBLEMS[problem_name]()
     n_views = 4 if problem.allow_revisit else None
-    report = check_policy(_make(name, problem), problem, n_episodes=6, n_views=n_views)
+    policy = _make(name, problem)
+    if (problem_name, name) in REFUSES:
+        with pytest.raises(ConformanceError, match=rf"policy '{name}' raised (in reset|at step 0)"):
+            check_policy(policy, problem, n_episodes=6, n_views=n_views)
+        return
+    if (problem_name, name) in BREACHES:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=BREACHES[problem_name, name]))
+    report = check_policy(policy, problem, n_episodes=6, n_views=n_views)
     assert report.passed == tuple(c.__name__ for c in POLICY_CHECKS)
+
+
+@pytest.mark.parametrize(
+    "policy",
+    [
+        policies.EC2(mode="sampled", n_samples=64),
+        policies.PathRecedingHorizon(max_tuples=2, n_samples=64),
+    ],
+    ids=["ec2-sampled", "path-rh-monte-carlo"],
+)
+@pytest.mark.xfail(
+    strict=True,
+    raises=ConformanceError,
+    reason="seeds its Monte Carlo estimate from ctx.u although stochastic is False, so select "
+    "(u = 0) chooses differently from the harness (evaluate itself stays bit-identical)",
+)
+def test_monte_carlo_planners_that_read_ctx_u_are_not_marked_stochastic(policy: Policy) -> None:
+    check_policy(policy, _noisy(), n_episodes=6)
 
 
 def test_checks_run_alone_and_the_report_names_what_was_skipped() -> None:
