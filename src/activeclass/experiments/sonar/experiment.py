@@ -539,7 +539,7 @@ def _models_predictor(
     data: SonarExperimentData, res: OrderingResult, settings: SonarSettings
 ) -> dict[str, Any]:
     """The predicted ordering with :class:`activeclass.models.kernel.NadarayaWatson` (the
-    feature-model issue's estimator: one bandwidth over standardized pose dimensions, heading
+    feature-model package's estimator: one bandwidth over standardized pose dimensions, heading
     circular) in place of :class:`PoseKernelRegressor`; empty if that module is missing."""
     try:
         from activeclass.models.kernel import NadarayaWatson

@@ -5,8 +5,8 @@
 2. :class:`PoseKernelRegressor`: a Nadaraya-Watson regressor with a squared-exponential
    kernel on pose distance (position and heading), bandwidths by leave-one-out
    cross-validation; it predicts the expected number of target pixels of a test frame from
-   the training frames' counts. (A small local implementation; the feature-model issue's
-   kernel predictors can replace it.)
+   the training frames' counts. (A small local implementation; the kernel predictors of
+   :mod:`activeclass.models.kernel` can replace it.)
 3. :func:`orderings`: ``predicted-informativeness``, ``random``, ``initial``,
    ``min-distance``, ``max-angle``.
 4. :func:`cumulative_curves` and :func:`views_to_reach`: the cumulative number of correctly
