@@ -56,6 +56,10 @@ class ObservationModel(Protocol):
     validated, normalized probability arrays of shape ``(N,)`` or ``(B, N)``; the result has the
     matching leading shape. Outcomes are in the model's own representation (integers for
     tabular models; arrays of feature values for feature models).
+
+    Run :func:`activeclass.utils.check_observation_model` on a model of your own: it checks
+    the shapes, ``0 <= IG <= H(b)``, the objectives against the sum over outcomes, the
+    normalization and the sampler against the likelihood.
     """
 
     @property

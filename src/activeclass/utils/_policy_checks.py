@@ -119,8 +119,8 @@ class _Recorder(Policy):
     """Wraps the policy under test inside :func:`run_episodes` and records every call.
 
     At every step it also asks the policy about a *masked* copy of the state. A choice that is
-    not available (or a ``-1`` the policy may not return) ends that episode here instead of
-    raising inside the engine; :func:`check_policy_returns_available` reports it.
+    not available ends that episode here instead of raising inside the engine;
+    :func:`check_policy_returns_available` reports it.
     """
 
     def __init__(self, policy: Policy, episodes: int, mask_rng: np.random.Generator) -> None:
@@ -129,12 +129,9 @@ class _Recorder(Policy):
         self.states: list[_State] = []
         self._mask_rng = mask_rng
         self._rows = np.arange(episodes)
-        self._may_stop = bool(getattr(policy, "may_stop", False))
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
-        # run_episodes passes the active episodes in index order; recover their indices from
-        # the context's length and which ones have stopped (their rows are gone)
-        idx = self._active(ctx)
+        idx = self._active(ctx)  # the episode index of each row
         label = f"step {ctx.step}"
         chosen = _select(self.inner, problem, belief, ctx, label)
         self.states.append(_State(label, idx, belief, ctx, chosen))
