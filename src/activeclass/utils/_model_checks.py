@@ -387,7 +387,8 @@ def check_model_sampling(
     model : ObservationModel
     seed : int, default 0
     n_samples : int, default 2000
-        Draws per (view, hypothesis).
+        Draws per (view, hypothesis); the check holds ``M * N * n_samples`` outcomes and their
+        ``(M * N * n_samples, N)`` log-likelihoods at once, so lower it for large models.
     alpha : float, default 1e-3
         Family-wise level of the frequency tests.
     max_outcomes : int, default 64
