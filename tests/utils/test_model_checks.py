@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
 from scipy import stats
 
 import activeclass as ac
@@ -16,9 +17,11 @@ from activeclass.utils import (
     check_model_information_gain_bounds,
     check_model_likelihood_normalized,
     check_model_sampling,
+    check_model_shapes,
     check_observation_model,
     parametrize_with_checks,
 )
+from strategies import likelihood_array
 
 
 def _tabular(seed: int = 0, m: int = 4, o: int = 3, n: int = 3) -> ac.TabularModel:
@@ -241,3 +244,18 @@ def test_wrong_shapes_and_non_models_are_clear_errors() -> None:
 @parametrize_with_checks([_tabular(), _categorical_features()])
 def test_parametrize_with_checks_over_models(subject, check) -> None:
     check(subject)
+
+
+@given(likelihood_array())
+def test_the_deterministic_checks_pass_every_valid_table(lik) -> None:
+    # no false alarms on exact zeros, noiseless views, single outcomes or single hypotheses
+    # (the sampling check is statistical, so it runs on the fixed models above only)
+    model = ac.TabularModel(lik)
+    for check in (
+        check_model_shapes,
+        check_model_likelihood_normalized,
+        check_model_information_gain_bounds,
+        check_model_exact_objectives,
+        check_model_batched_equals_single,
+    ):
+        assert check(model) == ()
