@@ -210,13 +210,19 @@ class HiddenRandomness(Policy):
         return policies.Random().select_batch(problem, belief, ctx)
 
 
-class Unseeded(Policy):
-    """Draws from a fresh, unseeded generator in reset (so two resets differ)."""
+class IgnoresItsSeed(Policy):
+    """Plans in reset from something other than the generator it is given: here the number
+    of resets so far (as a fresh unseeded generator would, but deterministically)."""
 
-    name = "unseeded"
+    name = "ignores-seed"
+
+    def __init__(self) -> None:
+        self.resets = 0
 
     def reset(self, problem, *, rng):
-        self.order = np.random.default_rng().permutation(problem.n_views)
+        self.resets += 1
+        order = np.arange(problem.n_views)
+        self.order = order if self.resets % 2 else order[::-1]
 
     def select_batch(self, problem, belief, ctx):
         score = np.broadcast_to(-np.argsort(self.order).astype(float), ctx.available.shape)
@@ -279,7 +285,7 @@ class FloatViews(Policy):
         (RowPosition(), check_policy_grouping_independent, "reordered and split"),
         (Stateful(), check_policy_grouping_independent, "reordered and split"),
         (HiddenRandomness(), check_policy_seeded, r"with other uniform numbers ctx\.u"),
-        (Unseeded(), check_policy_seeded, "with the same seed"),
+        (IgnoresItsSeed(), check_policy_seeded, "with the same seed"),
         (MutatesTheContext(), check_policy_output, r"changed ctx\.available at step 0"),
         (WrongShape(), check_policy_output, r"returned shape \(\d+, 1\) at step 0"),
         (FloatViews(), check_policy_output, "expected integers"),
