@@ -149,9 +149,14 @@ class ImpossibleSamples(_Wrapped):
         return np.where(lik[np.arange(out.size), 0] == 0, 0, out).astype(np.intp)
 
 
-class UnseededSampler(_Wrapped):
+class IgnoresItsGenerator(_Wrapped):
+    """Draws from its own stream (a new seed per call) instead of the generator it is given."""
+
+    calls = 0
+
     def sample(self, views, hypotheses, *, rng):
-        return self.inner.sample(views, hypotheses, rng=np.random.default_rng())
+        self.calls += 1
+        return self.inner.sample(views, hypotheses, rng=np.random.default_rng(self.calls))
 
 
 class BatchDependentGain(_Wrapped):
@@ -190,7 +195,7 @@ class WrongLossShape(_Wrapped):
             check_model_sampling,
             "which log_likelihood says is impossible",
         ),
-        (UnseededSampler(_tabular()), check_model_sampling, "same generator seed differ"),
+        (IgnoresItsGenerator(_tabular()), check_model_sampling, "same generator seed differ"),
         (
             BatchDependentGain(_tabular()),
             check_model_batched_equals_single,
