@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # what the names are, for type checkers and IDEs; loaded lazi
     from activeclass import policies, stopping
     from activeclass.belief import Belief, update
     from activeclass.errors import (
+        ConformanceError,
         Error,
         ImpossibleObservation,
         InfeasibleTarget,
@@ -44,6 +45,7 @@ __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     "Belief": "activeclass.belief",
     "update": "activeclass.belief",
+    "ConformanceError": "activeclass.errors",
     "Error": "activeclass.errors",
     "ImpossibleObservation": "activeclass.errors",
     "InfeasibleTarget": "activeclass.errors",
@@ -76,10 +78,12 @@ _SUBMODULES = (
     "models",
     "envs",
     "bench",
+    "utils",
 )
 
 __all__ = [
     "Belief",
+    "ConformanceError",
     "Episode",
     "Error",
     "ImpossibleObservation",

@@ -14,13 +14,13 @@ import activeclass as ac
 )  # fmt: skip
 def test_a_mistyped_policy_name_gets_the_closest_one(typed, meant):
     with pytest.raises(
-        ac.InvalidProblem,
+        ac.InvalidArgument,
         match=rf"unknown policy '{typed}' \(did you mean '{meant}'\?\); available",
     ):
         ac.policies.make(typed)
 
 
 def test_a_name_like_nothing_gets_only_the_list():
-    with pytest.raises(ac.InvalidProblem, match=r"^unknown policy 'zzzzzz'; available: ") as e:
+    with pytest.raises(ac.InvalidArgument, match=r"^unknown policy 'zzzzzz'; available: ") as e:
         ac.policies.make("zzzzzz")
     assert "did you mean" not in str(e.value)

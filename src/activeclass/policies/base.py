@@ -13,7 +13,11 @@ Contract
   ``select_batch`` so that episodes can be batched in any grouping.
 * Randomness at a step comes from ``ctx.u``, one uniform number per episode drawn from that
   episode's own stream, so the batched and the one-at-a-time runs choose identically.
-* A returned view must be available (``ctx.available``); ``-1`` means "stop here".
+* A returned view must be available (``ctx.available``); ``-1`` means "stop here". A policy
+  returns ``-1`` only when no view is available unless it sets :attr:`Policy.may_stop` (it stops
+  once nothing is left to learn, or follows an order that leaves views out).
+
+:func:`activeclass.utils.check_policy` tests every rule above on a policy of your own.
 """
 
 from __future__ import annotations
@@ -25,15 +29,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from activeclass._ties import TIE_TOL
 from activeclass.belief import Belief, as_belief
 from activeclass.errors import InvalidProblem
 from activeclass.problem import Problem
 
 __all__ = ["TIE_TOL", "Policy", "StepContext", "argmax_available", "history_context"]
-
-#: Scores within this (relative) tolerance of the best count as ties, broken by the lowest view
-#: index, so rounding differences between batched and single evaluation never change a choice.
-TIE_TOL = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,17 +80,20 @@ class StepContext:
 
     def row(self, i: int) -> StepContext:
         """The context of episode ``i`` alone, as a batch of one."""
-        s = slice(i, i + 1)
+        return self.take(slice(i, i + 1))
+
+    def take(self, rows: slice | NDArray[np.intp]) -> StepContext:
+        """The context of the episodes ``rows`` (a slice or an index array), in that order."""
         return StepContext(
-            available=self.available[s],
-            current=self.current[s],
+            available=self.available[rows],
+            current=self.current[rows],
             step=self.step,
-            taken=self.taken[s],
-            cost=self.cost[s],
-            u=self.u[s],
-            views=self.views[s],
-            outcomes=self.outcomes[s],
-            budget=None if self.budget is None else self.budget[s],
+            taken=self.taken[rows],
+            cost=self.cost[rows],
+            u=self.u[rows],
+            views=self.views[rows],
+            outcomes=self.outcomes[rows],
+            budget=None if self.budget is None else self.budget[rows],
         )
 
     def history(self, i: int) -> list[tuple[int, Any]]:
@@ -163,10 +167,13 @@ class Policy:
     stochastic : bool
         Whether choices depend on ``ctx.u``; the harness runs stochastic policies over more
         episodes (the paper's "averaged over 100 random orderings").
+    may_stop : bool
+        Whether :meth:`select_batch` may return ``-1`` while views are still available.
     """
 
     name: str = "policy"
     stochastic: bool = False
+    may_stop: bool = False
 
     def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
         """Prepare for episodes on ``problem`` (default: nothing to prepare)."""
