@@ -149,8 +149,8 @@ class RunContext:
 class Experiment(abc.ABC):
     """Base class of every experiment (see the module docstring).
 
-    Class attributes
-    ----------------
+    Attributes
+    ----------
     name : str
         Command and output sub-directory name (``activeclass reproduce NAME``).
     title : str

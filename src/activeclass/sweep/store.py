@@ -2,13 +2,16 @@
 
 Tables
 ------
-``meta``     ``(key, value)``: ``format = activeclass-sweep-store``, ``schema = 1``.
-``planned``  ``(key, config, sweep, added)``: every trial a sweep expanded to (so ``status``
-             works without the sweep file).
-``trials``   ``(key, config, status, error, traceback, result, summary, n_rows, started,
-             finished, seconds, worker, version, recorded)``: one row per finished trial, ``status``
-             ``done`` or ``failed``; ``result`` is the trial's table from
-             :func:`activeclass.sweep.trial.encode_table`.
+``meta``
+    ``(key, value)``: ``format = activeclass-sweep-store``, ``schema = 1``.
+``planned``
+    ``(key, config, sweep, added)``: every trial a sweep expanded to (so ``status``
+    works without the sweep file).
+``trials``
+    ``(key, config, status, error, traceback, result, summary, n_rows, started,
+    finished, seconds, worker, version, recorded)``: one row per finished trial, ``status``
+    ``done`` or ``failed``; ``result`` is the trial's table from
+    :func:`activeclass.sweep.trial.encode_table`.
 
 Safety
 ------

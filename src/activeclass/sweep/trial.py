@@ -23,7 +23,7 @@ __all__ = ["build_stop", "decode_table", "encode_table", "run_trial", "summarize
 
 
 def build_stop(stop: Mapping[str, Any]) -> Any:
-    """The :class:`~activeclass.stopping.StopRule` of a stop mapping (rules combined with |)."""
+    """The :class:`~activeclass.stopping.StopRule` of a stop mapping (rules combined with ``|``)."""
     from activeclass.stopping import Budget, ExpectedLossBelow, MaxViews
 
     rules: list[Any] = []

@@ -214,7 +214,7 @@ def random_noisy_instance(
     costs: str | None = "unit",
     rng: np.random.Generator,
 ) -> Problem:
-    """Random noisy views: each column ``P(. | m, h)`` is drawn from Dirichlet(``concentration``).
+    """Random noisy views: each column ``P(o | m, h)`` is drawn from Dirichlet(``concentration``).
 
     Small ``concentration`` gives nearly deterministic views, large gives nearly uninformative.
     """

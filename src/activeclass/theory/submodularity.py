@@ -23,7 +23,7 @@ case by chaining). Built-in objectives:
   of its split of the remaining mass and the GBS score is ``2 q (1 - q)`` times that mass; both
   increase as the split becomes more even, so IG picks what GBS picks and the bound holds
   through GBS. With more outcomes or unequal costs they can differ (see
-  :func:`activeclass.theory.checks.ig_bound_check`).
+  :func:`activeclass.theory.checks.ig_gbs_agreement`).
 * ``"version-space"``: expected prior mass removed (GBS); adaptive submodular when noiseless.
 * ``"expected-loss"``: Bayes-risk reduction ``R(b_psi) - E[R(b_psi, o_m)]``; in general neither
   adaptive submodular nor (for a fixed order) informative about later gains.

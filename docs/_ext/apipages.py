@@ -1,0 +1,541 @@
+"""Sphinx extension: the API reference generated from the package's ``__all__`` lists.
+
+At ``builder-inited`` it walks every public module of ``activeclass`` (no path component
+starting with ``_``), places it in one of the reader-facing groups below by the first pattern
+that matches its name, and writes ``api/<group>.rst`` plus one page per module under
+``api/generated/``. A module page documents the names of its ``__all__`` that it defines itself
+(``automodule`` with an explicit ``:members:`` list) and lists the names it re-exports from
+elsewhere with a link to where they are documented, so every object has exactly one entry and
+nothing is listed by hand. A public module that no group claims is a build warning (with
+``-W``, an error): add a pattern to :data:`GROUPS`.
+
+It also resolves references to re-exported names (``activeclass.Problem``,
+``activeclass.models.FeatureModel``) and short names used in a module's docstrings
+(``:func:`evaluate``` from ``activeclass.simulation``) to the one documented object, renders
+the JSON Schemas shipped in ``activeclass/schemas`` (``.. activeclass-schemas::``) or held in a
+Python constant (``.. activeclass-json:: module.NAME``), and copies Markdown tables out of
+README.md (``.. readme-table:: heading``) so reproduced numbers live in one place.
+"""
+
+from __future__ import annotations
+
+import ast
+import fnmatch
+import importlib
+import inspect
+import json
+import pkgutil
+import re
+import warnings
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from docutils import nodes
+from docutils.parsers.rst import directives
+from docutils.statemachine import StringList
+from sphinx.application import Sphinx
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+PACKAGE = "activeclass"
+LOG = logging.getLogger(__name__)
+
+#: (slug, title, introduction, module patterns). A module goes to the first group with a
+#: matching pattern (``fnmatch``), so put specific patterns before general ones. Patterns for
+#: modules that do not exist yet are harmless.
+GROUPS: list[tuple[str, str, str, list[str]]] = [
+    (
+        "model",
+        "The model",
+        "The problem: hypotheses, views, the observation model, prior, costs and loss; "
+        "problem files; errors.",
+        [
+            "activeclass",
+            "activeclass.problem",
+            "activeclass.observation",
+            "activeclass.errors",
+            "activeclass.io",
+        ],
+    ),
+    (
+        "beliefs",
+        "Beliefs",
+        "Log-space beliefs (single or batched) and recursive Bayes.",
+        ["activeclass.belief"],
+    ),
+    (
+        "objectives",
+        "Objectives",
+        "What planners score views with: entropy, information gain, Bayes risk, expected loss "
+        "after a view, set information gain and greedy maximization.",
+        ["activeclass.objectives", "activeclass.setfunctions"],
+    ),
+    (
+        "policies",
+        "Policies and stopping rules",
+        "View-selection policies, their registry by name, and the rules that end an episode.",
+        ["activeclass.policies", "activeclass.policies.*", "activeclass.stopping"],
+    ),
+    (
+        "harness",
+        "Harness and output",
+        "Running episodes and comparing policies, and turning the tables into curves, "
+        "summaries and figures.",
+        [
+            "activeclass.simulation",
+            "activeclass.evaluation",
+            "activeclass.report",
+            "activeclass.plot",
+        ],
+    ),
+    (
+        "checkers",
+        "Conformance checkers",
+        "Functions you run on your own policy or observation model to learn whether it "
+        "honours the contract the library relies on.",
+        ["activeclass.utils", "activeclass.utils.*", "activeclass.checks", "activeclass.checks.*"],
+    ),
+    (
+        "theory",
+        "Theory",
+        "Exact optimal policies, the adaptivity gap, the paper's theorem, submodularity "
+        "checkers and budgeted paths.",
+        ["activeclass.theory", "activeclass.theory.*"],
+    ),
+    (
+        "models",
+        "Feature models",
+        "Feature-level observation models, learned from data, kernel interpolation over "
+        "poses, and the conditional-independence assumption.",
+        ["activeclass.models", "activeclass.models.*"],
+    ),
+    (
+        "experiments",
+        "Experiments",
+        "The paper's experiments and the real multi-view benchmark: clients of the core, "
+        "registered behind one protocol.",
+        ["activeclass.experiments", "activeclass.experiments.*"],
+    ),
+    (
+        "scale-out",
+        "Scale-out: sweeps, Gymnasium, benchmarks",
+        "Sweeps over problems x policies x seeds (locally or on Dask), the Gymnasium "
+        "environment, and the benchmark suite.",
+        [
+            "activeclass.sweep",
+            "activeclass.sweep.*",
+            "activeclass.envs",
+            "activeclass.envs.*",
+            "activeclass.bench",
+            "activeclass.bench.*",
+        ],
+    ),
+    (
+        "cli",
+        "Command line",
+        "The ``activeclass`` command and its plug-in table.",
+        ["activeclass.cli", "activeclass.cli.*"],
+    ),
+]
+
+
+# -- discovering modules and where each public name is defined ------------------------------
+
+
+def public_modules() -> list[str]:
+    """Every importable public module of the package, sorted (``__main__`` excluded)."""
+    pkg = importlib.import_module(PACKAGE)
+    names = [PACKAGE]
+    for info in pkgutil.walk_packages(pkg.__path__, prefix=PACKAGE + "."):
+        parts = info.name.split(".")
+        if any(p.startswith("_") for p in parts[1:]):
+            continue
+        names.append(info.name)
+    return sorted(names)
+
+
+def group_of(module: str) -> str | None:
+    """The slug of the first group whose pattern matches ``module``."""
+    for slug, _title, _intro, patterns in GROUPS:
+        if any(fnmatch.fnmatchcase(module, p) for p in patterns):
+            return slug
+    return None
+
+
+@dataclass
+class ModuleInfo:
+    """The public names of one module: defined there, or re-exported with their origin."""
+
+    name: str
+    doc: str
+    local: list[str] = field(default_factory=list)
+    reexported: dict[str, str] = field(default_factory=dict)  # name -> canonical dotted name
+
+
+def _imported_from(module: Any) -> dict[str, str]:
+    """``name -> 'pkg.mod.orig'`` for every ``from X import orig [as name]`` in the source."""
+    try:
+        tree = ast.parse(inspect.getsource(module))
+    except (OSError, TypeError):
+        return {}
+    out: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            for alias in node.names:
+                out[alias.asname or alias.name] = f"{node.module}.{alias.name}"
+    return out
+
+
+def _lookup(qualified: str) -> tuple[Any, Any, str] | None:
+    """``(module, object, attribute path)`` for the longest importable module prefix."""
+    parts = qualified.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            module = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        obj: Any = module
+        for attr in parts[i:]:
+            if not hasattr(obj, attr):
+                return None
+            obj = getattr(obj, attr)
+        return module, obj, ".".join(parts[i:])
+    return None
+
+
+def canonical_name(qualified: str, _depth: int = 0) -> str:
+    """Follow re-exports of ``pkg.mod.NAME`` (or ``pkg.mod.Class.method``) to its definition."""
+    found = _lookup(qualified)
+    if _depth > 10 or found is None or not found[2]:
+        return qualified
+    module, obj, path = found
+    if inspect.ismodule(obj):
+        return obj.__name__
+    home = getattr(obj, "__module__", None)
+    qual = getattr(obj, "__qualname__", None)
+    if (inspect.isclass(obj) or inspect.isroutine(obj)) and home and qual and "<" not in qual:
+        return f"{home}.{qual}" if home.startswith(PACKAGE) else qualified
+    head, _, rest = path.partition(".")
+    origin = _imported_from(module).get(head)
+    if origin is not None:
+        target = origin + (f".{rest}" if rest else "")
+        if target != qualified:
+            return canonical_name(target, _depth + 1)
+    return qualified
+
+
+def module_info(name: str) -> ModuleInfo:
+    """Split ``__all__`` of module ``name`` into local and re-exported names."""
+    module = importlib.import_module(name)
+    info = ModuleInfo(name=name, doc=inspect.getdoc(module) or "")
+    for attr in getattr(module, "__all__", []):
+        if attr.startswith("__"):
+            continue
+        obj = getattr(module, attr, None)
+        if inspect.ismodule(obj):
+            info.reexported[attr] = obj.__name__
+            continue
+        canon = canonical_name(f"{name}.{attr}")
+        if canon.rpartition(".")[0] == name or canon == f"{name}.{attr}":
+            info.local.append(attr)
+        else:
+            info.reexported[attr] = canon
+    return info
+
+
+# -- writing the pages --------------------------------------------------------------------
+
+
+def _title(text: str, char: str) -> list[str]:
+    return [text, char * len(text), ""]
+
+
+def _summary_table(modname: str, names: list[str]) -> list[str]:
+    # Relative entries under the module that defines them, so short references in their
+    # summary lines resolve as they do on the object's own entry.
+    return [
+        f".. currentmodule:: {modname}",
+        "",
+        ".. autosummary::",
+        "   :nosignatures:",
+        "",
+        *(f"   {n}" for n in names),
+        "",
+    ]
+
+
+def module_page(info: ModuleInfo) -> str:
+    """The reST of one module's page."""
+    lines = _title(info.name, "=") + [f".. automodule:: {info.name}", ""]
+    if info.local:
+        lines += [".. rubric:: Defined here", ""] + _summary_table(info.name, info.local)
+    if info.reexported:
+        lines += [
+            ".. rubric:: Re-exported here",
+            "",
+            f"Importable from ``{info.name}``; documented where they are defined.",
+            "",
+        ]
+        by_home: dict[str, list[str]] = {}
+        for canon in info.reexported.values():
+            home, _, short = canon.rpartition(".")
+            by_home.setdefault(home, []).append(short)
+        for home, shorts in by_home.items():
+            lines += _summary_table(home, shorts)
+    if info.local:
+        lines += [".. rubric:: Reference", "", f".. currentmodule:: {info.name}", ""]
+    for n in info.local:
+        kind = _kind(info.name, n)
+        lines.append(f".. auto{kind}:: {n}")
+        if kind in ("class", "exception"):
+            lines += ["   :members:", "   :show-inheritance:"]
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _kind(modname: str, attr: str) -> str:
+    obj = getattr(importlib.import_module(modname), attr)
+    if inspect.isclass(obj):
+        return "exception" if issubclass(obj, BaseException) else "class"
+    if inspect.isroutine(obj):
+        return "function"
+    return "data"
+
+
+def group_page(slug: str, title: str, intro: str, modules: list[str]) -> str:
+    lines = _title(title, "=") + [intro, ""]
+    lines += [".. toctree::", "   :maxdepth: 1", ""]
+    lines += [f"   generated/{m}" for m in modules]
+    return "\n".join(lines) + "\n"
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    # Unchanged files keep their mtime so Sphinx does not re-read them on the next build.
+    if not path.exists() or path.read_text("utf-8") != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, "utf-8")
+
+
+def generate(app: Sphinx) -> None:
+    """Write ``api/index.rst``, the group pages and one page per public module."""
+    out = Path(app.srcdir) / "api"
+    by_group: dict[str, list[str]] = {slug: [] for slug, *_ in GROUPS}
+    infos: dict[str, ModuleInfo] = {}
+    for name in public_modules():
+        slug = group_of(name)
+        if slug is None:
+            LOG.warning(
+                "public module %s is in no API group: add a pattern to GROUPS in %s",
+                name,
+                __file__,
+                type="apipages",
+            )
+            continue
+        infos[name] = module_info(name)
+        by_group[slug].append(name)
+    app.env.apipages_reexports = {  # type: ignore[attr-defined]
+        f"{m}.{n}": canon for m, info in infos.items() for n, canon in info.reexported.items()
+    }
+    keep = set()
+    for name, info in infos.items():
+        path = out / "generated" / f"{name}.rst"
+        _write_if_changed(path, module_page(info))
+        keep.add(path.name)
+    for stale in (out / "generated").glob("*.rst"):
+        if stale.name not in keep:
+            stale.unlink()
+    toc = []
+    for slug, title, intro, _patterns in GROUPS:
+        if by_group[slug]:
+            _write_if_changed(out / f"{slug}.rst", group_page(slug, title, intro, by_group[slug]))
+            toc.append(slug)
+        elif (out / f"{slug}.rst").exists():
+            (out / f"{slug}.rst").unlink()
+    index = _title("API reference", "=") + [
+        "Generated from the docstrings of every public module: each module's ``__all__`` "
+        "decides what is listed, and each object is documented once, in the module that "
+        "defines it. Grouped as a reader looks for things:",
+        "",
+        ".. toctree::",
+        "   :maxdepth: 2",
+        "",
+    ]
+    index += [f"   {slug}" for slug in toc]
+    _write_if_changed(out / "index.rst", "\n".join(index) + "\n")
+
+
+# -- resolving references to re-exported and short names ----------------------------------
+
+
+def _candidates(target: str, modname: str | None, clsname: str | None) -> list[str]:
+    target = target.lstrip(".~")
+    out = [target]
+    if modname:
+        parts = modname.split(".")
+        for i in range(len(parts), 0, -1):
+            prefix = ".".join(parts[:i])
+            if clsname:
+                out.append(f"{prefix}.{clsname}.{target}")
+            out.append(f"{prefix}.{target}")
+    return out
+
+
+def _documented_owner(domain: Any, canon: str) -> str | None:
+    """The documented class of ``pkg.mod.Class.attr`` when ``attr`` is one of its fields."""
+    owner, _, attr = canon.rpartition(".")
+    entry = domain.objects.get(owner)
+    if entry is None or entry.objtype not in ("class", "exception"):
+        return None
+    found = _lookup(owner)
+    cls = found[1] if found else None
+    fields = set(getattr(cls, "__dataclass_fields__", {})) | set(getattr(cls, "__annotations__", {}))
+    return owner if attr in fields or hasattr(cls, attr) else None
+
+
+def resolve_missing(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
+    """Resolve a Python reference that names a re-export, a name of an enclosing package,
+    a member of a class in the same module, or a class field (linked to its class)."""
+    if node.get("refdomain") != "py":
+        return None
+    domain = env.get_domain("py")
+    reexports = getattr(env, "apipages_reexports", {})
+    target = node["reftarget"].lstrip(".~")
+    modname, clsname = node.get("py:module"), node.get("py:class")
+    hit = None
+    for cand in _candidates(target, modname, clsname):
+        canon = reexports.get(cand) or canonical_name(cand)
+        if canon in domain.objects:
+            hit = canon
+            break
+        hit = _documented_owner(domain, canon)
+        if hit:
+            break
+    if hit is None and modname and target.isidentifier():
+        # ``:meth:`reset``` in a module docstring: the one member of that name in the module
+        ends = [k for k in domain.objects if k.startswith(modname + ".") and k.endswith("." + target)]
+        hit = ends[0] if len(ends) == 1 else None
+    if hit is None:
+        return None
+    return domain.resolve_xref(env, node["refdoc"], app.builder, "obj", hit, node, contnode)
+
+
+# -- directives ---------------------------------------------------------------------------
+
+
+def _json_block(obj: Any) -> list[str]:
+    text = json.dumps(obj, indent=2, ensure_ascii=False)
+    return [".. code-block:: json", ""] + ["   " + line for line in text.splitlines()] + [""]
+
+
+class SchemasDirective(SphinxDirective):
+    """Render every JSON Schema shipped in ``activeclass/schemas`` (title, description, body)."""
+
+    def run(self) -> list[nodes.Node]:
+        lines: list[str] = []
+        folder = resources.files(PACKAGE) / "schemas"
+        for entry in sorted(folder.iterdir(), key=lambda p: p.name):
+            if not entry.name.endswith(".json"):
+                continue
+            schema = json.loads(entry.read_text("utf-8"))
+            lines += [f".. rubric:: ``{entry.name}``", ""]
+            if "description" in schema:
+                lines += [str(schema["description"]), ""]
+            lines += _json_block(schema)
+        return self._parse(lines)
+
+    def _parse(self, lines: list[str]) -> list[nodes.Node]:
+        container = nodes.container()
+        self.state.nested_parse(StringList(lines, source="activeclass-schemas"), 0, container)
+        return container.children
+
+
+class JsonDirective(SchemasDirective):
+    """Render the JSON value of a Python constant, ``.. activeclass-json:: module.NAME``."""
+
+    required_arguments = 1
+
+    def run(self) -> list[nodes.Node]:
+        modname, _, attr = self.arguments[0].rpartition(".")
+        value = getattr(importlib.import_module(modname), attr)
+        return self._parse(_json_block(value))
+
+
+_TABLE_ROW = re.compile(r"^\|(.*)\|\s*$")
+
+
+def _md_inline(text: str) -> str:
+    # Markdown code spans and bold to reST; escape stray reST markup characters.
+    text = text.replace("\\|", "|")
+    text = re.sub(r"\*\*(.+?)\*\*", r"**\1**", text)
+    return re.sub(r"`([^`]+)`", r"``\1``", text)
+
+
+class ReadmeTableDirective(SchemasDirective):
+    """Copy the ``n``-th Markdown table under a README heading as a reST list-table.
+
+    ``.. readme-table:: heading text`` with option ``:index: n`` (default 0).
+    """
+
+    required_arguments = 1
+    final_argument_whitespace = True
+    option_spec = {"index": directives.nonnegative_int}
+
+    def run(self) -> list[nodes.Node]:
+        readme = Path(self.env.srcdir).parent / "README.md"
+        self.env.note_dependency(str(readme))
+        heading = self.arguments[0].strip()
+        lines = readme.read_text("utf-8").splitlines()
+        starts = [i for i, ln in enumerate(lines) if ln.lstrip("#").strip() == heading]
+        if not starts or not lines[starts[0]].startswith("#"):
+            raise self.error(f"README.md has no heading {heading!r}")
+        tables: list[list[list[str]]] = []
+        current: list[list[str]] = []
+        for ln in lines[starts[0] + 1 :]:
+            if ln.startswith("#"):
+                break
+            m = _TABLE_ROW.match(ln)
+            if m:
+                cells = [c.strip() for c in re.split(r"(?<!\\)\|", m.group(1))]
+                if not all(set(c) <= set("-: ") for c in cells):
+                    current.append(cells)
+            elif current:
+                tables.append(current)
+                current = []
+        if current:
+            tables.append(current)
+        index = self.options.get("index", 0)
+        if index >= len(tables):
+            raise self.error(f"README.md section {heading!r} has {len(tables)} table(s)")
+        table = tables[index]
+        out = [".. list-table::", "   :header-rows: 1", ""]
+        for row in table:
+            for j, cell in enumerate(row):
+                out.append(("   * - " if j == 0 else "     - ") + (_md_inline(cell) or " "))
+        return self._parse(out + [""])
+
+
+def _numpydoc_warnings_as_sphinx_warnings() -> None:
+    """numpydoc reports a docstring it cannot parse with ``warnings.warn``: make each one a
+    Sphinx warning (so ``-W`` fails the build) instead of a line once per process."""
+    previous = warnings.showwarning
+
+    def show(message: Any, category: Any, filename: str, lineno: int, *args: Any) -> None:
+        if "numpydoc" in filename:
+            LOG.warning("numpydoc: %s", message, type="numpydoc")
+        else:
+            previous(message, category, filename, lineno, *args)
+
+    warnings.filterwarnings("always", category=UserWarning, module=r"numpydoc(\..*)?")
+    warnings.showwarning = show
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    _numpydoc_warnings_as_sphinx_warnings()
+    app.connect("builder-inited", generate)
+    app.connect("missing-reference", resolve_missing)
+    app.add_directive("activeclass-schemas", SchemasDirective)
+    app.add_directive("activeclass-json", JsonDirective)
+    app.add_directive("readme-table", ReadmeTableDirective)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
