@@ -440,8 +440,6 @@ class SchemasDirective(SphinxDirective):
                 continue
             schema = json.loads(entry.read_text("utf-8"))
             lines += [f".. rubric:: ``{entry.name}``", ""]
-            if "description" in schema:
-                lines += [str(schema["description"]), ""]
             lines += _json_block(schema)
         return self._parse(lines)
 
@@ -516,6 +514,29 @@ class ReadmeTableDirective(SchemasDirective):
         return self._parse(out + [""])
 
 
+class ReadmeParagraphDirective(SchemasDirective):
+    """Copy the README paragraph under a heading that starts with ``:startswith:``."""
+
+    required_arguments = 1
+    final_argument_whitespace = True
+    option_spec = {"startswith": directives.unchanged_required}
+
+    def run(self) -> list[nodes.Node]:
+        readme = Path(self.env.srcdir).parent / "README.md"
+        self.env.note_dependency(str(readme))
+        heading, prefix = self.arguments[0].strip(), self.options["startswith"]
+        # fenced code blocks out first: their "# comments" are not headings
+        text = re.sub(r"^```.*?^```$", "", readme.read_text("utf-8"), flags=re.M | re.S)
+        sections = re.split(r"^#+ (.*)$", text, flags=re.M)
+        for title, body in zip(sections[1::2], sections[2::2], strict=True):
+            if title.strip() != heading:
+                continue
+            for para in re.split(r"\n\s*\n", body):
+                if para.strip().startswith(prefix):
+                    return self._parse([_md_inline(" ".join(para.split())), ""])
+        raise self.error(f"README.md has no paragraph {prefix!r} under {heading!r}")
+
+
 def _numpydoc_warnings_as_sphinx_warnings() -> None:
     """numpydoc reports a docstring it cannot parse with ``warnings.warn``: make each one a
     Sphinx warning (so ``-W`` fails the build) instead of a line once per process."""
@@ -538,4 +559,5 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.add_directive("activeclass-schemas", SchemasDirective)
     app.add_directive("activeclass-json", JsonDirective)
     app.add_directive("readme-table", ReadmeTableDirective)
+    app.add_directive("readme-paragraph", ReadmeParagraphDirective)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
