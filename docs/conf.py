@@ -19,7 +19,7 @@ import activeclass  # noqa: E402
 
 project = "activeclass"
 author = "activeclass developers"
-copyright = "activeclass developers"  # noqa: A001
+copyright = "activeclass developers"
 release = version = activeclass.__version__
 
 extensions = [

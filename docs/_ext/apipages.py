@@ -19,19 +19,25 @@ README.md (``.. readme-table:: heading``) so reproduced numbers live in one plac
 
 from __future__ import annotations
 
-import ast
-import fnmatch
 import importlib
 import inspect
 import json
-import pkgutil
 import re
 import warnings
-from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
+from apinames import (
+    GROUPS,
+    PACKAGE,
+    ModuleInfo,
+    canonical_name,
+    group_of,
+    lookup,
+    module_info,
+    public_modules,
+)
 from docutils import nodes
 from docutils.parsers.rst import directives
 from docutils.statemachine import StringList
@@ -39,211 +45,7 @@ from sphinx.application import Sphinx
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
 
-PACKAGE = "activeclass"
 LOG = logging.getLogger(__name__)
-
-#: (slug, title, introduction, module patterns). A module goes to the first group with a
-#: matching pattern (``fnmatch``), so put specific patterns before general ones. Patterns for
-#: modules that do not exist yet are harmless.
-GROUPS: list[tuple[str, str, str, list[str]]] = [
-    (
-        "model",
-        "The model",
-        "The problem: hypotheses, views, the observation model, prior, costs and loss; "
-        "problem files; errors.",
-        [
-            "activeclass",
-            "activeclass.problem",
-            "activeclass.observation",
-            "activeclass.errors",
-            "activeclass.io",
-        ],
-    ),
-    (
-        "beliefs",
-        "Beliefs",
-        "Log-space beliefs (single or batched) and recursive Bayes.",
-        ["activeclass.belief"],
-    ),
-    (
-        "objectives",
-        "Objectives",
-        "What planners score views with: entropy, information gain, Bayes risk, expected loss "
-        "after a view, set information gain and greedy maximization.",
-        ["activeclass.objectives", "activeclass.setfunctions"],
-    ),
-    (
-        "policies",
-        "Policies and stopping rules",
-        "View-selection policies, their registry by name, and the rules that end an episode.",
-        ["activeclass.policies", "activeclass.policies.*", "activeclass.stopping"],
-    ),
-    (
-        "harness",
-        "Harness and output",
-        "Running episodes and comparing policies, and turning the tables into curves, "
-        "summaries and figures.",
-        [
-            "activeclass.simulation",
-            "activeclass.evaluation",
-            "activeclass.report",
-            "activeclass.plot",
-        ],
-    ),
-    (
-        "checkers",
-        "Conformance checkers",
-        "Functions you run on your own policy or observation model to learn whether it "
-        "honours the contract the library relies on.",
-        ["activeclass.utils", "activeclass.utils.*", "activeclass.checks", "activeclass.checks.*"],
-    ),
-    (
-        "theory",
-        "Theory",
-        "Exact optimal policies, the adaptivity gap, the paper's theorem, submodularity "
-        "checkers and budgeted paths.",
-        ["activeclass.theory", "activeclass.theory.*"],
-    ),
-    (
-        "models",
-        "Feature models",
-        "Feature-level observation models, learned from data, kernel interpolation over "
-        "poses, and the conditional-independence assumption.",
-        ["activeclass.models", "activeclass.models.*"],
-    ),
-    (
-        "experiments",
-        "Experiments",
-        "The paper's experiments and the real multi-view benchmark: clients of the core, "
-        "registered behind one protocol.",
-        ["activeclass.experiments", "activeclass.experiments.*"],
-    ),
-    (
-        "scale-out",
-        "Scale-out: sweeps, Gymnasium, benchmarks",
-        "Sweeps over problems x policies x seeds (locally or on Dask), the Gymnasium "
-        "environment, and the benchmark suite.",
-        [
-            "activeclass.sweep",
-            "activeclass.sweep.*",
-            "activeclass.envs",
-            "activeclass.envs.*",
-            "activeclass.bench",
-            "activeclass.bench.*",
-        ],
-    ),
-    (
-        "cli",
-        "Command line",
-        "The ``activeclass`` command and its plug-in table.",
-        ["activeclass.cli", "activeclass.cli.*"],
-    ),
-]
-
-
-# -- discovering modules and where each public name is defined ------------------------------
-
-
-def public_modules() -> list[str]:
-    """Every importable public module of the package, sorted (``__main__`` excluded)."""
-    pkg = importlib.import_module(PACKAGE)
-    names = [PACKAGE]
-    for info in pkgutil.walk_packages(pkg.__path__, prefix=PACKAGE + "."):
-        parts = info.name.split(".")
-        if any(p.startswith("_") for p in parts[1:]):
-            continue
-        names.append(info.name)
-    return sorted(names)
-
-
-def group_of(module: str) -> str | None:
-    """The slug of the first group whose pattern matches ``module``."""
-    for slug, _title, _intro, patterns in GROUPS:
-        if any(fnmatch.fnmatchcase(module, p) for p in patterns):
-            return slug
-    return None
-
-
-@dataclass
-class ModuleInfo:
-    """The public names of one module: defined there, or re-exported with their origin."""
-
-    name: str
-    doc: str
-    local: list[str] = field(default_factory=list)
-    reexported: dict[str, str] = field(default_factory=dict)  # name -> canonical dotted name
-
-
-def _imported_from(module: Any) -> dict[str, str]:
-    """``name -> 'pkg.mod.orig'`` for every ``from X import orig [as name]`` in the source."""
-    try:
-        tree = ast.parse(inspect.getsource(module))
-    except (OSError, TypeError):
-        return {}
-    out: dict[str, str] = {}
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            for alias in node.names:
-                out[alias.asname or alias.name] = f"{node.module}.{alias.name}"
-    return out
-
-
-def _lookup(qualified: str) -> tuple[Any, Any, str] | None:
-    """``(module, object, attribute path)`` for the longest importable module prefix."""
-    parts = qualified.split(".")
-    for i in range(len(parts), 0, -1):
-        try:
-            module = importlib.import_module(".".join(parts[:i]))
-        except ImportError:
-            continue
-        obj: Any = module
-        for attr in parts[i:]:
-            if not hasattr(obj, attr):
-                return None
-            obj = getattr(obj, attr)
-        return module, obj, ".".join(parts[i:])
-    return None
-
-
-def canonical_name(qualified: str, _depth: int = 0) -> str:
-    """Follow re-exports of ``pkg.mod.NAME`` (or ``pkg.mod.Class.method``) to its definition."""
-    found = _lookup(qualified)
-    if _depth > 10 or found is None or not found[2]:
-        return qualified
-    module, obj, path = found
-    if inspect.ismodule(obj):
-        return obj.__name__
-    home = getattr(obj, "__module__", None)
-    qual = getattr(obj, "__qualname__", None)
-    if (inspect.isclass(obj) or inspect.isroutine(obj)) and home and qual and "<" not in qual:
-        return f"{home}.{qual}" if home.startswith(PACKAGE) else qualified
-    head, _, rest = path.partition(".")
-    origin = _imported_from(module).get(head)
-    if origin is not None:
-        target = origin + (f".{rest}" if rest else "")
-        if target != qualified:
-            return canonical_name(target, _depth + 1)
-    return qualified
-
-
-def module_info(name: str) -> ModuleInfo:
-    """Split ``__all__`` of module ``name`` into local and re-exported names."""
-    module = importlib.import_module(name)
-    info = ModuleInfo(name=name, doc=inspect.getdoc(module) or "")
-    for attr in getattr(module, "__all__", []):
-        if attr.startswith("__"):
-            continue
-        obj = getattr(module, attr, None)
-        if inspect.ismodule(obj):
-            info.reexported[attr] = obj.__name__
-            continue
-        canon = canonical_name(f"{name}.{attr}")
-        if canon.rpartition(".")[0] == name or canon == f"{name}.{attr}":
-            info.local.append(attr)
-        else:
-            info.reexported[attr] = canon
-    return info
-
 
 # -- writing the pages --------------------------------------------------------------------
 
@@ -268,9 +70,9 @@ def _summary_table(modname: str, names: list[str]) -> list[str]:
 
 def module_page(info: ModuleInfo) -> str:
     """The reST of one module's page."""
-    lines = _title(info.name, "=") + [f".. automodule:: {info.name}", ""]
+    lines = [*_title(info.name, "="), f".. automodule:: {info.name}", ""]
     if info.local:
-        lines += [".. rubric:: Defined here", ""] + _summary_table(info.name, info.local)
+        lines += [".. rubric:: Defined here", "", *_summary_table(info.name, info.local)]
     if info.reexported:
         lines += [
             ".. rubric:: Re-exported here",
@@ -305,7 +107,7 @@ def _kind(modname: str, attr: str) -> str:
 
 
 def group_page(slug: str, title: str, intro: str, modules: list[str]) -> str:
-    lines = _title(title, "=") + [intro, ""]
+    lines = [*_title(title, "="), intro, ""]
     lines += [".. toctree::", "   :maxdepth: 1", ""]
     lines += [f"   generated/{m}" for m in modules]
     return "\n".join(lines) + "\n"
@@ -320,6 +122,8 @@ def _write_if_changed(path: Path, text: str) -> None:
 
 def generate(app: Sphinx) -> None:
     """Write ``api/index.rst``, the group pages and one page per public module."""
+    if not app.config.apipages_generate:
+        return
     out = Path(app.srcdir) / "api"
     by_group: dict[str, list[str]] = {slug: [] for slug, *_ in GROUPS}
     infos: dict[str, ModuleInfo] = {}
@@ -353,7 +157,8 @@ def generate(app: Sphinx) -> None:
             toc.append(slug)
         elif (out / f"{slug}.rst").exists():
             (out / f"{slug}.rst").unlink()
-    index = _title("API reference", "=") + [
+    index = [
+        *_title("API reference", "="),
         "Generated from the docstrings of every public module: each module's ``__all__`` "
         "decides what is listed, and each object is documented once, in the module that "
         "defines it. Grouped as a reader looks for things:",
@@ -388,9 +193,11 @@ def _documented_owner(domain: Any, canon: str) -> str | None:
     entry = domain.objects.get(owner)
     if entry is None or entry.objtype not in ("class", "exception"):
         return None
-    found = _lookup(owner)
+    found = lookup(owner)
     cls = found[1] if found else None
-    fields = set(getattr(cls, "__dataclass_fields__", {})) | set(getattr(cls, "__annotations__", {}))
+    fields = set(getattr(cls, "__dataclass_fields__", {})) | set(
+        getattr(cls, "__annotations__", {})
+    )
     return owner if attr in fields or hasattr(cls, attr) else None
 
 
@@ -414,7 +221,9 @@ def resolve_missing(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
             break
     if hit is None and modname and target.isidentifier():
         # ``:meth:`reset``` in a module docstring: the one member of that name in the module
-        ends = [k for k in domain.objects if k.startswith(modname + ".") and k.endswith("." + target)]
+        ends = [
+            k for k in domain.objects if k.startswith(modname + ".") and k.endswith("." + target)
+        ]
         hit = ends[0] if len(ends) == 1 else None
     if hit is None:
         return None
@@ -478,7 +287,7 @@ class ReadmeTableDirective(SchemasDirective):
 
     required_arguments = 1
     final_argument_whitespace = True
-    option_spec = {"index": directives.nonnegative_int}
+    option_spec: ClassVar[dict[str, Any]] = {"index": directives.nonnegative_int}
 
     def run(self) -> list[nodes.Node]:
         readme = Path(self.env.srcdir).parent / "README.md"
@@ -511,7 +320,7 @@ class ReadmeTableDirective(SchemasDirective):
         for row in table:
             for j, cell in enumerate(row):
                 out.append(("   * - " if j == 0 else "     - ") + (_md_inline(cell) or " "))
-        return self._parse(out + [""])
+        return self._parse([*out, ""])
 
 
 class ReadmeParagraphDirective(SchemasDirective):
@@ -519,7 +328,7 @@ class ReadmeParagraphDirective(SchemasDirective):
 
     required_arguments = 1
     final_argument_whitespace = True
-    option_spec = {"startswith": directives.unchanged_required}
+    option_spec: ClassVar[dict[str, Any]] = {"startswith": directives.unchanged_required}
 
     def run(self) -> list[nodes.Node]:
         readme = Path(self.env.srcdir).parent / "README.md"
@@ -537,14 +346,33 @@ class ReadmeParagraphDirective(SchemasDirective):
         raise self.error(f"README.md has no paragraph {prefix!r} under {heading!r}")
 
 
+def _docstring_line(message: Any) -> str | None:
+    """``file:line`` of the object named in numpydoc's "... the docstring of NAME in FILE."."""
+    m = re.search(r"docstring of (\S+) in (\S+?)\.?$", str(message))
+    if m is None:
+        return None
+    name, path = m.group(1).rpartition(".")[2], Path(m.group(2))
+    try:
+        lines = path.read_text("utf-8").splitlines()
+    except OSError:
+        return str(path)
+    pattern = re.compile(rf"^\s*(async\s+def|def|class)\s+{re.escape(name)}\b")
+    hits = [i for i, ln in enumerate(lines, 1) if pattern.match(ln)]
+    return f"{path}:{hits[0]}" if hits else str(path)
+
+
 def _numpydoc_warnings_as_sphinx_warnings() -> None:
     """numpydoc reports a docstring it cannot parse with ``warnings.warn``: make each one a
     Sphinx warning (so ``-W`` fails the build) instead of a line once per process."""
     previous = warnings.showwarning
+    seen: set[str] = set()  # numpydoc parses a docstring more than once
 
     def show(message: Any, category: Any, filename: str, lineno: int, *args: Any) -> None:
         if "numpydoc" in filename:
-            LOG.warning("numpydoc: %s", message, type="numpydoc")
+            if str(message) in seen:
+                return
+            seen.add(str(message))
+            LOG.warning("numpydoc: %s", message, type="numpydoc", location=_docstring_line(message))
         else:
             previous(message, category, filename, lineno, *args)
 
@@ -554,6 +382,7 @@ def _numpydoc_warnings_as_sphinx_warnings() -> None:
 
 def setup(app: Sphinx) -> dict[str, Any]:
     _numpydoc_warnings_as_sphinx_warnings()
+    app.add_config_value("apipages_generate", True, "env", bool)
     app.connect("builder-inited", generate)
     app.connect("missing-reference", resolve_missing)
     app.add_directive("activeclass-schemas", SchemasDirective)

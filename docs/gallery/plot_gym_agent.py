@@ -13,8 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import activeclass as ac
-import activeclass.envs  # noqa: F401  (registers the environment id)
-from activeclass.envs import GymPolicy
+from activeclass.envs import GymPolicy  # importing activeclass.envs registers the id
 
 problem = ac.load_problem("example:mine-or-rock")
 env = gym.make("activeclass/ActiveClassification-v0", problem=problem, max_views=3)

@@ -17,8 +17,9 @@ print(f"min expected loss within 2 looks: {result.expected_loss:.3f}")
 print(result.tree)
 
 # %%
-# The gap grows with ``N``.
-ns, adaptive, fixed = [2, 4, 8, 16], [], []
+# The gap grows with ``N`` (``activeclass theory gap --n 16`` continues the series; it takes
+# a few seconds, too long for this page).
+ns, adaptive, fixed = [2, 4, 8], [], []
 for n in ns:
     gap = adaptivity_gap(binary_search_instance(n))
     adaptive.append(gap.adaptive_cost)
