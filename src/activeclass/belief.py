@@ -88,6 +88,7 @@ class Belief:
 
     @classmethod
     def uniform(cls, n_hypotheses: int, n_batch: int | None = None) -> Belief:
+        """The uniform belief over ``n_hypotheses``, shape ``(N,)`` or ``(n_batch, N)``."""
         shape = (n_hypotheses,) if n_batch is None else (n_batch, n_hypotheses)
         return cls._trusted(np.full(shape, -np.log(n_hypotheses)))
 
@@ -98,10 +99,12 @@ class Belief:
 
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return int(self.log_probs.shape[-1])
 
     @property
     def is_batched(self) -> bool:
+        """Whether this is a batch of beliefs, shape ``(B, N)``."""
         return self.log_probs.ndim == 2
 
     @property
@@ -111,6 +114,7 @@ class Belief:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """``(N,)`` or ``(B, N)``."""
         return tuple(self.log_probs.shape)
 
     @property

@@ -88,7 +88,9 @@ __all__ = [
     "schema",
 ]
 
+#: Version of the problem-file format this module reads and writes.
 FORMAT_VERSION = 1
+#: Axis orders accepted for ``likelihood`` (``layout`` key).
 LAYOUTS = ("view-outcome-hypothesis", "view-hypothesis-outcome")
 _ARRAY_FIELDS = ("likelihood", "prior", "costs", "start_costs", "loss")
 _SUFFIXES = (".yaml", ".yml", ".json")

@@ -59,10 +59,12 @@ class ObservationModel(Protocol):
     """
 
     @property
-    def n_hypotheses(self) -> int: ...
+    def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
 
     @property
-    def n_views(self) -> int: ...
+    def n_views(self) -> int:
+        """Number of views ``M``."""
 
     @property
     def n_outcomes(self) -> int:
@@ -187,14 +189,17 @@ class TabularModel:
     # -- shape -------------------------------------------------------------------------------
     @property
     def n_views(self) -> int:
+        """Number of views ``M``."""
         return int(self._likelihood.shape[0])
 
     @property
     def n_outcomes(self) -> int:
+        """Number of outcomes ``O`` per view."""
         return int(self._likelihood.shape[1])
 
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return int(self._likelihood.shape[2])
 
     @property
@@ -227,11 +232,13 @@ class TabularModel:
         return out
 
     def log_likelihood(self, views: NDArray[np.intp], outcomes: Any) -> NDArray[np.float64]:
+        """``log P(outcome | view, h)`` per (view, outcome) pair, shape ``(..., N)``."""
         return self._log_likelihood[views, outcomes]
 
     def sample(
         self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: np.random.Generator
     ) -> NDArray[np.intp]:
+        """One outcome per (view, hypothesis) pair, drawn from ``rng``."""
         views = np.asarray(views, dtype=np.intp)
         p = self._likelihood[views, :, np.asarray(hypotheses, dtype=np.intp)]  # (..., O)
         cdf = np.cumsum(p, axis=-1)
@@ -247,6 +254,7 @@ class TabularModel:
         return p.reshape(*probs.shape[:-1], m, o)
 
     def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Information gain of every view, shape ``(..., M)``, for beliefs ``probs`` ``(..., N)``."""
         m, o = self.n_views, self.n_outcomes
         k = m * (o - 1)
         # (..., K + M + 1): predictive probabilities of the kept outcomes, sum_h b(h) H(O_m | h),
@@ -269,6 +277,7 @@ class TabularModel:
     def expected_loss_after(
         self, probs: NDArray[np.float64], loss: NDArray[np.float64]
     ) -> NDArray[np.float64]:
+        """Expected Bayes risk after each view, shape ``(..., M)``, under ``loss`` ``(D, N)``."""
         m, o = self.n_views, self.n_outcomes
         single = probs.ndim == 1
         p2 = probs[None] if single else probs

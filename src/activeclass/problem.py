@@ -230,18 +230,22 @@ class Problem:
 
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return int(self._model.n_hypotheses)
 
     @property
     def n_views(self) -> int:
+        """Number of views ``M``."""
         return int(self._model.n_views)
 
     @property
     def n_outcomes(self) -> int:
+        """Number of outcomes ``O`` per view (0 when outcomes are continuous)."""
         return int(self._model.n_outcomes)
 
     @property
     def n_decisions(self) -> int:
+        """Number of decisions ``D``."""
         return int(self._loss.shape[0])
 
     @property
@@ -284,6 +288,7 @@ class Problem:
 
     @property
     def log_prior(self) -> NDArray[np.float64]:
+        """Log of the prior, shape ``(N,)``."""
         return self._log_prior
 
     @property
@@ -293,6 +298,7 @@ class Problem:
 
     @property
     def is_01_loss(self) -> bool:
+        """Whether the loss is the 0/1 loss."""
         return self._is_01
 
     @property
@@ -312,18 +318,22 @@ class Problem:
 
     @property
     def hypotheses(self) -> tuple[str, ...]:
+        """Hypothesis names."""
         return self._hypotheses
 
     @property
     def views(self) -> tuple[str, ...]:
+        """View names."""
         return self._views
 
     @property
     def decisions(self) -> tuple[str, ...]:
+        """Decision names."""
         return self._decisions
 
     @property
     def allow_revisit(self) -> bool:
+        """Whether a view may be taken again."""
         return self._allow_revisit
 
     # -- helpers -----------------------------------------------------------------------------

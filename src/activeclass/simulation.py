@@ -76,6 +76,7 @@ class Episode:
 
     @property
     def n_views(self) -> int:
+        """Number of views taken."""
         return int(self.views.size)
 
 

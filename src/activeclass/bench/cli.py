@@ -17,6 +17,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: Any) -> None:
+    """Add the ``bench`` command to the ``activeclass`` parser's ``subparsers``."""
     p = subparsers.add_parser(
         "bench",
         help="run the performance suite (ratios measured in one run, one BLAS thread)",

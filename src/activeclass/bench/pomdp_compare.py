@@ -181,6 +181,7 @@ class PomdpComparison:
 
     @property
     def time_ratio(self) -> float:
+        """POUCT planning time per decision over ours."""
         return self.pouct_s_per_decision / self.ours_s_per_decision
 
 

@@ -14,6 +14,7 @@ from activeclass.envs.policy import GymPolicy
 
 __all__ = ["ENV_ID", "ActiveClassificationEnv", "GymPolicy", "demo_problem", "register_envs"]
 
+#: The Gymnasium id of :class:`ActiveClassificationEnv`.
 ENV_ID = "activeclass/ActiveClassification-v0"
 
 

@@ -38,6 +38,7 @@ class GymPolicy(Policy):
         self.observe_taken = observe_taken
 
     def observation(self, belief: NDArray[np.float64], ctx: StepContext, i: int) -> Any:
+        """The environment's observation for episode ``i`` of the batch."""
         probs = np.clip(belief, 0.0, 1.0)
         if not (self.observe_last or self.observe_taken):
             return probs

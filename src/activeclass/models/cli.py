@@ -79,6 +79,7 @@ def mc_check(
 
 
 def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``models`` command to ``subparsers``; returns its parser."""
     p = subparsers.add_parser("models", help="feature-model utilities")
     sub = p.add_subparsers(dest="models_command", required=True)
     c = sub.add_parser("mc-check", help="Monte Carlo vs exact information gain on random models")
@@ -95,6 +96,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the parsed ``models mc-check`` command; returns the exit code."""
     res = mc_check(
         n_models=args.n_models, n_samples=args.n_samples, seed=args.seed, batch=args.batch
     )
@@ -103,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``activeclass models ...`` on ``argv``; returns the exit code."""
     parser = argparse.ArgumentParser(prog="activeclass")
     sub = parser.add_subparsers(dest="command", required=True)
     add_subparser(sub)

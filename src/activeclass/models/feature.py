@@ -128,10 +128,12 @@ class Categorical:
 
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return int(self.probs.shape[0])
 
     @property
     def n_values(self) -> int:
+        """Number of values the feature takes."""
         return int(self.probs.shape[1])
 
 
@@ -173,6 +175,7 @@ class Gaussian:
 
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return int(self.mean.shape[0])
 
 
@@ -216,14 +219,17 @@ class Continuous:
 
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return len(self.dists)
 
     def logpdf(self, h: int, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Log-density (or log-mass) of values ``x`` under hypothesis ``h``, shape of ``x``."""
         d = self.dists[h]
         f = d.logpdf if hasattr(d, "logpdf") else d.logpmf
         return np.asarray(f(x), dtype=np.float64)
 
 
+#: Any of the per-feature distributions a :class:`FeatureModel` holds.
 Feature = Categorical | Gaussian | Continuous
 
 
@@ -444,14 +450,17 @@ class FeatureModel:
     # -- description -------------------------------------------------------------------------
     @property
     def n_hypotheses(self) -> int:
+        """Number of hypotheses ``N``."""
         return self._n
 
     @property
     def n_views(self) -> int:
+        """Number of views ``M``."""
         return int(self._q.shape[0])
 
     @property
     def n_features(self) -> int:
+        """Number of features ``K``."""
         return self._k
 
     @property
@@ -463,6 +472,7 @@ class FeatureModel:
 
     @property
     def features(self) -> tuple[Feature, ...]:
+        """The ``K`` features."""
         return self._features
 
     @property
@@ -477,18 +487,22 @@ class FeatureModel:
 
     @property
     def n_mc_samples(self) -> int:
+        """Monte Carlo samples per view for information gain beyond :data:`EXACT_LIMIT`."""
         return self._n_mc
 
     @property
     def seed(self) -> int:
+        """Seed of the Monte Carlo estimates."""
         return self._seed
 
     @property
     def estimator(self) -> str:
+        """The information-gain estimator's name."""
         return self._estimator
 
     @property
     def exact_limit(self) -> int:
+        """Most joint outcomes of a view for which information gain is exact."""
         return self._exact_limit
 
     def outcome_count(self, view: int) -> int | None:

@@ -75,6 +75,7 @@ class StepContext:
 
     @property
     def n_batch(self) -> int:
+        """Number of episodes ``B`` in the batch."""
         return int(self.available.shape[0])
 
     def row(self, i: int) -> StepContext:

@@ -186,6 +186,7 @@ class Sweep:
         return len(self.trials)
 
     def keys(self) -> list[str]:
+        """The trials' keys, in order."""
         return [t.key for t in self.trials]
 
 

@@ -254,6 +254,7 @@ class Store:
 
     # -- context manager ---------------------------------------------------------------------
     def close(self) -> None:
+        """Close the database connection."""
         self._con.close()
 
     def __enter__(self) -> Store:
@@ -343,9 +344,11 @@ class Store:
         return dict(rows)
 
     def is_done(self, key: str) -> bool:
+        """Whether trial ``key`` finished successfully."""
         return bool(self._read("SELECT 1 FROM trials WHERE key = ? AND status = 'done'", (key,)))
 
     def planned_keys(self) -> list[str]:
+        """Keys of every planned trial, in the order they were planned."""
         return [r[0] for r in self._read("SELECT key FROM planned ORDER BY rowid")]
 
     def status(self, keys: Iterable[str] | None = None) -> StoreStatus:

@@ -132,10 +132,12 @@ class GreedyBound:
 
     @property
     def min_ratio(self) -> float:
+        """Worst greedy / optimal ratio (NaN without instances)."""
         return min(self.ratios) if self.ratios else math.nan
 
     @property
     def holds(self) -> bool:
+        """Whether every ratio is at least ``1 - 1/e``."""
         return all(r >= 1.0 - 1.0 / math.e - 1e-12 for r in self.ratios)
 
     def __str__(self) -> str:
@@ -204,6 +206,7 @@ class BoundCheck:
     table: pd.DataFrame
 
     def summary(self) -> dict[str, float]:
+        """Number of instances ``n``, shares within the bound (GBS, IG) and where IG equals GBS."""
         t = self.table
         return {
             "n": float(len(t)),

@@ -58,6 +58,7 @@ def theorem_table(ns: tuple[int, ...] = (2, 4, 8, 16)) -> pd.DataFrame:
 
 
 def theorem_figure(table: pd.DataFrame, out: Path) -> Path:
+    """Draw the theorem's costs against ``N`` to ``out``; returns the path written."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.5, 4))
     n = table.N.to_numpy()
@@ -80,6 +81,7 @@ def theorem_figure(table: pd.DataFrame, out: Path) -> Path:
 
 
 def gap_figure(df: pd.DataFrame, out: Path) -> Path:
+    """Draw the adaptivity-gap study ``df`` to ``out``; returns the path written."""
     plt = _plt()
     settings = list(dict.fromkeys(df.setting))
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=False)

@@ -137,6 +137,7 @@ class OptimalResult:
         )
 
     def summary(self) -> str:
+        """A one-paragraph description of the result."""
         goal = (
             f"minimum expected loss with travel cost <= {self.budget:g}"
             if self.budget is not None

@@ -89,6 +89,7 @@ class Violation:
 
     @property
     def excess(self) -> float:
+        """How much the gain grew with more information (``gain_after - gain_before``)."""
         return self.gain_after - self.gain_before
 
     def _ctx(self, c: tuple[Any, ...]) -> str:

@@ -50,12 +50,15 @@ class PolicyNode:
 
     @property
     def is_leaf(self) -> bool:
+        """Whether this node decides instead of taking a view."""
         return self.view < 0
 
     def n_nodes(self) -> int:
+        """Number of nodes in the subtree."""
         return 1 + sum(c.n_nodes() for _, c in self.children)
 
     def depth(self) -> int:
+        """Longest number of views on a path of the subtree."""
         return 0 if not self.children else 1 + max(c.depth() for _, c in self.children)
 
     def format(self, problem: Problem | None = None, *, max_lines: int = 200) -> str:

@@ -53,6 +53,7 @@ __all__ = [
     "views_to_accuracy",
 ]
 
+#: Pose settings: ``known`` (hypotheses are classes) or ``unknown`` (class x pose).
 SETTINGS = ("known", "unknown")
 _ACCURACY_TARGETS = (0.9, 0.95)
 

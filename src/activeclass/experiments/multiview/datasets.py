@@ -438,6 +438,7 @@ class Split:
 
     @property
     def n_views(self) -> int:
+        """Number of views ``M``."""
         return len(self.view_deg)
 
 

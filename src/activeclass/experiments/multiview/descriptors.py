@@ -63,7 +63,8 @@ class Descriptor(Protocol):
 
     name: str
 
-    def fit(self, images: Sequence[NDArray[np.float64]]) -> Descriptor: ...
+    def fit(self, images: Sequence[NDArray[np.float64]]) -> Descriptor:
+        """Learn the descriptor from training images; returns ``self``."""
 
     def transform(self, images: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
         """Features of shape (n_images, n_features)."""

@@ -143,6 +143,7 @@ class CVRecords:
 
     @property
     def accuracy(self) -> float:
+        """Share of cross-validated predictions equal to the label."""
         return float(np.mean(self.pred == self.label))
 
 

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 __all__ = ["HELP", "add_arguments", "main", "run_from_args"]
 
+#: One-line help of the command.
 HELP = "Section 5.1: platonic solids in noisy depth maps (experiments 4a and 4b)"
 
 

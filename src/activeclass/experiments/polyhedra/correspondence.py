@@ -194,10 +194,12 @@ class CorrespondenceTable:
 
     @property
     def n_views(self) -> int:
+        """Number of views ``M``."""
         return int(self.counts.shape[1])
 
     @property
     def n_renders(self) -> int:
+        """Number of renders per class and view."""
         return int(self.counts.shape[2])
 
     def subset(self, classes: Sequence[str]) -> CorrespondenceTable:
@@ -280,6 +282,7 @@ class ObservationFit:
 
     @property
     def outcome_names(self) -> list[str]:
+        """The class names, then ``none``."""
         return [*self.classes, "none"]
 
 

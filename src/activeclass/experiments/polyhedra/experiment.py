@@ -139,10 +139,12 @@ class PolyhedraConfig:
 
     @property
     def camera(self) -> Camera:
+        """The :class:`Camera` of these settings."""
         return Camera(resolution=self.resolution, fov_deg=self.fov_deg, distance=self.distance)
 
     @property
     def views(self) -> Viewpoints:
+        """The :class:`Viewpoints` of these settings."""
         return Viewpoints(n_azimuths=self.n_azimuths, elevations_deg=tuple(self.elevations_deg))
 
     @property

@@ -237,6 +237,7 @@ class Viewpoints:
 
     @property
     def n_views(self) -> int:
+        """Number of views: azimuths x elevations."""
         return self.n_azimuths * len(self.elevations_deg)
 
     def angles_deg(self) -> np.ndarray:

@@ -13,6 +13,7 @@ from typing import Any
 
 __all__ = ["HELP", "add_arguments", "main", "register", "run_from_args"]
 
+#: One-line help of the command.
 HELP = "Section 5.2: ship-hull inspection with a simulated (or real) imaging sonar"
 
 

@@ -57,6 +57,7 @@ __all__ = [
     "simulate_data",
 ]
 
+#: The orderings compared, by name (see :data:`~activeclass.experiments.sonar.pipeline.ORDERING_NAMES`).
 ORDERING_POLICIES = ("predicted-informativeness", "random", "initial", "min-distance", "max-angle")
 HEADLINE_TARGETS = {"15_pixels": 15.0, "25_percent": 0.25, "50_percent": 0.5}
 """Fixed before any result was seen: 15 pixels (the paper's figure) and 25% / 50% of all

@@ -35,6 +35,7 @@ __all__ = [
     "views_to_reach",
 ]
 
+#: Names of the orderings :func:`orderings` returns.
 ORDERING_NAMES = ("predicted-informativeness", "random", "initial", "min-distance", "max-angle")
 
 
