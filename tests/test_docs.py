@@ -9,6 +9,7 @@ and skip without it; the page-rendering test also needs Chromium.
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import importlib.util
 import inspect
@@ -321,6 +322,11 @@ def _parse(text: str) -> _Links:
     return p
 
 
+@functools.cache
+def _ids(path: Path) -> frozenset[str]:
+    return frozenset(_parse(path.read_text("utf-8")).ids)
+
+
 def broken_internal_links(page: Path, html: str | None = None) -> list[str]:
     """Internal links and image sources of ``page`` whose file or ``#anchor`` is missing."""
     parsed = _parse(html if html is not None else page.read_text("utf-8"))
@@ -335,7 +341,7 @@ def broken_internal_links(page: Path, html: str | None = None) -> list[str]:
         if not target.is_file():
             bad.append(f"{ref} (no file {target})")
         elif parts.fragment and target.suffix == ".html":
-            if unquote(parts.fragment) not in _parse(target.read_text("utf-8")).ids:
+            if unquote(parts.fragment) not in _ids(target):
                 bad.append(f"{ref} (no id {parts.fragment!r} in {target.name})")
     return bad
 
