@@ -9,11 +9,14 @@ Set ``ACTIVECLASS_DOCS_INTERSPHINX=1`` to link numpy/scipy/... types through int
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
+
+from numpydoc.xref import DEFAULT_LINKS  # noqa: E402
 
 import activeclass  # noqa: E402
 
@@ -86,6 +89,10 @@ def _aliases() -> dict[str, str]:
                 "pd.DataFrame": "pandas.DataFrame",
             }
         )
+    else:
+        # numpydoc links builtins into the Python and NumPy inventories (``python:int``);
+        # offline those targets do not exist, so show the plain word instead
+        out.update({word: word for word in DEFAULT_LINKS})
     return out
 
 
@@ -104,6 +111,7 @@ nitpick_ignore_regex = [] if ONLINE else [
     ("std:.*", r"(python|numpy|scipy|pandas|sklearn):.*"),
     ("py:.*", rf"({_STDLIB})\..*"),
     ("py:.*", rf"({'|'.join(_EXTERNAL_PREFIXES)})(\..*)?"),
+    ("py:.*", "|".join(re.escape(word) for word in DEFAULT_LINKS)),
     ("py:.*", r"(int|float|str|bool|bytes|dict|list|tuple|set|frozenset|object|None|"
               r"callable|Callable|Sequence|Mapping|Iterable|Iterator|Path|ValueError|"
               r"TypeError|KeyError|RuntimeError|Exception|OSError|type)"),
@@ -124,8 +132,9 @@ sphinx_gallery_conf = {
     "reference_url": {},
     "matplotlib_animations": False,
     "image_scrapers": ("matplotlib",),
-    "within_subsection_order": "FileNameSortKey",
+    "within_subsection_order": "FileNameSortKey",  # plot_NN_ prefixes set the order,
     "show_signature": False,
+    "capture_repr": (),  # a trailing ``fig`` or ``performance(...)`` prints no repr
 }
 
 # -- HTML -------------------------------------------------------------------------------------

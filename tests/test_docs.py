@@ -394,7 +394,7 @@ def _render(page: Path, user_dir: Path) -> str:
 
 @needs_sphinx
 @needs_chromium
-@pytest.mark.parametrize("page", ["index.html", "auto_examples/plot_compare_policies.html"])
+@pytest.mark.parametrize("page", ["index.html", "auto_examples/plot_03_compare_policies.html"])
 def test_page_renders_in_chromium_with_images_and_links(
     site: Build, page: str, tmp_path: Path
 ) -> None:
