@@ -279,29 +279,37 @@ def _md_inline(text: str) -> str:
     return re.sub(r"`([^`]+)`", r"``\1``", text)
 
 
-class ReadmeTableDirective(SchemasDirective):
+class _ReadmeDirective(SchemasDirective):
+    """Base of the directives that copy from README.md: the text under one heading."""
+
+    required_arguments = 1
+    final_argument_whitespace = True
+
+    def section(self) -> str:
+        readme = Path(self.env.srcdir).parent / "README.md"
+        self.env.note_dependency(str(readme))
+        heading = self.arguments[0].strip()
+        # fenced code blocks out first: their "# comments" are not headings
+        text = re.sub(r"^```.*?^```$", "", readme.read_text("utf-8"), flags=re.M | re.S)
+        parts = re.split(r"^#+ (.*)$", text, flags=re.M)
+        for title, body in zip(parts[1::2], parts[2::2], strict=True):
+            if title.strip() == heading:
+                return body
+        raise self.error(f"README.md has no heading {heading!r}")
+
+
+class ReadmeTableDirective(_ReadmeDirective):
     """Copy the ``n``-th Markdown table under a README heading as a reST list-table.
 
     ``.. readme-table:: heading text`` with option ``:index: n`` (default 0).
     """
 
-    required_arguments = 1
-    final_argument_whitespace = True
     option_spec: ClassVar[dict[str, Any]] = {"index": directives.nonnegative_int}
 
     def run(self) -> list[nodes.Node]:
-        readme = Path(self.env.srcdir).parent / "README.md"
-        self.env.note_dependency(str(readme))
-        heading = self.arguments[0].strip()
-        lines = readme.read_text("utf-8").splitlines()
-        starts = [i for i, ln in enumerate(lines) if ln.lstrip("#").strip() == heading]
-        if not starts or not lines[starts[0]].startswith("#"):
-            raise self.error(f"README.md has no heading {heading!r}")
         tables: list[list[list[str]]] = []
         current: list[list[str]] = []
-        for ln in lines[starts[0] + 1 :]:
-            if ln.startswith("#"):
-                break
+        for ln in [*self.section().splitlines(), ""]:
             m = _TABLE_ROW.match(ln)
             if m:
                 cells = [c.strip() for c in re.split(r"(?<!\\)\|", m.group(1))]
@@ -310,40 +318,27 @@ class ReadmeTableDirective(SchemasDirective):
             elif current:
                 tables.append(current)
                 current = []
-        if current:
-            tables.append(current)
         index = self.options.get("index", 0)
         if index >= len(tables):
-            raise self.error(f"README.md section {heading!r} has {len(tables)} table(s)")
-        table = tables[index]
+            raise self.error(f"README.md section {self.arguments[0]!r} has {len(tables)} table(s)")
         out = [".. list-table::", "   :header-rows: 1", ""]
-        for row in table:
+        for row in tables[index]:
             for j, cell in enumerate(row):
                 out.append(("   * - " if j == 0 else "     - ") + (_md_inline(cell) or " "))
         return self._parse([*out, ""])
 
 
-class ReadmeParagraphDirective(SchemasDirective):
+class ReadmeParagraphDirective(_ReadmeDirective):
     """Copy the README paragraph under a heading that starts with ``:startswith:``."""
 
-    required_arguments = 1
-    final_argument_whitespace = True
     option_spec: ClassVar[dict[str, Any]] = {"startswith": directives.unchanged_required}
 
     def run(self) -> list[nodes.Node]:
-        readme = Path(self.env.srcdir).parent / "README.md"
-        self.env.note_dependency(str(readme))
-        heading, prefix = self.arguments[0].strip(), self.options["startswith"]
-        # fenced code blocks out first: their "# comments" are not headings
-        text = re.sub(r"^```.*?^```$", "", readme.read_text("utf-8"), flags=re.M | re.S)
-        sections = re.split(r"^#+ (.*)$", text, flags=re.M)
-        for title, body in zip(sections[1::2], sections[2::2], strict=True):
-            if title.strip() != heading:
-                continue
-            for para in re.split(r"\n\s*\n", body):
-                if para.strip().startswith(prefix):
-                    return self._parse([_md_inline(" ".join(para.split())), ""])
-        raise self.error(f"README.md has no paragraph {prefix!r} under {heading!r}")
+        prefix = self.options["startswith"]
+        for para in re.split(r"\n\s*\n", self.section()):
+            if para.strip().startswith(prefix):
+                return self._parse([_md_inline(" ".join(para.split())), ""])
+        raise self.error(f"README.md has no paragraph {prefix!r} under {self.arguments[0]!r}")
 
 
 def _docstring_line(message: Any) -> str | None:
