@@ -25,6 +25,7 @@ __all__ = [
     "register_envs",
 ]
 
+#: The Gymnasium id of :class:`ActiveClassificationEnv`.
 ENV_ID = "activeclass/ActiveClassification-v0"
 
 

@@ -102,6 +102,7 @@ class GymPolicy(Policy):
         self._decisions = {}
 
     def observation(self, belief: NDArray[np.float64], ctx: StepContext, i: int) -> Any:
+        """The environment's observation for episode ``i`` of the batch."""
         probs = np.clip(belief, 0.0, 1.0)
         if not (self.observe_last or self.observe_taken):
             return probs

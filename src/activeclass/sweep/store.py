@@ -2,17 +2,21 @@
 
 Tables
 ------
-``meta``     ``(key, value)``: ``format = activeclass-sweep-store``, ``schema = 1``.
-``planned``  ``(key, config, sweep, added)``: every trial a sweep expanded to (so ``status``
-             works without the sweep file).
-``trials``   ``(key, config, status, error, traceback, result, summary, n_rows, started,
-             finished, seconds, worker, version, recorded)``: one row per finished trial, ``status``
-             ``done`` or ``failed``; ``result`` is the trial's table from
-             :func:`activeclass.sweep.trial.encode_table`.
-``claims``   ``(key, owner, expires)``: trials a running sweep has taken and not finished yet.
-             A claim is a lease: it expires ``lease`` seconds after it was taken or renewed, and
-             a claim whose owner is a dead process on this host is void at once, so the claims
-             of a killed run return to the pool.
+``meta``
+    ``(key, value)``: ``format = activeclass-sweep-store``, ``schema = 1``.
+``planned``
+    ``(key, config, sweep, added)``: every trial a sweep expanded to (so ``status``
+    works without the sweep file).
+``trials``
+    ``(key, config, status, error, traceback, result, summary, n_rows, started,
+    finished, seconds, worker, version, recorded)``: one row per finished trial, ``status``
+    ``done`` or ``failed``; ``result`` is the trial's table from
+    :func:`activeclass.sweep.trial.encode_table`.
+``claims``
+    ``(key, owner, expires)``: trials a running sweep has taken and not finished yet.
+    A claim is a lease: it expires ``lease`` seconds after it was taken or renewed, and
+    a claim whose owner is a dead process on this host is void at once, so the claims
+    of a killed run return to the pool.
 
 Sharing work
 ------------
@@ -335,6 +339,7 @@ class Store:
 
     # -- context manager ---------------------------------------------------------------------
     def close(self) -> None:
+        """Close the database connection."""
         self._con.close()
 
     def __enter__(self) -> Store:
@@ -509,9 +514,11 @@ class Store:
         return dict(rows)
 
     def is_done(self, key: str) -> bool:
+        """Whether trial ``key`` finished successfully."""
         return bool(self._read("SELECT 1 FROM trials WHERE key = ? AND status = 'done'", (key,)))
 
     def planned_keys(self) -> list[str]:
+        """Keys of every planned trial, in the order they were planned."""
         return [r[0] for r in self._read("SELECT key FROM planned ORDER BY rowid")]
 
     def status(self, keys: Iterable[str] | None = None) -> StoreStatus:

@@ -23,7 +23,7 @@ case by chaining). Built-in objectives:
   of its split of the remaining mass and the GBS score is ``2 q (1 - q)`` times that mass; both
   increase as the split becomes more even, so IG picks what GBS picks and the bound holds
   through GBS. With more outcomes or unequal costs they can differ (see
-  :func:`activeclass.theory.checks.ig_bound_check`).
+  :func:`activeclass.theory.checks.ig_gbs_agreement`).
 * ``"version-space"``: expected prior mass removed (GBS); adaptive submodular when noiseless.
 * ``"expected-loss"``: Bayes-risk reduction ``R(b_psi) - E[R(b_psi, o_m)]``; in general neither
   adaptive submodular nor (for a fixed order) informative about later gains.
@@ -89,6 +89,7 @@ class Violation:
 
     @property
     def excess(self) -> float:
+        """How much the gain grew with more information (``gain_after - gain_before``)."""
         return self.gain_after - self.gain_before
 
     def _ctx(self, c: tuple[Any, ...]) -> str:
