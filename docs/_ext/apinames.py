@@ -30,6 +30,7 @@ GROUPS: list[tuple[str, str, str, list[str]]] = [
             "activeclass.observation",
             "activeclass.errors",
             "activeclass.io",
+            "activeclass.untrusted",
         ],
     ),
     (

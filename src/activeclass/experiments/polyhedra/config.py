@@ -10,6 +10,7 @@ from activeclass.experiments.polyhedra.geometry import SOLID_NAMES, Camera, View
 
 __all__ = ["TWO_CLASSES", "PolyhedraConfig"]
 
+#: The classes of the paper's two-class experiment (Figure 4a): tetrahedron and cube.
 TWO_CLASSES: tuple[str, ...] = ("tetrahedron", "cube")
 
 
@@ -79,10 +80,12 @@ class PolyhedraConfig:
 
     @property
     def camera(self) -> Camera:
+        """The :class:`~activeclass.experiments.polyhedra.geometry.Camera` of these settings."""
         return Camera(resolution=self.resolution, fov_deg=self.fov_deg, distance=self.distance)
 
     @property
     def views(self) -> Viewpoints:
+        """The :class:`~activeclass.experiments.polyhedra.geometry.Viewpoints` of these settings."""
         return Viewpoints(n_azimuths=self.n_azimuths, elevations_deg=tuple(self.elevations_deg))
 
     @property

@@ -63,6 +63,11 @@ def evaluate_object(
     experiment: str,
     seed: int,
 ) -> tuple[list[dict[str, Any]], list[str], float]:
+    """Replay one true class's test renders under every policy through :func:`activeclass.evaluate`.
+
+    Returns the curves (rows of ``summary.json``), the extra policies that were skipped (each
+    with its reason), and the wall time of the evaluation in seconds.
+    """
     import activeclass as ac
 
     problem = ac.Problem(fit.likelihood, hypotheses=list(fit.classes), views=cfg.views.names())
@@ -145,6 +150,7 @@ def _tie_split_accuracy(df: Any, log_lik: np.ndarray, true_class: int) -> np.nda
 
 
 def single_view_accuracy(fit: ObservationFit) -> dict[str, float]:
+    """Accuracy of the learned model's best-matching class from one view, per view and overall."""
     n = len(fit.classes)
     conf = fit.confusion_counts  # (M, N+1, N)
     diag = conf[:, np.arange(n), np.arange(n)] / conf.sum(axis=1)

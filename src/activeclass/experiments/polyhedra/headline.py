@@ -26,6 +26,7 @@ def _dec(x: float | None) -> str:
 
 
 def find(curves: list[dict[str, Any]], **match: str) -> dict[str, Any] | None:
+    """The first curve whose fields equal ``match``, or ``None``."""
     for c in curves:
         if all(c[k] == v for k, v in match.items()):
             return c
@@ -39,6 +40,7 @@ def _at_3_and_6_views(c: dict[str, Any]) -> dict[str, float]:
 
 
 def headline(curves: list[dict[str, Any]], cfg: PolyhedraConfig, detector: str) -> dict[str, Any]:
+    """The headline numbers of ``summary.json`` (gains over random, adaptivity, accuracies) from the curves."""
     head: dict[str, Any] = {
         "detector": detector,
         "paper_detector": "surf",
@@ -243,6 +245,7 @@ def report_md(summary: dict[str, Any], paper: dict[str, str], rows: Sequence[Cla
 
 
 def notes(head: dict[str, Any], cfg: PolyhedraConfig, model: dict[str, Any]) -> list[str]:
+    """Plain-language notes for ``report.md`` on how this run differs from the paper's setting."""
     notes = []
     if head["detector"] != "surf":
         notes.append(

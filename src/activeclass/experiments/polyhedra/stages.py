@@ -40,10 +40,12 @@ class Cache:
 
     @staticmethod
     def key(params: dict[str, Any]) -> str:
+        """A short hash of a stage's parameters (the cache file name)."""
         text = json.dumps(params, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
     def load(self, stage: str, params: dict[str, Any]) -> dict[str, np.ndarray] | None:
+        """The cached arrays of ``stage`` for ``params``, or ``None`` when absent or unreadable."""
         if self.root is None:
             return None
         path = self.root / f"{stage}-{self.key(params)}.npz"
@@ -58,6 +60,7 @@ class Cache:
         return arrays
 
     def save(self, stage: str, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        """Cache ``arrays`` as the result of ``stage`` for ``params`` (no-op without a cache)."""
         if self.root is None:
             return
         path = self.root / f"{stage}-{self.key(params)}.npz"
@@ -94,6 +97,7 @@ def _feature_params(cfg: PolyhedraConfig, detector: str) -> dict[str, Any]:
 
 
 def clean_depths(cfg: PolyhedraConfig, cache: Cache) -> np.ndarray:
+    """Noise-free depth renders of every solid from every view (cached)."""
     params = _render_params(cfg)
     hit = cache.load("render", params)
     if hit is not None:
@@ -107,6 +111,7 @@ def clean_depths(cfg: PolyhedraConfig, cache: Cache) -> np.ndarray:
 def templates(
     cfg: PolyhedraConfig, clean: np.ndarray, detector: str, cache: Cache
 ) -> list[list[Features]]:
+    """Features of every (solid, view) template render (cached)."""
     params = _feature_params(cfg, detector)
     hit = cache.load("templates", params)
     n_c, n_v = clean.shape[:2]
@@ -145,6 +150,9 @@ def correspondence_table(
     cache: Cache,
     progress: bool,
 ) -> CorrespondenceTable:
+    """Ratio-test correspondences of ``n_renders`` noisy renders per (solid, view) against the
+    templates (cached), for the ``role`` ``"train"`` or ``"test"``.
+    """
     params = {
         **_feature_params(cfg, detector),
         "role": role,
