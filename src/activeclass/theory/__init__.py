@@ -1,5 +1,6 @@
 """Executable theory for active classification (Hollinger, Mitra and Sukhatme 2010, Sections
-3-4): exact optimal policies and the adaptivity gap (:mod:`.optimal`), the theorem's and other
+3-4): exact optimal policies and the adaptivity gap (:mod:`.optimal`), certified bounds beyond the
+exact solvers' limits (:mod:`.bounds`), the theorem's and other
 instances (:mod:`.instances`), exact evaluation of policy trees (:mod:`.tree`), submodularity
 checks (:mod:`.submodularity`), the paper-claim studies (:mod:`.checks`) and path-constrained
 planning (:mod:`.paths`). The policies ``gbs`` and ``ec2`` live in :mod:`activeclass.policies`.
@@ -7,6 +8,7 @@ planning (:mod:`.paths`). The policies ``gbs`` and ``ec2`` live in :mod:`activec
 
 from __future__ import annotations
 
+from activeclass.theory.bounds import BoundsResult, bounds
 from activeclass.theory.instances import (
     all_subsets_instance,
     binary_search_instance,
@@ -46,6 +48,7 @@ from activeclass.theory.tree import (
 
 __all__ = [
     "AdaptivityGap",
+    "BoundsResult",
     "ExactEvaluation",
     "FixedSequencePolicy",
     "OptimalResult",
@@ -57,6 +60,7 @@ __all__ = [
     "adaptivity_gap",
     "all_subsets_instance",
     "binary_search_instance",
+    "bounds",
     "check_adaptive",
     "check_set_function",
     "class_pose_instance",

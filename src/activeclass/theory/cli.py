@@ -51,6 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     fig.add_argument("--max-n", type=int, default=16, help="largest N of the theorem figure")
     fig.add_argument("--seed", type=int, default=0)
     fig.set_defaults(func=_figures)
+    register_bounds(sub)
     return top
 
 
@@ -276,4 +277,39 @@ def _figures(args: argparse.Namespace) -> int:
     ]
     write_summary(out / "summary.json", curve_list, headline, seed=args.seed)
     print(f"wrote {out}")
+    return 0
+
+
+def register_bounds(sub: argparse._SubParsersAction) -> None:
+    """Add ``theory bounds``: certified bounds on the optimum of a problem file."""
+    bnd = sub.add_parser(
+        "bounds", help="certified lower/upper bounds on the optimal expected cost of a problem"
+    )
+    bnd.add_argument("problem", help="problem file (YAML/JSON) or example:NAME")
+    bnd.add_argument("--tau", type=float, default=0.0, help="per-path Bayes-risk target")
+    bnd.add_argument("--budget", type=float, default=None, help="min loss within this budget")
+    bnd.add_argument("--fixed", action="store_true", help="bounds on the best fixed set")
+    bnd.add_argument("--seconds", type=float, default=10.0, help="search time")
+    bnd.add_argument(
+        "--seeds",
+        default="ig-adaptive,ec2,lookahead-2",
+        help="comma-separated policies evaluated exactly for the first upper bounds",
+    )
+    bnd.set_defaults(func=_bounds)
+
+
+def _bounds(args: argparse.Namespace) -> int:
+    from activeclass.theory.bounds import bounds
+
+    problem = _load(args.problem)
+    seeds = tuple(s.strip() for s in args.seeds.split(",") if s.strip())
+    res = bounds(
+        problem,
+        tau=args.tau,
+        adaptive=not args.fixed,
+        budget=args.budget,
+        seconds=args.seconds,
+        seeds=seeds,
+    )
+    print(res.summary())
     return 0
