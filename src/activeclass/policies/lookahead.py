@@ -30,7 +30,7 @@ from activeclass.observation import neg_xlogx as entr
 from activeclass.policies.base import TIE_TOL, Policy, StepContext, argmax_available
 from activeclass.problem import Problem
 
-__all__ = ["MAX_LEAF_FLOATS", "Lookahead"]
+__all__ = ["MAX_LEAF_FLOATS", "Lookahead", "SampledLookahead"]
 
 #: Largest tree (leaves x hypotheses) planned for one belief.
 MAX_LEAF_FLOATS = 1 << 24
@@ -114,6 +114,225 @@ class Lookahead(Policy):
             # the first view is narrowed; every subtree keeps the full set of available views.
             for d in range(self.depth, 0, -1):
                 q = self._q(problem, probs[sl], avail, d)
+                best = np.where(cand, q, -np.inf).max(axis=1, keepdims=True)
+                tol = TIE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(best), best, 0.0)))
+                cand &= q >= best - tol
+            out[sl] = argmax_available(np.zeros(cand.shape), cand)
+        return out
+
+
+def _merged_outcomes(lik: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """Merge, per view, outcomes whose likelihood rows are proportional (they leave the same
+    posterior from every belief): returns ``(merged (M, O', N), counts (M,))`` where rows past
+    ``counts[m]`` are zero. The merged row is the sum of its members."""
+    m = lik.shape[0]
+    scale = lik.max(axis=2, keepdims=True)
+    shape = np.where(scale > 0, lik / np.where(scale > 0, scale, 1.0), 0.0)
+    key = np.round(shape, 12)
+    out = np.zeros_like(lik)
+    counts = np.zeros(m, dtype=np.intp)
+    for j in range(m):
+        live = np.flatnonzero(scale[j, :, 0] > 0)
+        _, first, inv = np.unique(key[j, live], axis=0, return_index=True, return_inverse=True)
+        inv = np.asarray(inv).reshape(-1)
+        order = np.argsort(first)  # keep the first member's position order
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.size)
+        np.add.at(out[j], rank[inv], lik[j, live])
+        counts[j] = order.size
+    width = int(counts.max()) if m else 0
+    return out[:, : max(width, 1)], counts
+
+
+class SampledLookahead(Policy):
+    """Lookahead with sampled outcomes (sparse sampling) and outcome aggregation.
+
+    The Q-value of a first view is the average, over ``n_samples`` outcomes drawn from the
+    predictive law, of the best value one level down; the last level is computed exactly with
+    the model's batched objective (``expected_loss_after`` or ``information_gain``), so
+    ``depth=2`` samples only the first view's outcome. The draws are common random numbers:
+    the same stratified uniforms ``(c + 0.5) / C`` (inverse CDF of each view's predictive law)
+    for every view, row and step, so views are compared on matched samples and the policy is a
+    deterministic function of the belief (batched equals row by row, and exact evaluation
+    applies). Identical draws of a view are merged into one child with their multiplicity
+    (aggregation), which changes the work, never the value.
+
+    With ``n_samples=None`` every outcome is enumerated with its probability (the exact
+    expectimax of :class:`Lookahead`), after merging outcomes whose likelihood rows are
+    proportional (they leave identical posteriors). Non-tabular models (continuous outcomes)
+    draw the hypothesis by the same stratified uniforms and the outcome with ``model.sample``
+    from a generator seeded by ``(seed, step)``, one row at a time.
+
+    Parameters
+    ----------
+    depth : int, default 2
+    n_samples : int or None, default 32
+        Outcome samples per (belief, view) at every sampled level; ``None``: enumerate.
+    objective : {"loss", "ig"}, default "loss"
+        As in :class:`Lookahead`.
+    aggregate : bool, default True
+        Merge identical draws (and, enumerated, proportional outcomes).
+    seed : int, default 0
+        Seed of the continuous-outcome draws.
+    """
+
+    def __init__(
+        self,
+        depth: int = 2,
+        n_samples: int | None = 32,
+        objective: str = "loss",
+        *,
+        aggregate: bool = True,
+        seed: int = 0,
+        name: str | None = None,
+    ) -> None:
+        check_int("depth", depth, minimum=1)
+        if n_samples is not None:
+            check_int("n_samples", n_samples, minimum=1)
+        if objective not in ("loss", "ig"):
+            raise InvalidProblem(f"objective = {objective!r}: expected 'loss' or 'ig'")
+        self.depth = int(depth)
+        self.n_samples = None if n_samples is None else int(n_samples)
+        self.objective = objective
+        self.aggregate = bool(aggregate)
+        self.seed = int(seed)
+        tag = "exact" if n_samples is None else f"s{n_samples}"
+        self.name = name or f"lookahead-{self.depth}-{tag}"
+        self._merged: tuple[int, NDArray[np.float64], NDArray[np.intp]] | None = None
+
+    # -- values --------------------------------------------------------------------------
+    def _leaf(self, problem: Problem, post: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.objective == "loss":
+            return -bayes_risks(problem, post).min(axis=-1)
+        return -entr(post).sum(axis=-1)
+
+    def _last(
+        self, problem: Problem, post: NDArray[np.float64], avail: NDArray[np.bool_]
+    ) -> NDArray[np.float64]:
+        """Exact one-step values ``(K, M)`` from the model's batched objective."""
+        from activeclass.objectives import expected_loss_after
+
+        if self.objective == "loss":
+            val = -expected_loss_after(problem, post)
+        else:
+            # -E[H(posterior)] = I(H; O_m | b) - H(b); unclipped through the model
+            val = problem.model.information_gain(post) - entr(post).sum(axis=-1)[:, None]
+        return np.where(avail, val, -np.inf)
+
+    def _tabular(self, problem: Problem) -> NDArray[np.float64]:
+        lik = problem.tabular().likelihood
+        if self.n_samples is not None or not self.aggregate:
+            return lik
+        if self._merged is None or self._merged[0] != id(lik):
+            merged, counts = _merged_outcomes(lik)
+            self._merged = (id(lik), merged, counts)
+        return self._merged[1]
+
+    def _children(
+        self, problem: Problem, post: NDArray[np.float64], avail: NDArray[np.bool_]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+        """Children ``(k, j, weight, posterior)`` of every (row, available view)."""
+        lik = self._tabular(problem)
+        k_rows = post.shape[0]
+        m, o, n = lik.shape
+        pred = (post @ lik.reshape(m * o, n).T).reshape(k_rows, m, o)  # (K, M, O)
+        if self.n_samples is None:
+            kk, jj, oo = np.nonzero((pred > 0) & avail[:, :, None])
+            weight = pred[kk, jj, oo]
+        else:
+            c = self.n_samples
+            u = (np.arange(c) + 0.5) / c  # stratified, common to every view and row
+            cdf = np.cumsum(pred, axis=-1)
+            cdf /= np.where(cdf[..., -1:] > 0, cdf[..., -1:], 1.0)
+            draw = (cdf[..., None, :] <= u[:, None]).sum(axis=-1)  # (K, M, C)
+            draw = np.minimum(draw, o - 1)
+            if self.aggregate:
+                counts = np.zeros((k_rows, m, o))
+                ki, ji, _ = np.indices(draw.shape)
+                np.add.at(counts, (ki, ji, draw), 1.0)
+                kk, jj, oo = np.nonzero((counts > 0) & avail[:, :, None])
+                weight = counts[kk, jj, oo] / c
+            else:
+                ki, ji, _ = np.indices(draw.shape)
+                keep = avail[ki, ji]
+                kk, jj, oo = ki[keep], ji[keep], draw[keep]
+                weight = np.full(kk.size, 1.0 / c)
+        joint = post[kk] * lik[jj, oo]
+        child = joint / joint.sum(axis=1, keepdims=True)
+        return kk, jj, weight, child
+
+    def _children_model(
+        self,
+        problem: Problem,
+        post: NDArray[np.float64],
+        avail: NDArray[np.bool_],
+        rng: np.random.Generator,
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+        """Sampled children for any observation model (continuous outcomes)."""
+        c = self.n_samples or 1
+        n = post.shape[1]
+        u = (np.arange(c) + 0.5) / c
+        cdf = np.cumsum(post, axis=1)
+        cdf /= cdf[:, -1:]
+        hyp = np.minimum((cdf[:, None, :] <= u[None, :, None]).sum(axis=-1), n - 1)  # (K, C)
+        kk, jj = np.nonzero(avail)
+        views = np.repeat(jj, c)
+        hyps = hyp[kk].reshape(-1)
+        # one outcome per (hypothesis draw, view) pair: the same hypothesis draws for every view
+        outcomes = problem.model.sample(views, hyps, rng=rng)
+        loglik = problem.model.log_likelihood(views, outcomes)  # (K*J*C, N)
+        with np.errstate(divide="ignore"):
+            logp = np.log(post)[np.repeat(kk, c)] + loglik
+        logp -= logp.max(axis=1, keepdims=True)
+        child = np.exp(logp)
+        child /= child.sum(axis=1, keepdims=True)
+        return np.repeat(kk, c), views, np.full(views.size, 1.0 / c), child
+
+    def _q(
+        self,
+        problem: Problem,
+        post: NDArray[np.float64],
+        avail: NDArray[np.bool_],
+        depth: int,
+        rng: np.random.Generator | None,
+    ) -> NDArray[np.float64]:
+        if depth == 1:
+            return self._last(problem, post, avail)
+        k_rows, m = avail.shape
+        if rng is None:
+            kk, jj, weight, child = self._children(problem, post, avail)
+        else:
+            kk, jj, weight, child = self._children_model(problem, post, avail, rng)
+        child_avail = avail[kk].copy()
+        if not problem.allow_revisit:
+            child_avail[np.arange(kk.size), jj] = False
+        cv = np.empty(kk.size)
+        has = child_avail.any(axis=1)
+        if has.any():
+            cv[has] = self._q(problem, child[has], child_avail[has], depth - 1, rng).max(axis=1)
+        cv[~has] = self._leaf(problem, child[~has])
+        q = np.zeros((k_rows, m))
+        np.add.at(q, (kk, jj), weight * cv)
+        return np.where(avail, q, -np.inf)
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        probs = belief.probs
+        out = np.empty(ctx.n_batch, dtype=np.intp)
+        tabular = problem.is_tabular
+        if tabular:
+            m, o, n = problem.tabular().likelihood.shape
+            per_row = m * (o if self.n_samples is None else min(o, self.n_samples))
+            per_row = per_row ** (self.depth - 1) * m * o * n
+            chunk = max(1, int(_CHUNK_LEAF_FLOATS // max(per_row, 1)))
+        else:
+            chunk = 1
+        for s in range(0, ctx.n_batch, chunk):
+            sl = slice(s, s + chunk)
+            avail = ctx.available[sl]
+            cand = avail.copy()
+            for d in range(self.depth, 0, -1):
+                rng = None if tabular else np.random.default_rng([self.seed, ctx.step, d])
+                q = self._q(problem, probs[sl], avail, d, rng)
                 best = np.where(cand, q, -np.inf).max(axis=1, keepdims=True)
                 tol = TIE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(best), best, 0.0)))
                 cand &= q >= best - tol

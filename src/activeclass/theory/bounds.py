@@ -272,19 +272,12 @@ class _Search:
         self.budget = budget
         self.lik = problem.likelihood
         self.loss_t = problem.loss.T
-        m = problem.n_views
-        if m > 62:
-            raise LimitExceeded(
-                f"n_views = {m}: the bounds search keeps available views in a 64-bit mask "
-                "(at most 62)"
-            )
         self.matrix, self.per_view = cost_structure(problem)
-        self.pow2 = 1 << np.arange(m, dtype=np.int64)
         self.weights = _hash_weights(problem.n_hypotheses)
         self.heur = _Heuristic(problem, target, budget)
         self.ids: dict[tuple[Any, ...], int] = {}
         self.beliefs: list[NDArray[np.float64]] = []
-        self.state: list[tuple[int, int, float | None]] = []  # (avail, cur, rem)
+        self.state: list[tuple[NDArray[np.bool_], int, float | None]] = []  # (avail, cur, rem)
         self.risk: list[float] = []
         self.kids: list[
             tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]
@@ -298,11 +291,11 @@ class _Search:
         self.n_expanded = 0
 
     # -- nodes ---------------------------------------------------------------------------
-    def informative(self, b: NDArray[np.float64]) -> NDArray[np.int64]:
+    def informative(self, b: NDArray[np.float64]) -> NDArray[np.bool_]:
         sup = (b > 0)[:, None, None, :]
         hi = np.where(sup, self.lik[None], -np.inf).max(axis=-1)
         lo = np.where(sup, self.lik[None], np.inf).min(axis=-1)
-        return ((hi > lo).any(axis=-1) * self.pow2).sum(axis=-1)
+        return (hi > lo).any(axis=-1)
 
     def step_costs(self, cur: int) -> NDArray[np.float64]:
         if not self.matrix:
@@ -310,12 +303,12 @@ class _Search:
         return self.problem.start_costs if cur < 0 else self.problem.travel_costs[cur]
 
     def _key(
-        self, h: NDArray[np.float64], avail: int, cur: int, rem: float | None
+        self, h: NDArray[np.float64], avail: bytes, cur: int, rem: float | None
     ) -> tuple[Any, ...]:
         return (
             float(h[0]),
             float(h[1]),
-            int(avail),
+            avail,
             cur if self.matrix else -1,
             None if rem is None else round(rem, 9),
         )
@@ -329,23 +322,24 @@ class _Search:
     def add_nodes(
         self,
         b: NDArray[np.float64],
-        avail: NDArray[np.int64],
+        avail: NDArray[np.bool_],
         cur: NDArray[np.intp],
         rem: Sequence[float | None],
     ) -> NDArray[np.intp]:
         """Node ids of beliefs ``b`` (K, N), creating (and bounding) the new ones."""
         hashes = np.round(b, _ROUND) @ self.weights
+        packed = np.packbits(avail, axis=1)
         out = np.empty(b.shape[0], dtype=np.intp)
         new: list[int] = []
         for k in range(b.shape[0]):
-            key = self._key(hashes[k], int(avail[k]), int(cur[k]), rem[k])
+            key = self._key(hashes[k], packed[k].tobytes(), int(cur[k]), rem[k])
             nid = self.ids.get(key)
             if nid is None:
                 nid = len(self.beliefs)
                 self._grow()
                 self.ids[key] = nid
                 self.beliefs.append(b[k])
-                self.state.append((int(avail[k]), int(cur[k]), rem[k]))
+                self.state.append((avail[k].copy(), int(cur[k]), rem[k]))
                 self.kids.append(None)
                 new.append(k)
             out[k] = nid
@@ -354,7 +348,7 @@ class _Search:
             nb = b[idx]
             risks = (nb @ self.loss_t).min(axis=1)
             ids = out[idx]
-            availb = (avail[idx][:, None] & self.pow2[None, :]) != 0
+            availb = avail[idx]
             if self.budget is None:
                 met = self.target.met_batch(nb)
                 term = met | ~availb.any(axis=1)
@@ -381,7 +375,7 @@ class _Search:
         b = self.beliefs[nid]
         avail, cur, rem = self.state[nid]
         costs = self.step_costs(cur)
-        cand = (avail & self.pow2) != 0
+        cand = avail.copy()
         if rem is not None:
             cand &= costs <= rem + 1e-9
         js = np.flatnonzero(cand)
@@ -390,10 +384,10 @@ class _Search:
         ji, oi = np.nonzero(po > 0)
         child = joint[ji, oi] / po[ji, oi][:, None]
         shrunk = (child > 0).sum(axis=1) < int((b > 0).sum())
-        cavail = np.full(ji.size, avail, dtype=np.int64)
+        cavail = np.repeat(avail[None, :], ji.size, axis=0)
         if shrunk.any():
             cavail[shrunk] &= self.informative(child[shrunk])
-        cavail &= ~self.pow2[js[ji]]
+        cavail[np.arange(ji.size), js[ji]] = False
         ccur = js[ji].astype(np.intp)
         crem = [None if rem is None else round(rem - float(costs[js[a]]), 9) for a in ji]
         ids = self.add_nodes(child, cavail, ccur, crem)
@@ -484,7 +478,7 @@ class _Search:
         self,
         node: PolicyNode,
         b: NDArray[np.float64],
-        avail: int,
+        avail: NDArray[np.bool_],
         cur: int,
         rem: float | None,
         nid: int,
@@ -506,18 +500,16 @@ class _Search:
             outs = np.flatnonzero(po > 0)
             child = joint[outs] / po[outs][:, None]
             shrunk = (child > 0).sum(axis=1) < int((b > 0).sum())
-            cavail = np.full(outs.size, avail, dtype=np.int64)
+            cavail = np.repeat(avail[None, :], outs.size, axis=0)
             if shrunk.any():
                 cavail[shrunk] &= self.informative(child[shrunk])
-            cavail &= ~int(self.pow2[j])
+            cavail[:, j] = False
             ids = self.add_nodes(child, cavail, np.full(outs.size, j), [nrem] * outs.size)
             for i, o in enumerate(outs):
                 sub = kids.get(int(o))
                 if sub is None:  # the seed stopped where we do not (cannot happen on its tree)
                     return math.inf
-                val += float(po[o]) * self._walk(
-                    sub, child[i], int(cavail[i]), j, nrem, int(ids[i])
-                )
+                val += float(po[o]) * self._walk(sub, child[i], cavail[i], j, nrem, int(ids[i]))
         if val < self.up[nid] and (
             not math.isfinite(self.up[nid]) or val < self.up[nid] - 1e-15 * max(1.0, abs(val))
         ):
@@ -660,7 +652,7 @@ def bounds(
     seconds: float = 10.0,
     seeds: Sequence[str | Policy] = DEFAULT_SEEDS,
     max_states: int = 2_000_000,
-    max_seed_nodes: int = 200_000,
+    max_seed_nodes: int = 50_000,
     max_tree_nodes: int = 200_000,
 ) -> BoundsResult:
     """Certified lower and upper bounds on the optimal expected cost (see the module docstring).
@@ -668,7 +660,7 @@ def bounds(
     Parameters
     ----------
     problem : Problem
-        A tabular problem with unit, per-view or travel-matrix costs (at most 62 views).
+        A tabular problem with unit, per-view or travel-matrix costs.
     tau : float, default 0.0
         Per-path Bayes-risk target (ignored when ``budget`` is given).
     adaptive : bool, default True
@@ -750,12 +742,16 @@ def _adaptive(
 
     s = _Search(problem, target, budget)
     b0 = problem.prior.copy()
-    avail0 = int(s.informative(b0[None])[0])
-    root = int(s.add_nodes(b0[None], np.array([avail0]), np.array([-1]), [budget])[0])
+    avail0 = s.informative(b0[None])
+    root = int(s.add_nodes(b0[None], avail0, np.array([-1]), [budget])[0])
     notes: list[str] = []
     seed_vals: dict[str, float] = {}
+    deadline = t0 + seconds
     for spec in seeds:
         pol = make(spec)
+        if time.perf_counter() > deadline and seed_vals:
+            notes.append(f"seed {pol.name}: skipped, the time was spent")
+            continue
         try:
             ev = evaluate_exactly(
                 problem,
@@ -768,7 +764,6 @@ def _adaptive(
             notes.append(f"seed {pol.name}: tree larger than max_seed_nodes = {max_seed_nodes}")
             continue
         seed_vals[pol.name] = s.add_seed(root, ev.tree)
-    deadline = t0 + seconds
     while True:
         if s.gap(np.array([root]))[0] <= 0.0:
             break
@@ -848,6 +843,58 @@ def _greedy_fixed_set(
             return None
 
 
+def _fixed_subsets_within_budget(
+    problem: Problem,
+    target: Target,
+    budget: float,
+    *,
+    max_sets: int = 200_000,
+    max_rows: int = 1 << 16,
+) -> tuple[tuple[int, ...], float, int] | None:
+    """The exact best fixed set within ``budget`` (per-view costs) by enumerating every
+    affordable set, or None when there are more than ``max_sets`` of them or a set's posterior
+    rows exceed ``max_rows``. A set's value is the expected Bayes risk after all its views."""
+    from math import comb
+
+    from activeclass.theory.optimal import _extend
+
+    matrix, per_view = cost_structure(problem)
+    if matrix:
+        return None
+    m = problem.n_views
+    positive = per_view[per_view > 0]
+    k_max = m if positive.size < m else int(min(m, budget // max(positive.min(), 1e-300)))
+    if sum(comb(m, k) for k in range(k_max + 1)) > max_sets:
+        return None
+    lik = problem.likelihood
+    best: list[Any] = [math.inf, (), 0]
+
+    def visit(
+        start: int,
+        chosen: list[int],
+        spent: float,
+        rows: NDArray[np.float64],
+        mass: NDArray[np.float64],
+    ) -> bool:
+        best[2] += 1
+        val = float((mass * np.asarray(target.risk(rows))).sum())
+        if val < best[0] - 1e-12 * max(1.0, abs(val)):
+            best[0], best[1] = val, tuple(chosen)
+        for j in range(start, m):
+            if spent + per_view[j] > budget + 1e-9:
+                continue
+            nr, nm = _extend(lik[j], rows, mass)
+            if nr.shape[0] > max_rows:
+                return False
+            if not visit(j + 1, [*chosen, j], spent + float(per_view[j]), nr, nm):
+                return False
+        return True
+
+    if not visit(0, [], 0.0, problem.prior[None, :].copy(), np.ones(1)):
+        return None
+    return best[1], float(best[0]), int(best[2])
+
+
 def _fixed(
     problem: Problem,
     target: Target,
@@ -886,6 +933,26 @@ def _fixed(
         )
     except LimitExceeded as exc:
         notes.append(f"exact fixed set refused: {exc}")
+    if budget is not None:
+        found = _fixed_subsets_within_budget(problem, target, budget)
+        if found is not None:
+            views, val, n_sets = found
+            return BoundsResult(
+                lower=val,
+                upper=val,
+                kind="fixed-set",
+                tau=None,
+                budget=budget,
+                seeds={},
+                n_states=n_sets,
+                n_expanded=0,
+                seconds=time.perf_counter() - t0,
+                exact=True,
+                tree=None,
+                problem=problem,
+                notes=(*notes, f"exact: every affordable set enumerated ({n_sets} sets)"),
+                views=views,
+            )
     ad = _adaptive(problem, target, budget, seconds / 2, seeds, max_states, 200_000, 0, t0)
     lower = ad.lower
     notes.append("lower bound: the adaptive lower bound (a fixed set is an adaptive policy)")
