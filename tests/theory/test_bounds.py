@@ -38,7 +38,7 @@ def test_theorem_instance_bounds_meet_log2_n(n: int) -> None:
     assert r.upper == pytest.approx(math.log2(n), abs=1e-9)
 
 
-@pytest.mark.parametrize("n", [3, 5, 6])
+@pytest.mark.parametrize("n", [3, 5, 7])
 def test_huffman_instance_bounds_meet_the_huffman_length(n: int) -> None:
     prior = np.random.default_rng(n).dirichlet(np.ones(n))
     r = bounds(all_subsets_instance(n, prior=prior), seconds=30)
@@ -112,12 +112,29 @@ def test_fixed_set_bounds_meet_the_exact_fixed_set() -> None:
     assert r.exact and r.kind == "fixed-set" and r.upper == pytest.approx(7.0)
 
 
-def test_fixed_set_bounds_beyond_the_exact_limit_bracket_the_greedy_set() -> None:
+def test_fixed_set_within_a_small_budget_is_found_by_enumeration() -> None:
+    from itertools import combinations
+
+    from activeclass.theory.optimal import _rows_after
+
     p = random_noisy_instance(3, 20, rng=np.random.default_rng(0))
     r = bounds(p, adaptive=False, budget=3, seconds=2)
-    adaptive = bounds(p, budget=3, seconds=2)
-    assert r.lower <= r.upper and r.views is not None and len(r.views) == 3
-    assert r.lower == pytest.approx(adaptive.lower)
+
+    def value(views: tuple[int, ...]) -> float:
+        rows, mass = _rows_after(p, views)
+        return float((mass * (rows @ p.loss.T).min(axis=1)).sum())
+
+    best = min(value(c) for k in range(4) for c in combinations(range(20), k))
+    assert r.exact and _close(r.lower, best) and _close(value(r.views), best)
+    assert r.lower >= bounds(p, budget=3, seconds=10).upper - 1e-12  # adaptive is never worse
+
+
+def test_fixed_set_bounds_beyond_enumeration_bracket_the_greedy_set() -> None:
+    p = random_noisy_instance(3, 20, rng=np.random.default_rng(0))
+    r = bounds(p, adaptive=False, budget=8, seconds=1)
+    adaptive = bounds(p, budget=8, seconds=0.5)
+    assert not r.exact and r.views is not None and len(r.views) == 8
+    assert adaptive.lower - 1e-12 <= r.lower <= r.upper
 
 
 def test_capacity_bound_is_at_least_the_capacity_and_at_most_log_o() -> None:

@@ -32,6 +32,9 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--rows",
         metavar="A,B",
-        help="only these rows: ig_step, naive, lazy, harness, scaling, pomdp, reproduce",
+        help=(
+            "only these rows: ig_step, naive, lazy, harness, scaling, pomdp, pomdp_matched, "
+            "bounds, lookahead_sampled, call_overhead, mc_gain, sweep, reproduce"
+        ),
     )
     p.set_defaults(func=_run)

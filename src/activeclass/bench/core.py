@@ -1,6 +1,6 @@
 """Speed of the core objectives against the matrix product they are built on.
 
-Run as ``python benchmarks/bench_core.py [--quick]`` (a wrapper of this module); ``activeclass
+Run as ``python -m activeclass.bench.core [--quick]``; ``activeclass
 bench`` uses :func:`run` for its ``ig_step`` rows. Everything runs with one BLAS thread
 (threadpoolctl), so the ratio compares like with like on a shared machine: on a busy 2-core box a
 threaded matrix-vector product can be anywhere from 2x faster to 10x slower than a single-threaded

@@ -36,10 +36,13 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (float(centre - half), float(centre + half))
 
 
-def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
+def _build(
+    problem: ac.Problem, k: int, rnd: random.Random, rollout: str = "random"
+) -> tuple[Any, ...]:
     import pomdp_py
 
     lik = problem.likelihood
+    log_lik = np.log(np.maximum(lik, 1e-300))
     m_views, n_out = lik.shape[0], lik.shape[1]
 
     class State(pomdp_py.State):
@@ -145,7 +148,15 @@ def _build(problem: ac.Problem, k: int, rnd: random.Random) -> tuple[Any, ...]:
             return rnd.choice(self.get_all_actions(state=state))
 
         def rollout(self, state: State, history: Any = None) -> Any:
-            return rnd.choice(self.get_all_actions(state=state, history=history))
+            acts = self.get_all_actions(state=state, history=history)
+            if rollout == "map" and acts is declares and not state.done:
+                # declare the MAP class given the (real and simulated) history
+                logp = np.log(problem.prior).copy()
+                for a, o in history or ():
+                    if isinstance(a, View) and o.o is not None:
+                        logp += log_lik[a.m, o.o]
+                return declares[int(np.argmax(logp))]
+            return rnd.choice(acts)
 
     return State, View, Declare, Obs, Transition, Observation, Reward, PolicyModel, obs_by_o
 
@@ -171,6 +182,8 @@ class PomdpComparison:
 
     k: int
     n_episodes: int
+    num_sims: int
+    rollout: str
     pouct_correct: int
     ours_correct: int
     pouct_interval: tuple[float, float]
@@ -191,8 +204,15 @@ def compare(
     n_episodes: int = 200,
     num_sims: int = 2000,
     seed: int = 0,
+    rollout: str = "random",
 ) -> PomdpComparison:
-    """Run POUCT and greedy IG on the same ``n_episodes`` worlds, ``k`` views each."""
+    """Run POUCT and greedy IG on the same ``n_episodes`` worlds, ``k`` views each.
+
+    ``rollout="random"`` takes random actions in POUCT's rollouts; ``"map"`` takes random views
+    and then declares the MAP class of the rollout's history. Both planners are timed
+    interleaved, at every decision of every episode (ours: one ``select`` on the episode's
+    current belief, right after POUCT's decision at the same step).
+    """
     import pomdp_py
 
     rng = np.random.default_rng(seed)
@@ -208,21 +228,25 @@ def compare(
         problem, "ig-adaptive", n_views=k, observations=worlds, hypotheses=truths, seed=seed
     )
     ours_ok = df[df.step == k].sort_values("episode").correct.to_numpy()
+    ours_views = (
+        df[(df.step >= 1) & (df.step <= k)]
+        .sort_values(["episode", "step"])
+        .view.to_numpy()
+        .reshape(n_episodes, k)
+    )
     policy = ac.policies.GreedyInformationGain()
-    b = problem.initial_belief()
-    samples = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        policy.select(problem, b, [])
-        samples.append(time.perf_counter() - t0)
-    ours_time = float(np.median(samples))
+    samples: list[float] = []
 
     pouct_ok = np.zeros(n_episodes, dtype=bool)
     times: list[float] = []
     for e in range(n_episodes):
         rnd = random.Random(seed * 1_000_003 + e)
         random.seed(seed * 1_000_003 + e)  # POUCT's own choices use the global module
-        state_cls, view_cls, _, _, trans, obsm, rew, pol, obs_by_o = _build(problem, k, rnd)
+        state_cls, view_cls, _, _, trans, obsm, rew, pol, obs_by_o = _build(
+            problem, k, rnd, rollout
+        )
+        b = problem.initial_belief()
+        hist: list[tuple[int, Any]] = []
         h = int(truths[e])
         init = pomdp_py.Histogram({state_cls(i, ()): float(p) for i, p in enumerate(problem.prior)})
         agent = pomdp_py.Agent(init, pol(), trans(), obsm(), rew())
@@ -237,6 +261,13 @@ def compare(
             t0 = time.perf_counter()
             action = planner.plan(agent)
             times.append(time.perf_counter() - t0)
+            if _step < k:  # our decision at the same step of the same world, timed next
+                t0 = time.perf_counter()
+                policy.select(problem, b, hist)
+                samples.append(time.perf_counter() - t0)
+                j = int(ours_views[e, _step])
+                b = ac.update(problem, b, j, worlds[e, j])
+                hist.append((j, worlds[e, j]))
             if not isinstance(action, view_cls):
                 pouct_ok[e] = action.h == h
                 break
@@ -262,11 +293,13 @@ def compare(
     return PomdpComparison(
         k=k,
         n_episodes=n_episodes,
+        num_sims=num_sims,
+        rollout=rollout,
         pouct_correct=po,
         ours_correct=ou,
         pouct_interval=wilson_interval(po, n_episodes),
         ours_interval=wilson_interval(ou, n_episodes),
         p_ours_worse=float(p),
         pouct_s_per_decision=float(np.median(times)),
-        ours_s_per_decision=ours_time,
+        ours_s_per_decision=float(np.median(samples)),
     )

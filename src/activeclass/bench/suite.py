@@ -17,7 +17,14 @@ Rows (keys of the JSON output):
   time per decision, with both accuracies at k = 3, 5, 8 (see :mod:`.pomdp_compare`).
 - ``scaling``: IG step time for N x M x O over a grid, with time / (N M O), and the peak memory
   of the step at the largest size.
-- ``reproduce_all_quick_s``: wall time of ``activeclass reproduce all --quick`` (when present).
+- ``reproduce_all_quick_s``: wall time of ``activeclass reproduce all --quick`` (target <= 60 s
+  on the idle 2-core machine), and ``reproduce_split``: the timings each experiment's
+  ``summary.json`` records, summed into planning, rendering / feature extraction and the rest.
+- ``pomdp_matched``: POUCT with MAP-declaring rollouts, simulations raised (2,000, 4,000,
+  8,000) until its 95% interval overlaps greedy IG's at k = 3, both timed interleaved at every
+  decision; beside them the exact budgeted optimum's accuracy (:func:`activeclass.theory.bounds`).
+- ``bounds``, ``lookahead_sampled``, ``call_overhead``, ``mc_gain``: see
+  :mod:`activeclass.bench.planning`.
 """
 
 from __future__ import annotations
@@ -53,6 +60,13 @@ TARGETS: dict[str, tuple[str, float]] = {
     "harness_loop_vs_batched": (">=", 20.0),
     "harness_batched_s": ("<=", 1.0),
     "pomdp_py_vs_ours": (">=", 1000.0),
+    "bounds_exact_max_abs_err": ("<=", 1e-9),
+    "bounds_poly5_rel_width": ("<=", 0.05),
+    "lookahead_sampled_vs_greedy": ("<=", 50.0),
+    "lookahead_sampled_agreement": (">=", 0.95),
+    "small_ig_vs_matvec": ("<=", 2.0),
+    "mc_gain_vs_floor": ("<=", 3.0),
+    "reproduce_all_quick_s": ("<=", 60.0),
 }
 
 
@@ -260,11 +274,29 @@ def row_scaling(quick: bool) -> dict[str, Any]:
     return {"scaling": rows, "scaling_peak": peak}
 
 
-def row_reproduce(quick: bool) -> dict[str, Any]:
-    import importlib.util
+def _timing_split(root: Path) -> dict[str, float]:
+    """Sum the ``timings``/``timings_s`` every ``summary.json`` under ``root`` records."""
+    split = {"planning_s": 0.0, "rendering_and_features_s": 0.0, "other_recorded_s": 0.0}
+    for path in sorted(root.rglob("summary.json")):
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        for key in ("timings", "timings_s"):
+            for name, value in (data.get(key) or {}).items():
+                if not isinstance(value, (int, float)) or name.startswith("total"):
+                    continue
+                low = name.lower()
+                if "planning" in low or "policy" in low or "policies" in low:
+                    split["planning_s"] += float(value)
+                elif any(w in low for w in ("render", "match", "feature", "descriptor", "fit")):
+                    split["rendering_and_features_s"] += float(value)
+                else:
+                    split["other_recorded_s"] += float(value)
+    return split
 
-    if importlib.util.find_spec("activeclass.experiments.reproduce") is None:
-        return {"reproduce_all_quick_s": None, "reproduce_skipped": "no 'reproduce all' command"}
+
+def row_reproduce(quick: bool) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         res = subprocess.run(
@@ -273,9 +305,49 @@ def row_reproduce(quick: bool) -> dict[str, Any]:
             text=True,
         )
         dt = time.perf_counter() - t0
+        split = _timing_split(Path(tmp))
     if res.returncode != 0:
         return {"reproduce_all_quick_s": None, "reproduce_skipped": res.stderr.strip()[-300:]}
-    return {"reproduce_all_quick_s": dt}
+    return {"reproduce_all_quick_s": dt, "reproduce_split": split}
+
+
+def row_pomdp_matched(quick: bool) -> dict[str, Any]:
+    """POUCT at matched accuracy (MAP rollouts, simulations raised) against greedy IG."""
+    try:
+        import pomdp_py  # noqa: F401
+    except ImportError:
+        return {"pomdp_matched_vs_ours": None, "pomdp_skipped": "pomdp_py is not installed"}
+    from activeclass.bench.pomdp_compare import compare
+    from activeclass.theory.bounds import bounds
+
+    problem = _random_problem(5, 24, 2, seed=12345)
+    k = 3
+    n_eps = 20 if quick else 200
+    opt = bounds(problem, budget=k, seconds=30.0 if quick else 120.0)
+    out: dict[str, Any] = {
+        "pomdp_matched_k": k,
+        "budgeted_optimum_accuracy_interval": [1.0 - opt.upper, 1.0 - opt.lower],
+    }
+    tried = []
+    r = None
+    for sims in (2000, 4000, 8000):
+        r = compare(problem, k, n_episodes=n_eps, num_sims=sims, seed=k, rollout="map")
+        tried.append(
+            {
+                "num_sims": sims,
+                "pouct_accuracy": r.pouct_correct / n_eps,
+                "pouct_95ci": list(r.pouct_interval),
+                "ours_accuracy": r.ours_correct / n_eps,
+                "ours_95ci": list(r.ours_interval),
+                "pouct_s_per_decision": r.pouct_s_per_decision,
+                "ours_s_per_decision": r.ours_s_per_decision,
+            }
+        )
+        if r.pouct_interval[1] >= r.ours_interval[0] and r.ours_interval[1] >= r.pouct_interval[0]:
+            break
+    out["pomdp_matched_runs"] = tried
+    out["pomdp_matched_vs_ours"] = None if r is None else r.time_ratio
+    return out
 
 
 #: Row name -> function(quick) -> dict of figures.
@@ -286,8 +358,26 @@ ROWS: dict[str, Callable[[bool], dict[str, Any]]] = {
     "harness": row_harness,
     "scaling": row_scaling,
     "pomdp": row_pomdp,
+    "pomdp_matched": row_pomdp_matched,
+    "bounds": lambda quick: _planning().row_bounds(quick),
+    "lookahead_sampled": lambda quick: _planning().row_lookahead_sampled(quick),
+    "call_overhead": lambda quick: _planning().row_call_overhead(quick),
+    "mc_gain": lambda quick: _planning().row_mc_gain(quick),
+    "sweep": lambda quick: _sweep_row(quick),
     "reproduce": row_reproduce,
 }
+
+
+def _planning() -> Any:
+    from activeclass.bench import planning
+
+    return planning
+
+
+def _sweep_row(quick: bool) -> dict[str, Any]:
+    from activeclass.bench.sweep import run as sweep_run
+
+    return {"sweep": sweep_run(quick=quick)}
 
 
 def _machine() -> dict[str, Any]:

@@ -30,6 +30,7 @@ from activeclass.models.feature import (
     FeatureModel,
     Gaussian,
     MonteCarloEstimate,
+    MonteCarloGain,
 )
 from activeclass.models.kernel import (
     GaussianProcess,
@@ -57,6 +58,7 @@ __all__ = [
     "GaussianProcess",
     "Merged",
     "MonteCarloEstimate",
+    "MonteCarloGain",
     "NadarayaWatson",
     "calibration",
     "conditional_mutual_information",

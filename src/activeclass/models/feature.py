@@ -68,6 +68,7 @@ __all__ = [
     "FeatureModel",
     "Gaussian",
     "MonteCarloEstimate",
+    "MonteCarloGain",
 ]
 
 #: Largest joint outcome space of one view that is enumerated exactly.
@@ -911,3 +912,99 @@ class FeatureModel:
             value[sl] = (w * mean).sum(axis=-1)
             se[sl] = np.sqrt((w * w * var).sum(axis=-1) / s)
         return value, se
+
+
+class MonteCarloGain:
+    """Information gain of every view for batches of beliefs, from one stored block of sampled
+    likelihoods with common random numbers across views.
+
+    For any :class:`~activeclass.observation.ObservationModel` (continuous outcomes included),
+    ``n_samples`` outcomes of every view are drawn once from the uniform mixture
+    :math:`q_j(o) = \\frac1N \\sum_h P(o \\mid h, j)`: draw ``s`` takes the hypothesis
+    ``h_s = floor((s + 1/2) N / S)`` (stratified) and, with ``common=True``, the same generator
+    stream for every view, so two views are compared on matched draws (common random numbers)
+    and the noise of their difference is small. The block ``E[j, s, h] = P(o_{j,s} | h)``
+    (each ``(j, s)`` row scaled by its largest entry) is stored, and for a belief ``b``
+
+    .. math::
+        \\hat I_j(b) = \\frac1S \\sum_s \\frac{p_b(o_{j,s})}{q_j(o_{j,s})}
+        \\bigl(-\\log p_b(o_{j,s})\\bigr) - \\sum_h b(h) \\hat H(O_j \\mid h),
+
+    with :math:`p_b = E b` and the conditional entropies estimated once from the same draws
+    (importance weights :math:`P(o \\mid h) / q_j(o)`). Both terms are unbiased. A decision
+    costs one product ``E.reshape(M S, N) @ b`` (the *floor*: a matrix product over the stored
+    likelihood entries) plus ``O(M S)`` elementwise work, batched as one GEMM over beliefs. The
+    price of the fixed proposal: a belief concentrated on a few hypotheses reweights the few
+    draws from them, so the standard error grows as the belief sharpens (``S >= N`` keeps at
+    least one draw per hypothesis).
+
+    Parameters
+    ----------
+    model : ObservationModel
+    n_samples : int
+        Draws per view, ``S``.
+    rng : numpy.random.Generator
+    common : bool, default True
+        Common random numbers across views (``False``: an independent stream per view).
+    max_bytes : int, default 1 GiB
+        Refuse (``LimitExceeded``) a block ``8 M S N`` bytes larger than this.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        n_samples: int,
+        *,
+        rng: np.random.Generator,
+        common: bool = True,
+        max_bytes: int = 1 << 30,
+    ) -> None:
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):
+            raise InvalidProblem(f"n_samples = {n_samples!r}: expected an integer >= 1")
+        if n_samples < 1:
+            raise InvalidProblem(f"n_samples = {n_samples!r}: expected an integer >= 1")
+        m, n, s = int(model.n_views), int(model.n_hypotheses), int(n_samples)
+        if 8 * m * s * n > max_bytes:
+            raise LimitExceeded(
+                f"n_samples = {s}: the block takes {8 * m * s * n / 2**20:.0f} MiB "
+                f"({m} views x {s} x {n}), more than max_bytes = {max_bytes / 2**20:.0f} MiB"
+            )
+        hyps = np.minimum(((np.arange(s) + 0.5) * n / s).astype(np.intp), n - 1)
+        seeds = rng.integers(2**63, size=1 if common else m)
+        block = np.empty((m, s, n))
+        shift = np.empty((m, s))
+        for j in range(m):  # one pass per view at construction; every query is batched
+            g = np.random.default_rng(int(seeds[0 if common else j]))
+            views = np.full(s, j, dtype=np.intp)
+            x = model.sample(views, hyps, rng=g)
+            ll = np.asarray(model.log_likelihood(views, x), dtype=np.float64)  # (S, N)
+            top = ll.max(axis=1, keepdims=True)
+            block[j] = np.exp(ll - top)
+            shift[j] = top[:, 0]
+        q = block.mean(axis=2)  # (M, S): q_j(o_s), scaled like the rows
+        with np.errstate(divide="ignore"):
+            neg_log = -(np.log(block) + shift[:, :, None])
+        cond = np.where(block > 0, block * neg_log, 0.0) / q[:, :, None]
+        self.n_samples = s
+        self._flat = np.ascontiguousarray(block.reshape(m * s, n))
+        self._inv_q = (1.0 / q).reshape(m * s)
+        self._shift = shift.reshape(m * s)
+        self._cond = cond.mean(axis=1)  # (M, N): H(O_j | h)
+        self._m = m
+
+    @property
+    def block(self) -> NDArray[np.float64]:
+        """The stored likelihood block ``(M * S, N)`` (the floor is ``block @ b``)."""
+        return self._flat
+
+    def __call__(self, probs: ArrayLike) -> NDArray[np.float64]:
+        """Estimated information gain ``(M,)`` or ``(B, M)`` of beliefs ``(N,)`` or ``(B, N)``."""
+        p = np.asarray(probs, dtype=np.float64)
+        single = p.ndim == 1
+        pb = p[None] if single else p
+        pred = self._flat @ pb.T  # (M S, B): p_b(o_s) up to each row's scale
+        with np.errstate(divide="ignore", invalid="ignore"):
+            term = np.where(pred > 0, pred * (-(np.log(pred) + self._shift[:, None])), 0.0)
+        h_out = (term * self._inv_q[:, None]).reshape(self._m, self.n_samples, -1).mean(axis=1)
+        ig = h_out.T - pb @ self._cond.T  # (B, M)
+        return ig[0] if single else ig

@@ -147,15 +147,18 @@ def _merged_outcomes(lik: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDA
 class SampledLookahead(Policy):
     """Lookahead with sampled outcomes (sparse sampling) and outcome aggregation.
 
-    The Q-value of a first view is the average, over ``n_samples`` outcomes drawn from the
-    predictive law, of the best value one level down; the last level is computed exactly with
-    the model's batched objective (``expected_loss_after`` or ``information_gain``), so
-    ``depth=2`` samples only the first view's outcome. The draws are common random numbers:
+    The Q-value of a first view is its exact one-view value (the model's batched objective,
+    ``expected_loss_after`` or ``information_gain``) plus the average, over ``n_samples``
+    outcomes drawn from the predictive law, of what the best later views add from there (a
+    control variate: only the difference is sampled, an unbiased estimate with far less noise
+    than sampling the whole value); the last level is computed exactly, so ``depth=2`` samples
+    only the first view's outcome. The draws are common random numbers:
     the same stratified uniforms ``(c + 0.5) / C`` (inverse CDF of each view's predictive law)
     for every view, row and step, so views are compared on matched samples and the policy is a
     deterministic function of the belief (batched equals row by row, and exact evaluation
     applies). Identical draws of a view are merged into one child with their multiplicity
-    (aggregation), which changes the work, never the value.
+    (aggregation), which changes the work, never the value; a view with no more outcomes than
+    ``n_samples`` is enumerated exactly instead (as cheap, and without sampling error).
 
     With ``n_samples=None`` every outcome is enumerated with its probability (the exact
     expectimax of :class:`Lookahead`), after merging outcomes whose likelihood rows are
@@ -236,7 +239,8 @@ class SampledLookahead(Policy):
         k_rows = post.shape[0]
         m, o, n = lik.shape
         pred = (post @ lik.reshape(m * o, n).T).reshape(k_rows, m, o)  # (K, M, O)
-        if self.n_samples is None:
+        if self.n_samples is None or self.n_samples >= o:
+            # no more outcomes than draws: enumerating them is exact and no more work
             kk, jj, oo = np.nonzero((pred > 0) & avail[:, :, None])
             weight = pred[kk, jj, oo]
         else:
@@ -298,7 +302,6 @@ class SampledLookahead(Policy):
     ) -> NDArray[np.float64]:
         if depth == 1:
             return self._last(problem, post, avail)
-        k_rows, m = avail.shape
         if rng is None:
             kk, jj, weight, child = self._children(problem, post, avail)
         else:
@@ -306,13 +309,17 @@ class SampledLookahead(Policy):
         child_avail = avail[kk].copy()
         if not problem.allow_revisit:
             child_avail[np.arange(kk.size), jj] = False
-        cv = np.empty(kk.size)
+        # Control variate: the expected leaf value after the first view is known exactly
+        # (one batched objective call), so only what the later views add is sampled.
+        base = self._last(problem, post, avail)
+        extra = np.zeros(kk.size)
         has = child_avail.any(axis=1)
         if has.any():
-            cv[has] = self._q(problem, child[has], child_avail[has], depth - 1, rng).max(axis=1)
-        cv[~has] = self._leaf(problem, child[~has])
-        q = np.zeros((k_rows, m))
-        np.add.at(q, (kk, jj), weight * cv)
+            sub = child[has]
+            best = self._q(problem, sub, child_avail[has], depth - 1, rng).max(axis=1)
+            extra[has] = best - self._leaf(problem, sub)
+        q = np.where(avail, base, 0.0)
+        np.add.at(q, (kk, jj), weight * extra)
         return np.where(avail, q, -np.inf)
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:

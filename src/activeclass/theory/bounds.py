@@ -749,7 +749,7 @@ def _adaptive(
     deadline = t0 + seconds
     for spec in seeds:
         pol = make(spec)
-        if time.perf_counter() > deadline and seed_vals:
+        if time.perf_counter() > deadline and (seed_vals or notes):
             notes.append(f"seed {pol.name}: skipped, the time was spent")
             continue
         try:
@@ -956,13 +956,14 @@ def _fixed(
     ad = _adaptive(problem, target, budget, seconds / 2, seeds, max_states, 200_000, 0, t0)
     lower = ad.lower
     notes.append("lower bound: the adaptive lower bound (a fixed set is an adaptive policy)")
-    found = _greedy_fixed_set(problem, target, budget)
-    if found is None:
-        upper, views = math.inf, None
+    greedy = _greedy_fixed_set(problem, target, budget)
+    fixed_views: tuple[int, ...] | None = None
+    if greedy is None:
+        upper = math.inf
         notes.append("upper bound: the greedy fixed set could not be evaluated exactly")
     else:
-        views, upper = found
-        notes.append(f"upper bound: the greedy fixed set {list(views)}, evaluated exactly")
+        fixed_views, upper = greedy
+        notes.append(f"upper bound: the greedy fixed set {list(fixed_views)}, evaluated exactly")
     return BoundsResult(
         lower=lower,
         upper=upper,
@@ -977,5 +978,5 @@ def _fixed(
         tree=None,
         problem=problem,
         notes=tuple(notes),
-        views=views,
+        views=fixed_views,
     )

@@ -1,7 +1,8 @@
 """Sweep throughput: trials per second in-process, on 1 and 2 local workers and on a 2-worker
 Dask LocalCluster, against calling the trial function directly.
 
-Run as ``python benchmarks/bench_sweep.py [--trials 200] [--episodes 20] [--quick]``.
+Run as ``activeclass bench --rows sweep [--quick]`` or, with its own options, ``python -m
+activeclass.bench.sweep [--trials 200] [--episodes 20] [--quick]``.
 
 Every backend runs the same sweep (random 8-class, 8-view problems, greedy information gain,
 4 views per episode, one seed per trial) into a fresh store. Reported per backend:
@@ -66,8 +67,10 @@ def _cpu_seconds() -> float:
     return total
 
 
-def run(n_trials: int = 200, episodes: int = 20) -> list[dict[str, Any]]:
-    """Time every backend on one sweep; returns one dict per backend."""
+def run(n_trials: int = 200, episodes: int = 20, *, quick: bool = False) -> list[dict[str, Any]]:
+    """Time every backend on one sweep (``quick``: 40 trials); returns one dict per backend."""
+    if quick:
+        n_trials = min(n_trials, 40)
     sw = parse_sweep(sweep_spec(n_trials, episodes))
     payloads = [t.payload() for t in sw.trials]
     execute(payloads[0])  # warm imports and caches
@@ -85,13 +88,17 @@ def run(n_trials: int = 200, episodes: int = 20) -> list[dict[str, Any]]:
     out.append({"backend": "direct run_trial()", "workers": 1, "startup": 0.0,
                 "wall": time.perf_counter() - t0, "cpu": _cpu_seconds() - c0})  # fmt: skip
 
-    configs = [("in-process (K=1)", {"workers": 1}, 1), ("pool K=2", {"workers": 2}, 2)]
+    configs: list[tuple[str, dict[str, Any], int]] = [
+        ("in-process (K=1)", {"workers": 1}, 1),
+        ("pool K=2", {"workers": 2}, 2),
+    ]
     try:
         import distributed  # noqa: F401
 
         configs.append(("dask LocalCluster 2 workers", {"dask": "local", "workers": 2}, 2))
     except ImportError:
-        print("dask.distributed not installed: skipping the Dask run")
+        out.append({"backend": "dask LocalCluster (skipped: dask.distributed not installed)",
+                    "workers": 0, "wall": float("nan"), "startup": 0.0, "cpu": float("nan")})  # fmt: skip
     with tempfile.TemporaryDirectory() as d:
         for i, (name, kw, k) in enumerate(configs):
             store = Path(d) / f"s{i}.sqlite"
@@ -112,7 +119,10 @@ def run(n_trials: int = 200, episodes: int = 20) -> list[dict[str, Any]]:
                 raise RuntimeError(f"{name}: {rep.done} of {n_trials} trials done")
             out.append({"backend": name, "workers": k, "wall": rep.seconds, "startup": startup,
                         "cpu": cpu})  # fmt: skip
+    out = [r for r in out if r["workers"]] + [r for r in out if not r["workers"]]
     for r in out:
+        if not r["workers"]:
+            continue
         r["rate"] = n_trials / r["wall"]
         r["overhead_ms"] = 1e3 * (r["workers"] * r["wall"] - direct) / n_trials
     return out
@@ -131,6 +141,9 @@ def main() -> None:
     print(f"{'backend':30s} {'trials/s':>9s} {'ms/trial':>9s} {'overhead/trial':>15s} "
           f"{'cpu/trial':>10s} {'start-up':>9s}")  # fmt: skip
     for r in rows:
+        if not r["workers"]:
+            print(r["backend"])
+            continue
         print(f"{r['backend']:30s} {r['rate']:9.1f} {1e3 * r['wall'] / n:9.2f} "
               f"{r['overhead_ms']:12.2f} ms {1e3 * r['cpu'] / n:7.2f} ms {r['startup']:8.2f}s")  # fmt: skip
     print(f"load average after: {os.getloadavg()[0]:.1f}")

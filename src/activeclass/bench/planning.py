@@ -1,0 +1,248 @@
+"""Bench rows for planning beyond greedy: certified bounds on the paper's problems, sampled
+lookahead, Monte Carlo information gain against its floor, and the fixed per-call cost.
+
+Rows (keys of the JSON output; every ratio is two timings taken side by side in this run):
+
+- ``bounds``: certified intervals (:func:`activeclass.theory.bounds`) on the minimum expected
+  Bayes risk within ``k`` views for the polyhedra problems as learned (2 and 5 classes, the
+  experiment's cached training stage; needs OpenCV), with greedy IG's exact value, the paper's
+  non-adaptive IG and the best fixed set (the adaptivity gap as an interval); and the maximum
+  distance between the bounds and :func:`~activeclass.theory.optimal_policy` over random
+  instances the exact solver handles. ``bounds_poly5_rel_width``: interval width over the upper
+  bound on the 5-class problem at ``k = 4`` after 60 s of search (quick: 10 s). Target <= 0.05.
+- ``lookahead_sampled``: :class:`~activeclass.policies.lookahead.SampledLookahead` (depth 2, IG
+  objective) at N = 100, M = 12, O = 100 over one greedy IG decision (target <= 50), and its
+  agreement with exact ``lookahead-2`` on random beliefs of problems where exact runs (>= 0.95).
+- ``call_overhead``: one ``information_gain`` call at N = 5, M = 24, O = 2 over a bare numpy
+  matrix-vector product on the same block (target <= 2).
+- ``mc_gain``: :class:`~activeclass.models.MonteCarloGain` per decision at N = 1,200, M = 72,
+  256 samples per view (continuous Gaussian features) over its floor, the product of the stored
+  block with the belief (target <= 3).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import activeclass as ac
+from activeclass.bench.timing import median_time, paired_times
+
+__all__ = [
+    "polyhedra_problems",
+    "row_bounds",
+    "row_call_overhead",
+    "row_lookahead_sampled",
+    "row_mc_gain",
+]
+
+
+def polyhedra_problems(cache_dir: str | Path, *, quick: bool = False) -> dict[str, ac.Problem]:
+    """The polyhedra experiment's learned problems ``{"poly2": ..., "poly5": ...}``.
+
+    The training stage (renders and correspondences) is read from, or written to, the
+    experiment's cache in ``cache_dir``; ``quick`` uses the experiment's quick config.
+    """
+    from activeclass.experiments.polyhedra import experiment as exp
+    from activeclass.experiments.polyhedra.correspondence import fit_observation_model
+    from activeclass.experiments.polyhedra.features import resolve_detector
+
+    cfg = exp.PolyhedraConfig.quick() if quick else exp.PolyhedraConfig()
+    cache = exp._Cache(Path(cache_dir))
+    detector = resolve_detector(cfg.detector)
+    train_ss = np.random.SeedSequence(0).spawn(4)[0]  # the run's training stream at seed 0
+    clean = exp._clean_depths(cfg, cache)
+    templates = exp._templates(cfg, clean, detector, cache)
+    train = exp._table(
+        cfg, "train", clean, templates, detector, cfg.n_train, train_ss, cache, False
+    )
+    out = {}
+    for key, table in (("poly2", train.subset(exp.TWO_CLASSES)), ("poly5", train)):
+        fit = fit_observation_model(table, alpha=cfg.alpha)
+        out[key] = ac.Problem(fit.likelihood, hypotheses=list(fit.classes))
+    return out
+
+
+def _exact_agreement(rng: np.random.Generator) -> float:
+    """Largest |bound - exact| over random instances the exact solver handles."""
+    from activeclass.theory import (
+        binary_search_instance,
+        optimal_policy,
+        random_noiseless_instance,
+        random_noisy_instance,
+    )
+    from activeclass.theory.bounds import bounds
+
+    worst = 0.0
+    cases: list[tuple[ac.Problem, dict[str, Any]]] = [(binary_search_instance(16), {})]
+    for _ in range(5):
+        cases.append((random_noiseless_instance(8, 10, rng=rng, costs="random"), {}))
+        cases.append((random_noisy_instance(3, 7, rng=rng), {"budget": 3.0}))
+    for p, kw in cases:
+        ex = optimal_policy(p, **kw)
+        val = ex.expected_loss if "budget" in kw else ex.expected_cost
+        r = bounds(p, seconds=30, **kw)
+        worst = max(worst, abs(r.lower - val), abs(r.upper - val))
+    return worst
+
+
+def row_bounds(quick: bool, cache_dir: str | Path | None = None) -> dict[str, Any]:
+    from activeclass.theory.bounds import bounds
+
+    out: dict[str, Any] = {"bounds_exact_max_abs_err": _exact_agreement(np.random.default_rng(18))}
+    cache = Path(cache_dir) if cache_dir else Path.home() / ".cache" / "activeclass" / "bench"
+    try:
+        problems = polyhedra_problems(cache, quick=quick)
+    except ImportError as exc:
+        out["bounds_poly5_rel_width"] = None
+        out["bounds_skipped"] = f"polyhedra needs OpenCV: {exc}"
+        return out
+    secs = 10.0 if quick else 60.0
+    rows = []
+    seeds = ("ig-adaptive", "ig-nonadaptive", "lookahead-2", "ec2")
+    for key, problem in problems.items():
+        for k in (1, 2, 3, 4):
+            r = bounds(problem, budget=k, seconds=secs, seeds=seeds)
+            fx = bounds(problem, budget=k, seconds=secs, adaptive=False)
+            rows.append(
+                {
+                    "problem": key,
+                    "k": k,
+                    "lower": r.lower,
+                    "upper": r.upper,
+                    "rel_width": r.relative_width,
+                    "seconds": r.seconds,
+                    "greedy_ig": r.seeds.get("ig-adaptive"),
+                    "nonadaptive_ig": r.seeds.get("ig-nonadaptive"),
+                    "fixed_lower": fx.lower,
+                    "fixed_upper": fx.upper,
+                    "gap_interval": [fx.lower - r.upper, fx.upper - r.lower],
+                }
+            )
+            if key == "poly5" and k == 4:
+                out["bounds_poly5_rel_width"] = r.relative_width
+                out["bounds_poly5_seconds"] = r.seconds
+    out["bounds_rows"] = rows
+    return out
+
+
+def _ctx(avail: np.ndarray) -> Any:
+    from activeclass.policies.base import StepContext
+
+    b = avail.shape[0]
+    return StepContext(
+        available=avail,
+        current=np.full(b, -1),
+        step=0,
+        taken=~avail,
+        cost=np.zeros(b),
+        u=np.zeros(b),
+        views=np.zeros((b, 0), dtype=np.intp),
+        outcomes=np.zeros((b, 0), dtype=np.intp),
+    )
+
+
+def row_lookahead_sampled(quick: bool) -> dict[str, Any]:
+    from activeclass.bench.core import random_problem
+    from activeclass.policies.lookahead import Lookahead, SampledLookahead
+
+    rng = np.random.default_rng(100)
+    big = random_problem(100, 12, 100, rng=rng)
+    b = ac.Belief.from_probs(rng.dirichlet(np.ones(100))[None])
+    ctx = _ctx(np.ones((1, 12), dtype=bool))
+    greedy = ac.policies.make("ig-adaptive")
+    out: dict[str, Any] = {}
+    reps = 3 if quick else 9
+    for c in (8, 16):
+        pol = SampledLookahead(2, c, "ig")
+
+        def plan(pol: SampledLookahead = pol) -> Any:
+            return pol.select_batch(big, b, ctx)
+
+        t_s, t_g = paired_times(
+            plan,
+            lambda: greedy.select_batch(big, b, ctx),
+            repeats=reps,
+            rounds=min(reps, 3),
+        )
+        out[f"lookahead_sampled_s{c}_s"] = t_s
+        out[f"lookahead_sampled_s{c}_vs_greedy"] = t_s / t_g
+    out["greedy_step_s"] = t_g
+    out["lookahead_sampled_vs_greedy"] = out["lookahead_sampled_s16_vs_greedy"]
+    # agreement with exact lookahead-2 where it runs: N = 10, M = 12, O = 100 (more outcomes
+    # than draws, so the first level is really sampled), random beliefs
+    for c in (16, 64):
+        agree = []
+        for seed in range(2 if quick else 4):
+            r = np.random.default_rng(seed)
+            p = random_problem(10, 12, 100, rng=r)
+            probs = r.dirichlet(np.ones(10), size=50)
+            bel = ac.Belief.from_probs(probs)
+            c2 = _ctx(np.ones((probs.shape[0], 12), dtype=bool))
+            exact = Lookahead(2, "ig").select_batch(p, bel, c2)
+            ours = SampledLookahead(2, c, "ig").select_batch(p, bel, c2)
+            agree.append(float((exact == ours).mean()))
+        out[f"lookahead_sampled_s{c}_agreement"] = float(np.mean(agree))
+    out["lookahead_sampled_agreement"] = out["lookahead_sampled_s16_agreement"]
+    return out
+
+
+def row_call_overhead(quick: bool) -> dict[str, Any]:
+    from activeclass.bench.core import random_problem
+
+    p = random_problem(5, 24, 2, rng=np.random.default_rng(5))
+    flat = np.ascontiguousarray(p.likelihood.reshape(48, 5))
+    probs = np.random.default_rng(6).dirichlet(np.ones(5))
+    belief = ac.Belief.from_probs(probs)
+    reps = 200 if quick else 2000
+    t_ig, t_mv = paired_times(
+        lambda: ac.information_gain(p, belief), lambda: flat @ probs, repeats=reps
+    )
+    t_probs = median_time(lambda: ac.information_gain(p, probs), repeats=reps)
+    cond = p.tabular().conditional_entropy  # (M, N), what the library precomputes too
+
+    def bare() -> np.ndarray:  # the fewest numpy calls that compute IG: the dispatch floor
+        q = (flat @ probs).reshape(24, 2)
+        return -(q * np.log(q)).sum(axis=1) - cond @ probs
+
+    np.testing.assert_allclose(bare(), ac.information_gain(p, probs), atol=1e-12)
+    t_bare = median_time(bare, repeats=reps)
+    return {
+        "small_bare_numpy_ig_s": t_bare,
+        "small_bare_numpy_ig_vs_matvec": t_bare / t_mv,
+        "small_ig_call_s": t_ig,
+        "small_ig_probs_call_s": t_probs,
+        "small_matvec_s": t_mv,
+        "small_ig_vs_matvec": t_ig / t_mv,
+    }
+
+
+def row_mc_gain(quick: bool) -> dict[str, Any]:
+    from activeclass.models import FeatureModel, Gaussian, MonteCarloGain
+
+    n, m, s = 1200, 72, 256
+    rng = np.random.default_rng(72)
+    k = 8
+    feats = [Gaussian(mean=rng.normal(size=n) * 2, std=np.full(n, 1.0)) for _ in range(k)]
+    vis = (rng.random((m, k)) < 0.4).astype(float)
+    vis[np.arange(m), rng.integers(k, size=m)] = 1.0
+    model = FeatureModel(feats, visibility=vis)
+    t0 = time.perf_counter()
+    gain = MonteCarloGain(model, s, rng=np.random.default_rng(0))
+    build = time.perf_counter() - t0
+    b = rng.dirichlet(np.ones(n))
+    block = gain.block
+    reps = 5 if quick else 21
+    t_mc, t_floor = paired_times(lambda: gain(b), lambda: block @ b, repeats=reps)
+    bb = rng.dirichlet(np.ones(n), size=64)
+    t_mc_b, t_gemm = paired_times(lambda: gain(bb), lambda: block @ bb.T, repeats=max(3, reps // 3))
+    return {
+        "mc_gain_build_s": build,
+        "mc_gain_decision_s": t_mc,
+        "mc_gain_floor_s": t_floor,
+        "mc_gain_vs_floor": t_mc / t_floor,
+        "mc_gain_batch64_vs_gemm": t_mc_b / t_gemm,
+    }

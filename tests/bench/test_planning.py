@@ -1,0 +1,47 @@
+"""The planning bench rows: their references and smoke runs (timings are never asserted)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from activeclass.bench import planning, suite
+
+
+def test_bounds_meet_the_exact_solver_on_the_rows_instances() -> None:
+    assert planning._exact_agreement(np.random.default_rng(18)) <= 1e-9
+
+
+def test_call_overhead_row_checks_its_bare_reference() -> None:
+    res = planning.row_call_overhead(quick=True)
+    assert res["small_ig_vs_matvec"] == res["small_ig_call_s"] / res["small_matvec_s"]
+    assert res["small_bare_numpy_ig_s"] > 0
+
+
+def test_timing_split_sums_recorded_timings(tmp_path) -> None:
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "summary.json").write_text(
+        json.dumps({"timings": {"planning_s": 2.0, "render_and_templates_s": 1.5, "figures_s": 1}})
+    )
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "summary.json").write_text(
+        json.dumps({"timings_s": {"ig-adaptive": 0.5, "total": 9.0}})
+    )
+    split = suite._timing_split(tmp_path)
+    assert split == {
+        "planning_s": 2.0,
+        "rendering_and_features_s": 1.5,
+        "other_recorded_s": 1.5,
+    }
+
+
+def test_pomdp_comparison_with_map_rollouts_runs_on_a_tiny_setting() -> None:
+    pytest.importorskip("pomdp_py")
+    from activeclass.bench.pomdp_compare import compare
+
+    p = suite._random_problem(3, 5, 2, seed=0)
+    r = compare(p, 2, n_episodes=3, num_sims=50, seed=1, rollout="map")
+    assert r.rollout == "map" and r.num_sims == 50
+    assert 0 <= r.pouct_correct <= 3 and r.ours_s_per_decision > 0
