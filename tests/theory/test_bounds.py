@@ -195,3 +195,11 @@ def test_cli_theory_bounds_prints_the_interval(tmp_path, capsys) -> None:
     assert args.func(args) == 0
     out = capsys.readouterr().out
     assert "minimum expected loss with travel cost <= 2" in out and "seed gbs" in out
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_budgeted_fixed_set_equals_the_exact_solver(seed: int) -> None:
+    p = random_noisy_instance(3, 8, n_outcomes=3, rng=np.random.default_rng(seed))
+    ex = optimal_policy(p, adaptive=False, budget=3, ordering=False)
+    r = bounds(p, adaptive=False, budget=3)
+    assert r.exact and _close(r.upper, ex.expected_loss)

@@ -174,18 +174,19 @@ def row_lookahead_sampled(quick: bool) -> dict[str, Any]:
     out["lookahead_sampled_vs_greedy"] = out["lookahead_sampled_s16_vs_greedy"]
     # agreement with exact lookahead-2 where it runs: N = 10, M = 12, O = 100 (more outcomes
     # than draws, so the first level is really sampled), random beliefs
-    for c in (16, 64):
-        agree = []
-        for seed in range(2 if quick else 4):
-            r = np.random.default_rng(seed)
-            p = random_problem(10, 12, 100, rng=r)
-            probs = r.dirichlet(np.ones(10), size=50)
-            bel = ac.Belief.from_probs(probs)
-            c2 = _ctx(np.ones((probs.shape[0], 12), dtype=bool))
-            exact = Lookahead(2, "ig").select_batch(p, bel, c2)
+    agree: dict[int, list[float]] = {16: [], 64: []}
+    for seed in range(2 if quick else 4):
+        r = np.random.default_rng(seed)
+        p = random_problem(10, 12, 100, rng=r)
+        probs = r.dirichlet(np.ones(10), size=50)
+        bel = ac.Belief.from_probs(probs)
+        c2 = _ctx(np.ones((probs.shape[0], 12), dtype=bool))
+        exact = Lookahead(2, "ig").select_batch(p, bel, c2)
+        for c, got in agree.items():
             ours = SampledLookahead(2, c, "ig").select_batch(p, bel, c2)
-            agree.append(float((exact == ours).mean()))
-        out[f"lookahead_sampled_s{c}_agreement"] = float(np.mean(agree))
+            got.append(float((exact == ours).mean()))
+    for c, got in agree.items():
+        out[f"lookahead_sampled_s{c}_agreement"] = float(np.mean(got))
     out["lookahead_sampled_agreement"] = out["lookahead_sampled_s16_agreement"]
     return out
 

@@ -905,34 +905,6 @@ def _fixed(
     t0: float,
 ) -> BoundsResult:
     notes: list[str] = []
-    try:
-        ex = optimal_policy(
-            problem,
-            tau=target.tau,
-            adaptive=False,
-            budget=budget,
-            ordering=False,
-            time_limit=max(seconds, 1.0),
-        )
-        val = ex.expected_loss if budget is not None else ex.expected_cost
-        return BoundsResult(
-            lower=val,
-            upper=val,
-            kind="fixed-set",
-            tau=None if budget is not None else target.tau,
-            budget=budget,
-            seeds={},
-            n_states=ex.n_states,
-            n_expanded=0,
-            seconds=time.perf_counter() - t0,
-            exact=True,
-            tree=ex.tree,
-            problem=problem,
-            notes=("exact fixed-set optimum",),
-            views=ex.views,
-        )
-    except LimitExceeded as exc:
-        notes.append(f"exact fixed set refused: {exc}")
     if budget is not None:
         found = _fixed_subsets_within_budget(problem, target, budget)
         if found is not None:
@@ -950,9 +922,44 @@ def _fixed(
                 exact=True,
                 tree=None,
                 problem=problem,
-                notes=(*notes, f"exact: every affordable set enumerated ({n_sets} sets)"),
+                notes=(f"exact: every affordable set enumerated ({n_sets} sets)",),
                 views=views,
             )
+        notes.append("exact fixed set: too many affordable sets or posterior rows to enumerate")
+    else:
+        matrix, _ = cost_structure(problem)
+        # the exact solver's exhaustive search keeps every posterior row of a set: only run it
+        # when they are few (or the MILP applies), never to exhaust memory
+        small = problem.n_outcomes**problem.n_views <= 1 << 20
+        if (target.tau == 0.0 and not matrix) or small:
+            try:
+                ex = optimal_policy(
+                    problem,
+                    tau=target.tau,
+                    adaptive=False,
+                    ordering=False,
+                    time_limit=max(seconds, 1.0),
+                )
+                return BoundsResult(
+                    lower=ex.expected_cost,
+                    upper=ex.expected_cost,
+                    kind="fixed-set",
+                    tau=target.tau,
+                    budget=None,
+                    seeds={},
+                    n_states=ex.n_states,
+                    n_expanded=0,
+                    seconds=time.perf_counter() - t0,
+                    exact=True,
+                    tree=ex.tree,
+                    problem=problem,
+                    notes=("exact fixed-set optimum",),
+                    views=ex.views,
+                )
+            except LimitExceeded as exc:
+                notes.append(f"exact fixed set refused: {exc}")
+        else:
+            notes.append("exact fixed set: O^M posterior rows, beyond the exact search")
     ad = _adaptive(problem, target, budget, seconds / 2, seeds, max_states, 200_000, 0, t0)
     lower = ad.lower
     notes.append("lower bound: the adaptive lower bound (a fixed set is an adaptive policy)")
