@@ -5,7 +5,8 @@ Rows (keys of the JSON output; every ratio is two timings taken side by side in 
 
 - ``bounds``: certified intervals (:func:`activeclass.theory.bounds`) on the minimum expected
   Bayes risk within ``k`` views for the polyhedra problems as learned (2 and 5 classes, the
-  experiment's cached training stage; needs OpenCV), with greedy IG's exact value, the paper's
+  experiment's cached training stage, kept in ``$ACTIVECLASS_BENCH_CACHE`` or
+  ``~/.cache/activeclass/bench``; needs OpenCV), with greedy IG's exact value, the paper's
   non-adaptive IG and the best fixed set (the adaptivity gap as an interval); and the maximum
   distance between the bounds and :func:`~activeclass.theory.optimal_policy` over random
   instances the exact solver handles. ``bounds_poly5_rel_width``: interval width over the upper
@@ -22,6 +23,7 @@ Rows (keys of the JSON output; every ratio is two timings taken side by side in 
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -93,7 +95,11 @@ def row_bounds(quick: bool, cache_dir: str | Path | None = None) -> dict[str, An
     from activeclass.theory.bounds import bounds
 
     out: dict[str, Any] = {"bounds_exact_max_abs_err": _exact_agreement(np.random.default_rng(18))}
-    cache = Path(cache_dir) if cache_dir else Path.home() / ".cache" / "activeclass" / "bench"
+    if cache_dir is None:
+        cache_dir = os.environ.get("ACTIVECLASS_BENCH_CACHE") or (
+            Path.home() / ".cache" / "activeclass" / "bench"
+        )
+    cache = Path(cache_dir)
     try:
         problems = polyhedra_problems(cache, quick=quick)
     except ImportError as exc:
