@@ -895,6 +895,35 @@ def _fixed_subsets_within_budget(
     return best[1], float(best[0]), int(best[2])
 
 
+def _exact_fixed(
+    problem: Problem,
+    tau: float | None,
+    budget: float | None,
+    value: float,
+    views: tuple[int, ...] | None,
+    tree: PolicyNode | None,
+    n_states: int,
+    note: str,
+    t0: float,
+) -> BoundsResult:
+    return BoundsResult(
+        lower=value,
+        upper=value,
+        kind="fixed-set",
+        tau=tau,
+        budget=budget,
+        seeds={},
+        n_states=n_states,
+        n_expanded=0,
+        seconds=time.perf_counter() - t0,
+        exact=True,
+        tree=tree,
+        problem=problem,
+        notes=(note,),
+        views=views,
+    )
+
+
 def _fixed(
     problem: Problem,
     target: Target,
@@ -909,22 +938,8 @@ def _fixed(
         found = _fixed_subsets_within_budget(problem, target, budget)
         if found is not None:
             views, val, n_sets = found
-            return BoundsResult(
-                lower=val,
-                upper=val,
-                kind="fixed-set",
-                tau=None,
-                budget=budget,
-                seeds={},
-                n_states=n_sets,
-                n_expanded=0,
-                seconds=time.perf_counter() - t0,
-                exact=True,
-                tree=None,
-                problem=problem,
-                notes=(f"exact: every affordable set enumerated ({n_sets} sets)",),
-                views=views,
-            )
+            note = f"exact: every affordable set enumerated ({n_sets} sets)"
+            return _exact_fixed(problem, None, budget, val, views, None, n_sets, note, t0)
         notes.append("exact fixed set: too many affordable sets or posterior rows to enumerate")
     else:
         matrix, _ = cost_structure(problem)
@@ -940,21 +955,16 @@ def _fixed(
                     ordering=False,
                     time_limit=max(seconds, 1.0),
                 )
-                return BoundsResult(
-                    lower=ex.expected_cost,
-                    upper=ex.expected_cost,
-                    kind="fixed-set",
-                    tau=target.tau,
-                    budget=None,
-                    seeds={},
-                    n_states=ex.n_states,
-                    n_expanded=0,
-                    seconds=time.perf_counter() - t0,
-                    exact=True,
-                    tree=ex.tree,
-                    problem=problem,
-                    notes=("exact fixed-set optimum",),
-                    views=ex.views,
+                return _exact_fixed(
+                    problem,
+                    target.tau,
+                    None,
+                    ex.expected_cost,
+                    ex.views,
+                    ex.tree,
+                    ex.n_states,
+                    "exact fixed-set optimum",
+                    t0,
                 )
             except LimitExceeded as exc:
                 notes.append(f"exact fixed set refused: {exc}")
