@@ -27,13 +27,13 @@ def test_timing_split_sums_recorded_timings(tmp_path) -> None:
     )
     (tmp_path / "b").mkdir()
     (tmp_path / "b" / "summary.json").write_text(
-        json.dumps({"timings_s": {"ig-adaptive": 0.5, "total": 9.0}})
+        json.dumps({"timings_s": {"ig-adaptive": 0.5, "lookahead-2": 0.25, "total": 9.0}})
     )
     split = suite._timing_split(tmp_path)
     assert split == {
-        "planning_s": 2.0,
+        "planning_s": 2.75,
         "rendering_and_features_s": 1.5,
-        "other_recorded_s": 1.5,
+        "other_recorded_s": 1.0,
     }
 
 

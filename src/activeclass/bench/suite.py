@@ -277,6 +277,7 @@ def row_scaling(quick: bool) -> dict[str, Any]:
 def _timing_split(root: Path) -> dict[str, float]:
     """Sum the ``timings``/``timings_s`` every ``summary.json`` under ``root`` records."""
     split = {"planning_s": 0.0, "rendering_and_features_s": 0.0, "other_recorded_s": 0.0}
+    policy_names = {n.lower() for n in ac.policies.available()}
     for path in sorted(root.rglob("summary.json")):
         try:
             data = json.loads(path.read_text())
@@ -287,7 +288,9 @@ def _timing_split(root: Path) -> dict[str, float]:
                 if not isinstance(value, (int, float)) or name.startswith("total"):
                     continue
                 low = name.lower()
-                if "planning" in low or "policy" in low or "policies" in low:
+                # per-policy timings (the real-data benchmark keys them by policy name)
+                is_policy = low in policy_names or low.startswith(("lookahead-", "sweep"))
+                if is_policy or "planning" in low or "policy" in low or "policies" in low:
                     split["planning_s"] += float(value)
                 elif any(w in low for w in ("render", "match", "feature", "descriptor", "fit")):
                     split["rendering_and_features_s"] += float(value)
@@ -308,6 +311,7 @@ def row_reproduce(quick: bool) -> dict[str, Any]:
         split = _timing_split(Path(tmp))
     if res.returncode != 0:
         return {"reproduce_all_quick_s": None, "reproduce_skipped": res.stderr.strip()[-300:]}
+    split["not_recorded_s"] = dt - sum(split.values())
     return {"reproduce_all_quick_s": dt, "reproduce_split": split}
 
 
