@@ -668,7 +668,9 @@ def bounds(
     budget : float, optional
         Bound the minimum expected loss with travel cost at most ``budget`` on every path.
     seconds : float, default 10
-        Wall-time budget of the search (it stops earlier when the bounds meet).
+        Wall-time budget (the search stops earlier when the bounds meet). The seeds are
+        evaluated first; each is bounded by ``max_seed_nodes``, not by time, and seeds after
+        the first attempt are skipped once the time is spent, so a slow seed can overrun it.
     seeds : sequence of registry names or deterministic policies
         Policies evaluated exactly for the first upper bounds; one too large to evaluate within
         ``max_seed_nodes`` tree nodes is skipped (with a note).
