@@ -1,6 +1,6 @@
 """Compare two ``activeclass reproduce all`` output folders, number by number.
 
-    python benchmarks/compare_reproduction.py BASE AFTER [--rename turntable=multiview]
+    python -m activeclass.bench.compare_reproduction BASE AFTER [--rename turntable=multiview]
 
 Every ``summary.json`` below ``BASE`` is paired with the same relative path below ``AFTER``
 (after the folder renames given with ``--rename``); every numeric leaf (and every bool and
