@@ -87,12 +87,13 @@ def undocumented_public_names() -> list[str]:
         module = importlib.import_module(name)
         if not (module.__doc__ or "").strip():
             missing.append(name)
-        constants = _documented_constants(module)
         for attr in apinames.module_info(name).local:
             obj = getattr(module, attr)
             where = f"{name}.{attr}"
             if not (inspect.isclass(obj) or inspect.isroutine(obj)):
-                if attr not in constants:
+                # a constant adopted from a private module is documented in that module's source
+                home = importlib.import_module(apinames.defining_module(name, attr))
+                if attr not in _documented_constants(home):
                     missing.append(f"{where} (constant: add a '#:' comment)")
                 continue
             if not (obj.__doc__ or "").strip():
@@ -148,6 +149,39 @@ def test_the_docstring_check_can_fail(tmp_path: Path, monkeypatch: pytest.Monkey
         "undocpkg.Thing.weight",
         "undocpkg.f",
     ]
+
+
+def test_objects_of_private_modules_are_documented_where_re_exported(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pkg = tmp_path / "privpkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "_base.py").write_text('__all__ = ["TOL"]\n#: A tolerance.\nTOL = 0.5\n')
+    (pkg / "sub" / "_impl.py").write_text(
+        '__all__ = ["LIMIT", "Thing"]\n#: A limit.\nLIMIT = 3\n'
+        'class Thing:\n    """A thing."""\n    def size(self):\n        """Its size."""\n'
+    )
+    (pkg / "sub" / "__init__.py").write_text(
+        '"""Sub."""\nfrom privpkg.sub._impl import LIMIT, Thing\n__all__ = ["LIMIT", "Thing"]\n'
+    )
+    (pkg / "mod.py").write_text('"""Mod."""\nfrom privpkg._base import TOL\n__all__ = ["TOL"]\n')
+    (pkg / "__init__.py").write_text(
+        '"""Pkg."""\nfrom privpkg.mod import TOL\nfrom privpkg.sub import Thing\n'
+        '__all__ = ["Thing"]\n'
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(apinames, "PACKAGE", "privpkg")
+    assert apinames.public_modules() == ["privpkg", "privpkg.mod", "privpkg.sub"]
+    # the nearest public ancestor exporting it (privpkg.sub); privpkg does not export TOL, so
+    # its home is the public module importing it from the private one (privpkg.mod)
+    assert apinames.canonical_name("privpkg.sub._impl.Thing.size") == "privpkg.sub.Thing.size"
+    assert apinames.canonical_name("privpkg.Thing") == "privpkg.sub.Thing"
+    assert apinames.canonical_name("privpkg._base.TOL") == "privpkg.mod.TOL"
+    assert apinames.module_info("privpkg.sub").local == ["LIMIT", "Thing"]
+    assert apinames.module_info("privpkg").reexported == {"Thing": "privpkg.sub.Thing"}
+    assert apinames.module_info("privpkg.mod").local == ["TOL"]
+    assert apinames.defining_module("privpkg.sub", "LIMIT") == "privpkg.sub._impl"
+    assert undocumented_public_names() == []
 
 
 def test_every_public_module_is_in_an_api_group() -> None:

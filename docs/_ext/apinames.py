@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ast
 import fnmatch
+import functools
 import importlib
 import inspect
 import pkgutil
@@ -123,8 +124,7 @@ def public_modules() -> list[str]:
     pkg = importlib.import_module(PACKAGE)
     names = [PACKAGE]
     for info in pkgutil.walk_packages(pkg.__path__, prefix=PACKAGE + "."):
-        parts = info.name.split(".")
-        if any(p.startswith("_") for p in parts[1:]):
+        if is_private(info.name):
             continue
         names.append(info.name)
     return sorted(names)
@@ -179,8 +179,15 @@ def lookup(qualified: str) -> tuple[Any, Any, str] | None:
     return None
 
 
-def canonical_name(qualified: str, _depth: int = 0) -> str:
-    """Follow re-exports of ``pkg.mod.NAME`` (or ``pkg.mod.Class.method``) to its definition."""
+def is_private(modname: str) -> bool:
+    """Whether a dotted module name has a component after the package starting with ``_``."""
+    return any(p.startswith("_") for p in modname.split(".")[1:])
+
+
+def _definition(qualified: str, _depth: int = 0) -> str:
+    """Where ``pkg.mod.NAME`` (or ``pkg.mod.Class.method``) is defined, following re-exports
+    (``__module__`` of classes and functions, ``from X import`` lines for constants); the
+    defining module may be private."""
     found = lookup(qualified)
     if _depth > 10 or found is None or not found[2]:
         return qualified
@@ -196,8 +203,64 @@ def canonical_name(qualified: str, _depth: int = 0) -> str:
     if origin is not None:
         target = origin + (f".{rest}" if rest else "")
         if target != qualified:
-            return canonical_name(target, _depth + 1)
+            return _definition(target, _depth + 1)
     return qualified
+
+
+@functools.cache
+def _adoptions(package: str) -> dict[str, str]:
+    """``pkg.utils._checks.CheckReport -> pkg.utils.CheckReport``: the public name under which
+    each object defined in a private module is documented.
+
+    Its home is the nearest public ancestor of the private module that exports it
+    (``activeclass.utils`` for ``activeclass.utils._checks``); failing that, the public modules
+    that import it from the private module itself, the shortest name first
+    (``activeclass.policies.base`` for ``activeclass._ties.TIE_TOL``)."""
+    exporters: dict[str, list[str]] = {}  # private definition -> public modules exporting it
+    for name in public_modules():
+        module = importlib.import_module(name)
+        for attr in getattr(module, "__all__", []):
+            if attr.startswith("__") or inspect.ismodule(getattr(module, attr, None)):
+                continue
+            where = _definition(f"{name}.{attr}")
+            home, _, short = where.rpartition(".")
+            if is_private(home) and short == attr:
+                exporters.setdefault(where, []).append(name)
+    out: dict[str, str] = {}
+    for where, mods in exporters.items():
+        home, _, short = where.rpartition(".")
+        parts = home.split(".")
+        ancestors = [".".join(parts[:i]) for i in range(len(parts) - 1, 0, -1)]
+        direct = [m for m in mods if _imported_from(importlib.import_module(m)).get(short) == where]
+        ranked = [a for a in ancestors if a in mods and not is_private(a)]
+        ranked += sorted(direct, key=lambda m: (m.count("."), m))
+        ranked += sorted(mods, key=lambda m: (m.count("."), m))
+        out[where] = f"{ranked[0]}.{short}"
+    return out
+
+
+def canonical_name(qualified: str) -> str:
+    """The one documented name of ``pkg.mod.NAME`` (or ``pkg.mod.Class.method``): where it is
+    defined, or, for an object defined in a private module, the public module that adopts it
+    (:func:`_adoptions`), so ``activeclass.utils._checks.CheckReport.summary`` is
+    ``activeclass.utils.CheckReport.summary``."""
+    where = _definition(qualified)
+    if not is_private(where):
+        return where
+    adopted = _adoptions(PACKAGE)
+    parts = where.split(".")
+    for i in range(len(parts), 1, -1):
+        head = ".".join(parts[:i])
+        if head in adopted:
+            return ".".join([adopted[head], *parts[i:]])
+    return where
+
+
+def defining_module(name: str, attr: str) -> str:
+    """The module whose source defines ``name.attr`` (private for an adopted object)."""
+    where = _definition(f"{name}.{attr}")
+    found = lookup(where)
+    return found[0].__name__ if found else name
 
 
 def module_info(name: str) -> ModuleInfo:

@@ -6,7 +6,10 @@ that matches its name, and writes ``api/<group>.rst`` plus one page per module u
 ``api/generated/``. A module page documents the names of its ``__all__`` that it defines itself
 (``automodule`` with an explicit ``:members:`` list) and lists the names it re-exports from
 elsewhere with a link to where they are documented, so every object has exactly one entry and
-nothing is listed by hand. A public module that no group claims is a build warning (with
+nothing is listed by hand. An object defined in a private module (``activeclass.utils._checks``,
+``activeclass._ties``) is documented under the public module that re-exports it
+(:func:`apinames.canonical_name`), so ``activeclass.utils.check_policy`` has its entry on the
+``activeclass.utils`` page and references to either name resolve to it. A public module that no group claims is a build warning (with
 ``-W``, an error): add a pattern to :data:`GROUPS`.
 
 It also resolves references to re-exported names (``activeclass.Problem``,
@@ -33,6 +36,7 @@ from apinames import (
     PACKAGE,
     ModuleInfo,
     canonical_name,
+    defining_module,
     group_of,
     lookup,
     module_info,
@@ -42,6 +46,7 @@ from docutils import nodes
 from docutils.parsers.rst import directives
 from docutils.statemachine import StringList
 from sphinx.application import Sphinx
+from sphinx.pycode import ModuleAnalyzer
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
 
@@ -230,6 +235,23 @@ def resolve_missing(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
     return domain.resolve_xref(env, node["refdoc"], app.builder, "obj", hit, node, contnode)
 
 
+def adopted_constant_doc(
+    app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]
+) -> None:
+    """The ``#:`` comment of a constant documented under the public module that re-exports it
+    from a private one (``activeclass.utils.MODEL_CHECKS``): autodoc reads comments from the
+    module it documents, so take it from the module that defines the constant."""
+    if what != "data":
+        return
+    modname, _, attr = name.rpartition(".")
+    origin = defining_module(modname, attr)
+    if origin == modname:
+        return
+    comment = ModuleAnalyzer.for_module(origin).find_attr_docs().get(("", attr))
+    if comment:
+        lines[:] = list(comment)
+
+
 # -- directives ---------------------------------------------------------------------------
 
 
@@ -380,6 +402,7 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.add_config_value("apipages_generate", True, "env", bool)
     app.connect("builder-inited", generate)
     app.connect("missing-reference", resolve_missing)
+    app.connect("autodoc-process-docstring", adopted_constant_doc)
     app.add_directive("activeclass-schemas", SchemasDirective)
     app.add_directive("activeclass-json", JsonDirective)
     app.add_directive("readme-table", ReadmeTableDirective)

@@ -3,9 +3,9 @@
 :func:`evaluate` runs every policy on the same episodes (the same true hypotheses and the same
 world realizations, episode by episode: common random numbers) and returns a
 :class:`pandas.DataFrame` with one row per policy x episode x step. It is four steps, each a
-function of its own: :func:`_check_inputs` (every argument check), :func:`_draw_worlds` (the
-episodes, a frozen :class:`Worlds`), then per policy the batched :func:`_run_batched` or the
-reference :func:`_run_reference` (a loop of :func:`activeclass.simulate`, bit-identical).
+function of its own: ``_check_inputs`` (every argument check), ``_draw_worlds`` (the
+episodes, a frozen :class:`Worlds`), then per policy the batched ``_run_batched`` or the
+reference ``_run_reference`` (a loop of :func:`activeclass.simulate`, bit-identical).
 """
 
 from __future__ import annotations

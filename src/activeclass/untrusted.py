@@ -11,11 +11,11 @@ Each limit is a module attribute, read when a file is read, so it can be raised 
 (``activeclass.untrusted.MAX_NODES = 10**7``). An input beyond a limit is refused before the
 memory is asked for, with the limit's name and value in the message.
 
-.. autodata:: MAX_FILE_BYTES
-.. autodata:: MAX_NODES
-.. autodata:: MAX_DEPTH
-.. autodata:: MAX_ARRAY_ELEMENTS
-.. autodata:: MAX_NPZ_BYTES
+- :data:`MAX_FILE_BYTES`: the largest problem or sweep file;
+- :data:`MAX_NODES`: the most values in one document, after alias expansion;
+- :data:`MAX_DEPTH`: the deepest nesting of lists and mappings;
+- :data:`MAX_ARRAY_ELEMENTS`: the most elements of one array read from a file;
+- :data:`MAX_NPZ_BYTES`: the largest ``.npz`` file.
 
 The loader
 ----------

@@ -151,7 +151,7 @@ def dask_key(payload: dict[str, Any]) -> str:
 
     ``"<policy> on <problem>, stop <stop>, seed <seed> [<trial key>]"``, e.g.
     ``"ig-adaptive on random(n_hypotheses=4), stop max_views=5, seed 0 [3f2a...]"``. The labels
-    are those of :func:`activeclass.sweep.spec.trial_labels` (cut at 80 characters); the
+    are those of ``activeclass.sweep.spec.trial_labels`` (cut at 80 characters); the
     trailing SHA-256 trial key keeps the key unique and deterministic (the same trial gives the
     same key, so Dask computes it once) and is recovered by :func:`trial_key_of`.
     """

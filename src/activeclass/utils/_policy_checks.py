@@ -222,8 +222,8 @@ def check_policy_output(
     seed: int = 0,
 ) -> tuple[tuple[str, str], ...]:
     """``reset`` and ``select_batch`` run without error, ``select_batch`` returns an integer
-    array of shape ``(B,)`` with entries in ``-1 .. M-1`` and leaves the belief and the context
-    it was given unchanged.
+    array of shape ``(B,)`` with entries from ``-1`` to ``M-1`` and leaves the belief and the
+    context it was given unchanged.
 
     Parameters
     ----------

@@ -11,9 +11,10 @@ Pipeline (every stage seeded from one ``seed`` through ``SeedSequence.spawn``):
 5. experiment 4a (cube vs tetrahedron) and 4b (all five solids), figures, ``summary.json`` and
    ``report.md``.
 
-The seams: :mod:`.config` (settings), :mod:`.stages` (stages 1-4, cached on disk),
-:mod:`.evaluation` (stage 5's replay), :mod:`.headline` (numbers, notes, ``report.md``),
-:mod:`.figures`; this module runs them and is the :class:`PolyhedraExperiment` of
+The seams (modules of :mod:`activeclass.experiments.polyhedra`): :mod:`~.polyhedra.config`
+(settings), :mod:`~.polyhedra.stages` (stages 1-4, cached on disk), :mod:`~.polyhedra.evaluation`
+(stage 5's replay), :mod:`~.polyhedra.headline` (numbers, notes, ``report.md``),
+:mod:`~.polyhedra.figures`; this module runs them and is the :class:`PolyhedraExperiment` of
 ``activeclass reproduce polyhedra``, with the paper's claims it checks.
 """
 
