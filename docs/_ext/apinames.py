@@ -1,6 +1,8 @@
 """Where every public name of ``activeclass`` lives, without Sphinx: the API groups, the
 public modules, and each module's ``__all__`` split into names it defines and names it
-re-exports. Used by the ``apipages`` extension and by ``tests/test_docs.py``.
+re-exports. An object defined in a private module (``activeclass.utils._checks``) counts as
+defined by the public module that re-exports it (:func:`canonical_name`). Used by the
+``apipages`` extension and by ``tests/test_docs.py``.
 """
 
 from __future__ import annotations
