@@ -5,7 +5,7 @@
 Every ``summary.json`` below ``BASE`` is paired with the same relative path below ``AFTER``
 (after the folder renames given with ``--rename``); every numeric leaf (and every bool and
 string leaf) of the pair is compared. Leaves that are expected to change from run to run are
-ignored: versions, timestamps, the command line, wall times and timings (:data:`VOLATILE`);
+ignored: versions, timestamps, the command line, wall times and timings (``VOLATILE``);
 paths below either folder are compared relative to it. Prints one line per difference and a
 total; exits 1 when anything differs.
 """

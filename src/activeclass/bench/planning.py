@@ -3,7 +3,7 @@ lookahead, Monte Carlo information gain against its floor, and the fixed per-cal
 
 Rows (keys of the JSON output; every ratio is two timings taken side by side in this run):
 
-- ``bounds``: certified intervals (:func:`activeclass.theory.bounds`) on the minimum expected
+- ``bounds``: certified intervals (:func:`activeclass.theory.certified`) on the minimum expected
   Bayes risk within ``k`` views for the polyhedra problems as learned (2 and 5 classes, the
   experiment's cached training stage, kept in ``$ACTIVECLASS_BENCH_CACHE`` or
   ``~/.cache/activeclass/bench``; needs OpenCV), with greedy IG's exact value, the paper's
@@ -77,7 +77,7 @@ def _exact_agreement(rng: np.random.Generator) -> float:
         random_noiseless_instance,
         random_noisy_instance,
     )
-    from activeclass.theory.bounds import bounds
+    from activeclass.theory.certified import bounds
 
     worst = 0.0
     cases: list[tuple[ac.Problem, dict[str, Any]]] = [(binary_search_instance(16), {})]
@@ -93,7 +93,8 @@ def _exact_agreement(rng: np.random.Generator) -> float:
 
 
 def row_bounds(quick: bool, cache_dir: str | Path | None = None) -> dict[str, Any]:
-    from activeclass.theory.bounds import bounds
+    """Rows ``bounds_*``: bounds against the exact solver on random instances, then certified intervals on the polyhedra learned problems (training stage from ``cache_dir``)."""
+    from activeclass.theory.certified import bounds
 
     out: dict[str, Any] = {"bounds_exact_max_abs_err": _exact_agreement(np.random.default_rng(18))}
     if cache_dir is None:
@@ -153,6 +154,7 @@ def _ctx(avail: np.ndarray) -> Any:
 
 
 def row_lookahead_sampled(quick: bool) -> dict[str, Any]:
+    """Rows ``lookahead_sampled_*``: sampled lookahead-2 time over one greedy step at N = 100, M = 12, O = 100, and its agreement with exact lookahead-2."""
     from activeclass.bench.core import random_problem
     from activeclass.policies.lookahead import Lookahead, SampledLookahead
 
@@ -199,6 +201,7 @@ def row_lookahead_sampled(quick: bool) -> dict[str, Any]:
 
 
 def row_call_overhead(quick: bool) -> dict[str, Any]:
+    """Row ``small_ig_vs_matvec``: one ``information_gain`` call at N = 5, M = 24, O = 2 over a bare matrix-vector product on the same block."""
     from activeclass.bench.core import random_problem
 
     p = random_problem(5, 24, 2, rng=np.random.default_rng(5))
@@ -229,6 +232,7 @@ def row_call_overhead(quick: bool) -> dict[str, Any]:
 
 
 def row_mc_gain(quick: bool) -> dict[str, Any]:
+    """Rows ``mc_gain_*``: Monte Carlo information gain per decision (N = 1,200, M = 72, 256 draws) over the matrix product on its stored block."""
     from activeclass.models import FeatureModel, Gaussian, MonteCarloGain
 
     n, m, s = 1200, 72, 256

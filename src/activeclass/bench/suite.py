@@ -22,7 +22,7 @@ Rows (keys of the JSON output):
   ``summary.json`` records, summed into planning, rendering / feature extraction and the rest.
 - ``pomdp_matched``: POUCT with MAP-declaring rollouts, simulations raised (2,000, 4,000,
   8,000) until its 95% interval overlaps greedy IG's at k = 3, both timed interleaved at every
-  decision; beside them the exact budgeted optimum's accuracy (:func:`activeclass.theory.bounds`).
+  decision; beside them the exact budgeted optimum's accuracy (:func:`activeclass.theory.certified`).
 - ``bounds``, ``lookahead_sampled``, ``call_overhead``, ``mc_gain``: see
   :mod:`activeclass.bench.planning`.
 - ``help_vs_python``: ``activeclass --help`` over ``python -c pass``, both fresh interpreters;
@@ -326,7 +326,7 @@ def row_pomdp_matched(quick: bool) -> dict[str, Any]:
     except ImportError:
         return {"pomdp_matched_vs_ours": None, "pomdp_skipped": "pomdp_py is not installed"}
     from activeclass.bench.pomdp_compare import compare
-    from activeclass.theory.bounds import bounds
+    from activeclass.theory.certified import bounds
 
     problem = _random_problem(5, 24, 2, seed=12345)
     k = 3

@@ -19,7 +19,7 @@ Every backend runs the same sweep (random 8-class, 8-view problems, greedy infor
 
 The backend is started (and its workers import the package) before the clock starts.
 
-``direct`` calls :func:`activeclass.sweep.trial.execute` (problem + evaluate, no encoding, no
+``direct`` calls ``activeclass.sweep.trial.execute`` (problem + evaluate, no encoding, no
 store) in a loop; ``run_trial`` adds the result encoding.
 """
 
@@ -40,6 +40,7 @@ __all__ = ["run", "sweep_spec"]
 
 
 def sweep_spec(n_trials: int, episodes: int) -> dict[str, Any]:
+    """The benchmark sweep: ``n_trials`` seeds of ig-adaptive on one random problem, ``episodes`` each."""
     return {
         "name": "bench",
         "problems": [{"generator": "random", "params": {"n_hypotheses": 8, "n_views": 8}}],

@@ -8,7 +8,7 @@ planning (:mod:`.paths`). The policies ``gbs`` and ``ec2`` live in :mod:`activec
 
 from __future__ import annotations
 
-from activeclass.theory.bounds import BoundsResult, bounds
+from activeclass.theory.certified import BoundsResult, bounds
 from activeclass.theory.instances import (
     all_subsets_instance,
     binary_search_instance,

@@ -268,7 +268,7 @@ def register_bounds(sub: argparse._SubParsersAction) -> None:
 
 
 def _bounds(args: argparse.Namespace) -> int:
-    from activeclass.theory.bounds import bounds
+    from activeclass.theory.certified import bounds
 
     problem = _load(args.problem)
     seeds = tuple(s.strip() for s in args.seeds.split(",") if s.strip())

@@ -598,6 +598,7 @@ class BoundsResult:
 
     @property
     def width(self) -> float:
+        """``upper - lower``."""
         return self.upper - self.lower
 
     @property
@@ -622,6 +623,7 @@ class BoundsResult:
         return OptimalTreePolicy(self.tree, name=name or f"bounds-{self.kind}")
 
     def summary(self) -> str:
+        """A few lines for the terminal: the goal, the interval, each seed policy's exact value."""
         goal = (
             f"minimum expected loss with travel cost <= {self.budget:g}"
             if self.budget is not None

@@ -19,7 +19,7 @@ from activeclass.theory import (
     random_noiseless_instance,
     random_noisy_instance,
 )
-from activeclass.theory.bounds import (
+from activeclass.theory.certified import (
     _fano_inverse,
     bounds,
     channel_capacity_bound,
