@@ -1,6 +1,6 @@
 """Executable theory for active classification (Hollinger, Mitra and Sukhatme 2010, Sections
 3-4): exact optimal policies and the adaptivity gap (:mod:`.optimal`), certified bounds beyond the
-exact solvers' limits (:mod:`.bounds`), the theorem's and other
+exact solvers' limits (:mod:`.certified`), the theorem's and other
 instances (:mod:`.instances`), exact evaluation of policy trees (:mod:`.tree`), submodularity
 checks (:mod:`.submodularity`), the paper-claim studies (:mod:`.checks`) and path-constrained
 planning (:mod:`.paths`). The policies ``gbs`` and ``ec2`` live in :mod:`activeclass.policies`.
