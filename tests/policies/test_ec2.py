@@ -50,7 +50,27 @@ def test_sampled_mode_agrees_on_a_clear_choice() -> None:
     g_exact, _ = exact.gains(p, b, ctx)
     g_samp, _ = sampled.gains(p, b, ctx)
     assert np.allclose(g_samp, g_exact, atol=0.02)
-    assert int(exact.select_batch(p, b, ctx)[0]) == int(sampled.select_batch(p, b, ctx)[0])
+    # views 2, 3 and 4 are symmetric (exactly tied); the estimate picks one of them, which one
+    # depends on the draws (the lowest index only happened to win with the draws of u = 0)
+    best = np.flatnonzero(g_exact[0] >= g_exact[0].max() - 1e-12)
+    assert best.tolist() == [2, 3, 4]
+    assert int(sampled.select_batch(p, b, ctx)[0]) in best
+    assert int(exact.select_batch(p, b, ctx)[0]) == 2
+
+
+def test_sampled_draws_follow_the_seed_and_the_history_not_u() -> None:
+    p = random_noisy_instance(3, 5, concentration=0.4, rng=np.random.default_rng(2))
+    b = ac.Belief._trusted(p.log_prior[None])
+
+    def gains(seed: int, history: list, u: float) -> np.ndarray:
+        pol = EC2(mode="sampled", n_samples=32, seed=seed)
+        pol.reset(p, rng=np.random.default_rng(0))
+        return pol.gains(p, b, ac.policies.history_context(p, history, u=u))[0]
+
+    first = gains(0, [(1, 0)], 0.0)
+    assert np.array_equal(first, gains(0, [(1, 0)], 0.7))  # u is not read
+    assert not np.array_equal(first, gains(1, [(1, 0)], 0.0))  # the seed is
+    assert not np.array_equal(first, gains(0, [(1, 1)], 0.0))  # and so is the history
 
 
 def test_batched_equals_single_and_stops() -> None:
@@ -68,6 +88,8 @@ def test_batched_equals_single_and_stops() -> None:
 def test_bad_arguments() -> None:
     with pytest.raises(ac.InvalidProblem, match="mode"):
         EC2(mode="fast")
+    with pytest.raises(ac.InvalidProblem, match="seed = -1"):
+        EC2(seed=-1)
     p = random_noisy_instance(2, 6, rng=np.random.default_rng(0))
     with pytest.raises(ac.InvalidProblem, match="max_realizations"):
         EC2(mode="exact", max_realizations=8).reset(p, rng=np.random.default_rng(0))

@@ -31,6 +31,26 @@ def test_path_receding_horizon_respects_the_horizon_and_runs_in_the_harness():
 def test_path_receding_horizon_rejects_bad_horizon():
     with pytest.raises(ac.InvalidProblem, match="horizon_cost"):
         PathRecedingHorizon(horizon_cost=-1.0)
+    with pytest.raises(ac.InvalidProblem, match=r"seed = 1\.5"):
+        PathRecedingHorizon(seed=1.5)  # type: ignore[arg-type]
+
+
+def test_monte_carlo_path_rh_select_matches_the_harness_and_ignores_u():
+    # max_tuples = 1 forces the Monte Carlo set objective from the second view on
+    rng = np.random.default_rng(5)
+    lik = rng.dirichlet(np.full(3, 0.7), size=(5, 3)).transpose(0, 2, 1)
+    p = ac.Problem(lik, costs=line_costs(5))
+    pol = PathRecedingHorizon(horizon_cost=3.0, max_tuples=1, n_samples=32)
+    df = ac.evaluate(p, [pol], n_views=3, n_episodes=4, seed=1)
+    assert len(df[df.step >= 1]) == 12
+    for _, ep in df[df.step >= 1].groupby("episode"):
+        ep = ep.sort_values("step")
+        history: list = []
+        belief = p.initial_belief()
+        for v, o in zip(ep.view.tolist(), ep.outcome.tolist(), strict=True):
+            assert pol.select(p, belief, history) == v
+            belief = ac.belief.update(p, belief, int(v), int(o))
+            history.append((int(v), int(o)))
 
 
 def test_path_rh_with_free_repeated_looks_plans_a_bounded_path():

@@ -74,12 +74,8 @@ REFUSES = {
     ("features-continuous", "lookahead-2"),
 }
 # Contract breaches the checker found and that are not fixed yet (strict: an xpass fails).
-BREACHES = {
-    ("features-continuous", "path-rh"): (
-        "path-rh seeds its Monte Carlo set objective from ctx.u although stochastic is False, "
-        "so select (u = 0) disagrees with the harness"
-    ),
-}
+# (path-rh on the continuous features once read ctx.u; it now seeds from its history.)
+BREACHES: dict[tuple[str, str], str] = {}
 
 
 def _registered() -> list[str]:
@@ -130,14 +126,10 @@ def test_every_registered_policy_conforms(
     ],
     ids=["ec2-sampled", "path-rh-monte-carlo"],
 )
-@pytest.mark.xfail(
-    strict=True,
-    raises=ConformanceError,
-    reason="seeds its Monte Carlo estimate from ctx.u although stochastic is False, so select "
-    "(u = 0) chooses differently from the harness (evaluate itself stays bit-identical)",
-)
-def test_monte_carlo_planners_that_read_ctx_u_are_not_marked_stochastic(policy: Policy) -> None:
-    check_policy(policy, _noisy(), n_episodes=6)
+def test_monte_carlo_planners_are_deterministic_functions_of_their_history(policy: Policy) -> None:
+    # both once seeded their estimate from ctx.u while declaring stochastic = False
+    report = check_policy(policy, _noisy(), n_episodes=6)
+    assert report.passed == tuple(c.__name__ for c in POLICY_CHECKS)
 
 
 def test_checks_run_alone_and_the_report_names_what_was_skipped() -> None:

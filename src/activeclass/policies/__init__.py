@@ -7,7 +7,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from activeclass.policies.base import Policy, StepContext, argmax_available, history_context
+from activeclass.policies.base import (
+    Policy,
+    StepContext,
+    argmax_available,
+    history_context,
+    history_seed,
+)
 from activeclass.policies.basic import FixedOrder, OrderedPolicy, Random, SortedBy
 from activeclass.policies.ec2 import EC2
 from activeclass.policies.gbs import GeneralizedBinarySearch
@@ -33,6 +39,7 @@ __all__ = [
     "argmax_available",
     "available",
     "history_context",
+    "history_seed",
     "make",
     "register",
 ]

@@ -12,7 +12,10 @@ Contract
   non-adaptive ordering); the choice at each step must then depend only on the arguments of
   ``select_batch`` so that episodes can be batched in any grouping.
 * Randomness at a step comes from ``ctx.u``, one uniform number per episode drawn from that
-  episode's own stream, so the batched and the one-at-a-time runs choose identically.
+  episode's own stream, so the batched and the one-at-a-time runs choose identically. Only a
+  policy that sets :attr:`Policy.stochastic` may read ``ctx.u``; a deterministic policy that
+  needs random draws (a Monte Carlo estimate) seeds them from :func:`history_seed` (its own
+  seed and the episode's history), so :meth:`Policy.select` chooses as the harness does.
 * A returned view must be available (``ctx.available``); ``-1`` means "stop here". A policy
   returns ``-1`` only when no view is available unless it sets :attr:`Policy.may_stop` (it stops
   once nothing is left to learn, or follows an order that leaves views out).
@@ -22,6 +25,7 @@ Contract
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -34,7 +38,14 @@ from activeclass.belief import Belief, as_belief
 from activeclass.errors import InvalidProblem
 from activeclass.problem import Problem
 
-__all__ = ["TIE_TOL", "Policy", "StepContext", "argmax_available", "history_context"]
+__all__ = [
+    "TIE_TOL",
+    "Policy",
+    "StepContext",
+    "argmax_available",
+    "history_context",
+    "history_seed",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,6 +152,45 @@ def history_context(
         outcomes=outcomes[None] if outcomes.ndim else outcomes.reshape(1, 0),
         budget=None if budget is None else np.array([budget]),
     )
+
+
+def history_seed(seed: int, ctx: StepContext, i: int) -> np.random.SeedSequence:
+    """A seed for episode ``i``'s random draws at this step that depends only on ``seed`` and
+    the episode's history (views and outcomes so far), never on ``ctx.u``.
+
+    A deterministic policy whose choice needs a Monte Carlo estimate seeds it here, so the
+    choice is a function of the policy's arguments: the batched harness, any regrouping of the
+    episodes and the single-episode :meth:`Policy.select` draw the same numbers. Episodes with
+    the same history get the same draws (they have the same belief, so the same choice).
+
+    Parameters
+    ----------
+    seed : int
+        The policy's own seed (a constructor parameter).
+    ctx : StepContext
+        The batch's context; only ``ctx.views[i]`` and ``ctx.outcomes[i]`` are read.
+    i : int
+        Row of the episode in the batch.
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        ``np.random.default_rng(history_seed(...))`` gives the same stream every call.
+    """
+    views = np.asarray(ctx.views[i]).astype("<i8")
+    out = np.asarray(ctx.outcomes[i])
+    if out.dtype == object:
+        out = out.astype(np.float64)
+    # the representation, not the dtype, identifies an outcome: an int32 history typed by a
+    # user and the harness's int64 one hash alike
+    out = out.astype("<i8") if out.dtype.kind in "biu" else out.astype("<f8")
+    h = hashlib.blake2b(digest_size=16)
+    # sizes, not shapes: before the first view the harness's empty outcomes are (0, ...) and
+    # history_context's are (0,)
+    h.update(np.array([views.size, out.size], dtype="<i8").tobytes())
+    h.update(views.tobytes())
+    h.update(np.ascontiguousarray(out).tobytes())
+    return np.random.SeedSequence([int(seed), int.from_bytes(h.digest(), "little")])
 
 
 def argmax_available(scores: NDArray[np.float64], available: NDArray[np.bool_]) -> NDArray[np.intp]:

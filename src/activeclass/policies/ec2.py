@@ -27,8 +27,9 @@ Two modes:
 * ``sampled`` — a Monte Carlo estimate for larger problems: at every step each episode draws
   ``n_samples`` realizations of the views *not yet taken* from its posterior (hypothesis from the
   belief, then outcomes), consistent with the history by construction; the class masses are the
-  sample frequencies. The draws are seeded from the episode's step uniform ``ctx.u``, so batched
-  and one-at-a-time runs agree. (This is neither GKR's EffECXtive nor ECED (Chen et al., AISTATS
+  sample frequencies. The draws are seeded from the policy's ``seed`` and the episode's history
+  (:func:`~activeclass.policies.history_seed`, never ``ctx.u``: the policy is deterministic), so
+  batched, regrouped and one-at-a-time runs agree. (This is neither GKR's EffECXtive nor ECED (Chen et al., AISTATS
   2017); it estimates the same Delta as exact EC2.)
 """
 
@@ -39,9 +40,10 @@ from itertools import product
 import numpy as np
 from numpy.typing import NDArray
 
+from activeclass._validation import check_int
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
-from activeclass.policies.base import Policy, StepContext, argmax_available
+from activeclass.policies.base import Policy, StepContext, argmax_available, history_seed
 from activeclass.problem import Problem
 
 __all__ = ["EC2", "edge_weight"]
@@ -70,6 +72,8 @@ class EC2(Policy):
         Return ``-1`` once no edge is left (every consistent realization has the same
         decision: the all-views decision is known). In ``sampled`` mode "no edge" means none
         among the samples.
+    seed : int, default 0
+        Seed of the ``sampled`` draws, combined with the episode's history.
     name : str, default "ec2"
     """
 
@@ -80,6 +84,7 @@ class EC2(Policy):
         max_realizations: int = 1 << 16,
         n_samples: int = 512,
         stop_when_done: bool = True,
+        seed: int = 0,
         name: str = "ec2",
     ) -> None:
         if mode not in ("auto", "exact", "sampled"):
@@ -92,6 +97,7 @@ class EC2(Policy):
         self.max_realizations = int(max_realizations)
         self.n_samples = int(n_samples)
         self.stop_when_done = bool(stop_when_done)
+        self.seed = check_int("seed", seed)
         self.may_stop = self.stop_when_done
         self.name = name
         self._problem: Problem | None = None
@@ -179,7 +185,7 @@ class EC2(Policy):
         out = np.zeros((ctx.n_batch, m, o, d))
         log_l, cdf_l = self._log_l, self._cdf_l  # (M, O, N) each, from reset
         for b in range(ctx.n_batch):
-            rng = np.random.default_rng(int(ctx.u[b] * 2**53))
+            rng = np.random.default_rng(history_seed(self.seed, ctx, b))
             p = probs[b]
             cdf = np.cumsum(p)
             h = np.minimum(np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right"), n - 1)

@@ -13,7 +13,7 @@ from activeclass._validation import check_int
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
 from activeclass.objectives import information_gain
-from activeclass.policies.base import TIE_TOL, Policy, StepContext
+from activeclass.policies.base import TIE_TOL, Policy, StepContext, history_seed
 from activeclass.problem import Problem
 from activeclass.setfunctions import SetGain
 
@@ -39,6 +39,11 @@ class PathRecedingHorizon(Policy):
         repeated look (a zero diagonal in the travel costs) the horizon alone would not bound it.
     max_tuples, n_samples : int
         Exact/Monte Carlo switch of the set objective (small defaults keep re-planning cheap).
+    seed : int, default 0
+        Seed of the Monte Carlo estimate, combined with the episode's history by
+        :func:`~activeclass.policies.history_seed`: the policy stays deterministic (the same
+        history gives the same choice, in the harness and through :meth:`select`), and every
+        candidate path of a step is scored on the same draws.
 
     The horizon is the only budget the planned path respects; a
     :class:`~activeclass.stopping.Budget` restricts the view actually taken.
@@ -51,6 +56,7 @@ class PathRecedingHorizon(Policy):
         max_path_len: int | None = None,
         max_tuples: int = 512,
         n_samples: int = 256,
+        seed: int = 0,
         name: str = "path-rh",
     ) -> None:
         if isinstance(horizon_cost, bool) or not isinstance(horizon_cost, (int, float, np.number)):
@@ -63,11 +69,8 @@ class PathRecedingHorizon(Policy):
         self.horizon_cost = float(horizon_cost)
         self.max_tuples = max_tuples
         self.n_samples = n_samples
+        self.seed = check_int("seed", seed)
         self.name = name
-        self._rng: np.random.Generator | None = None
-
-    def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
-        self._rng = rng
 
     def _path_value(
         self,
@@ -76,7 +79,7 @@ class PathRecedingHorizon(Policy):
         first: int,
         budget: float,
         avail: NDArray[np.bool_],
-        seed: int,
+        seed: np.random.SeedSequence,
     ) -> float:
         sg = SetGain(
             problem,
@@ -123,8 +126,9 @@ class PathRecedingHorizon(Policy):
                 cand = np.flatnonzero(avail)
                 out[i] = int(cand[np.argmin(step[cand])])
                 continue
-            # a seed per (episode step, row) from the step's uniform keeps batched == single
-            seed = int(ctx.u[i] * 2**32)
+            # seeded from the policy's seed and this episode's history (never ctx.u: the
+            # policy is deterministic), so batched, regrouped and single choices agree
+            seed = history_seed(self.seed, ctx, i)
             vals = np.array(
                 [
                     self._path_value(
