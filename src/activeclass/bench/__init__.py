@@ -7,6 +7,20 @@ otherwise: absolute times drift on shared machines, ratios measured side by side
 
 from __future__ import annotations
 
-from activeclass.bench.timing import blas_info, median_time, paired_times
+from typing import TYPE_CHECKING
+
+from activeclass._lazy import lazy_names
+
+if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use below
+    from activeclass.bench.timing import blas_info, median_time, paired_times
 
 __all__ = ["blas_info", "median_time", "paired_times"]
+
+# Public name -> the module that defines it (nothing heavy loads before a name is used).
+_LAZY: dict[str, str] = {
+    "blas_info": "activeclass.bench.timing",
+    "median_time": "activeclass.bench.timing",
+    "paired_times": "activeclass.bench.timing",
+}
+
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)

@@ -15,35 +15,40 @@ scikit-learn is optional: it is imported inside the functions that use it.
 
 from __future__ import annotations
 
-from activeclass.models.dependence import (
-    DependentFeatures,
-    Merged,
-    conditional_mutual_information,
-    find_dependent_features,
-    merge_features,
-)
-from activeclass.models.feature import (
-    EXACT_LIMIT,
-    Categorical,
-    Continuous,
-    Feature,
-    FeatureModel,
-    Gaussian,
-    MonteCarloEstimate,
-)
-from activeclass.models.kernel import (
-    GaussianProcess,
-    NadarayaWatson,
-    interpolate_visibility,
-    predict_information_gain,
-)
-from activeclass.models.learn import (
-    Calibration,
-    calibration,
-    fit_feature_model,
-    fit_features,
-    fit_visibility,
-)
+from typing import TYPE_CHECKING
+
+from activeclass._lazy import lazy_names
+
+if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use below
+    from activeclass.models.dependence import (
+        DependentFeatures,
+        Merged,
+        conditional_mutual_information,
+        find_dependent_features,
+        merge_features,
+    )
+    from activeclass.models.feature import (
+        EXACT_LIMIT,
+        Categorical,
+        Continuous,
+        Feature,
+        FeatureModel,
+        Gaussian,
+        MonteCarloEstimate,
+    )
+    from activeclass.models.kernel import (
+        GaussianProcess,
+        NadarayaWatson,
+        interpolate_visibility,
+        predict_information_gain,
+    )
+    from activeclass.models.learn import (
+        Calibration,
+        calibration,
+        fit_feature_model,
+        fit_features,
+        fit_visibility,
+    )
 
 __all__ = [
     "EXACT_LIMIT",
@@ -68,3 +73,30 @@ __all__ = [
     "merge_features",
     "predict_information_gain",
 ]
+
+# Public name -> the module that defines it (nothing heavy loads before a name is used).
+_LAZY: dict[str, str] = {
+    "DependentFeatures": "activeclass.models.dependence",
+    "Merged": "activeclass.models.dependence",
+    "conditional_mutual_information": "activeclass.models.dependence",
+    "find_dependent_features": "activeclass.models.dependence",
+    "merge_features": "activeclass.models.dependence",
+    "EXACT_LIMIT": "activeclass.models.feature",
+    "Categorical": "activeclass.models.feature",
+    "Continuous": "activeclass.models.feature",
+    "Feature": "activeclass.models.feature",
+    "FeatureModel": "activeclass.models.feature",
+    "Gaussian": "activeclass.models.feature",
+    "MonteCarloEstimate": "activeclass.models.feature",
+    "GaussianProcess": "activeclass.models.kernel",
+    "NadarayaWatson": "activeclass.models.kernel",
+    "interpolate_visibility": "activeclass.models.kernel",
+    "predict_information_gain": "activeclass.models.kernel",
+    "Calibration": "activeclass.models.learn",
+    "calibration": "activeclass.models.learn",
+    "fit_feature_model": "activeclass.models.learn",
+    "fit_features": "activeclass.models.learn",
+    "fit_visibility": "activeclass.models.learn",
+}
+
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)

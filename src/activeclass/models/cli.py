@@ -12,16 +12,21 @@ import argparse
 import json
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:  # numpy and the models load in the functions: ``models --help`` stays light
+    import numpy as np
 
-from activeclass.models.feature import Categorical, FeatureModel
+    from activeclass.models.feature import FeatureModel
 
 __all__ = ["add_subparser", "main", "mc_check", "register", "run"]
 
 
 def _random_model(rng: np.random.Generator, **kwargs: Any) -> FeatureModel:
+    import numpy as np
+
+    from activeclass.models.feature import Categorical, FeatureModel
+
     n = int(rng.integers(2, 6))
     k = int(rng.integers(2, 6))
     m = int(rng.integers(2, 6))
@@ -41,6 +46,8 @@ def mc_check(
     the largest and mean ``|z|``, the fraction within 3 SE, the mean SE, and the time of one
     ``information_gain`` call on ``batch`` beliefs (cache built beforehand).
     """
+    import numpy as np
+
     out: dict[str, Any] = {"n_models": n_models, "n_samples": n_samples, "seed": seed}
     for est in ("posterior", "pointwise"):
         zs, ses, t_mc, t_ex = [], [], 0.0, 0.0

@@ -16,12 +16,17 @@ read it back with :class:`Store`. Nothing here imports Dask or matplotlib until 
 
 from __future__ import annotations
 
-from activeclass.sweep.errors import StoreError, SweepError, SweepFileError
-from activeclass.sweep.run import RunReport, run_sweep
-from activeclass.sweep.sources import random_problem, register_generator
-from activeclass.sweep.spec import Sweep, Trial, load_sweep, parse_sweep
-from activeclass.sweep.store import Store, StoreStatus
-from activeclass.sweep.trial import run_trial
+from typing import TYPE_CHECKING
+
+from activeclass._lazy import lazy_names
+
+if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use below
+    from activeclass.sweep.errors import StoreError, SweepError, SweepFileError
+    from activeclass.sweep.run import RunReport, run_sweep
+    from activeclass.sweep.sources import random_problem, register_generator
+    from activeclass.sweep.spec import Sweep, Trial, load_sweep, parse_sweep
+    from activeclass.sweep.store import Store, StoreStatus
+    from activeclass.sweep.trial import run_trial
 
 __all__ = [
     "RunReport",
@@ -39,3 +44,23 @@ __all__ = [
     "run_sweep",
     "run_trial",
 ]
+
+# Public name -> the module that defines it (nothing heavy loads before a name is used).
+_LAZY: dict[str, str] = {
+    "StoreError": "activeclass.sweep.errors",
+    "SweepError": "activeclass.sweep.errors",
+    "SweepFileError": "activeclass.sweep.errors",
+    "RunReport": "activeclass.sweep.run",
+    "run_sweep": "activeclass.sweep.run",
+    "random_problem": "activeclass.sweep.sources",
+    "register_generator": "activeclass.sweep.sources",
+    "Sweep": "activeclass.sweep.spec",
+    "Trial": "activeclass.sweep.spec",
+    "load_sweep": "activeclass.sweep.spec",
+    "parse_sweep": "activeclass.sweep.spec",
+    "Store": "activeclass.sweep.store",
+    "StoreStatus": "activeclass.sweep.store",
+    "run_trial": "activeclass.sweep.trial",
+}
+
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)

@@ -10,8 +10,6 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
 __all__ = ["register"]
 
 
@@ -69,6 +67,8 @@ def _load(spec: str):
 
 
 def _gap(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from activeclass.theory.instances import binary_search_instance
     from activeclass.theory.optimal import adaptivity_gap, optimal_policy
 
@@ -100,6 +100,8 @@ def _optimal(args: argparse.Namespace) -> int:
 
 
 def _checks(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from activeclass.theory import checks
     from activeclass.theory.submodularity import (
         adaptive_submodularity_counterexample,
@@ -139,6 +141,8 @@ def _timed(fn: object) -> float:
 
 def _limits(args: argparse.Namespace) -> int:
     """Grow each kind of instance until one solve takes longer than ``--seconds``."""
+    import numpy as np
+
     from activeclass.errors import LimitExceeded
     from activeclass.theory.instances import (
         all_subsets_instance,

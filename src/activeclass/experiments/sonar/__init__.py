@@ -15,31 +15,36 @@ Figures (:mod:`.figures`) need matplotlib and import it only when called.
 
 from __future__ import annotations
 
-from activeclass.experiments.sonar.data import (
-    SonarDataset,
-    SonarExperimentData,
-    make_experiment_data,
-    read_log_dir,
-    write_log_dir,
-)
-from activeclass.experiments.sonar.experiment import SonarSettings, run
-from activeclass.experiments.sonar.pipeline import (
-    PoseKernelRegressor,
-    ThresholdResult,
-    correct_target_pixels,
-    learn_threshold,
-    orderings,
-)
-from activeclass.experiments.sonar.simulator import (
-    HullConfig,
-    Pose,
-    SonarConfig,
-    SonarFrame,
-    SonarScene,
-    TargetConfig,
-    render,
-    render_many,
-)
+from typing import TYPE_CHECKING
+
+from activeclass._lazy import lazy_names
+
+if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use below
+    from activeclass.experiments.sonar.data import (
+        SonarDataset,
+        SonarExperimentData,
+        make_experiment_data,
+        read_log_dir,
+        write_log_dir,
+    )
+    from activeclass.experiments.sonar.experiment import SonarSettings, run
+    from activeclass.experiments.sonar.pipeline import (
+        PoseKernelRegressor,
+        ThresholdResult,
+        correct_target_pixels,
+        learn_threshold,
+        orderings,
+    )
+    from activeclass.experiments.sonar.simulator import (
+        HullConfig,
+        Pose,
+        SonarConfig,
+        SonarFrame,
+        SonarScene,
+        TargetConfig,
+        render,
+        render_many,
+    )
 
 __all__ = [
     "HullConfig",
@@ -63,3 +68,29 @@ __all__ = [
     "run",
     "write_log_dir",
 ]
+
+# Public name -> the module that defines it (nothing heavy loads before a name is used).
+_LAZY: dict[str, str] = {
+    "SonarDataset": "activeclass.experiments.sonar.data",
+    "SonarExperimentData": "activeclass.experiments.sonar.data",
+    "make_experiment_data": "activeclass.experiments.sonar.data",
+    "read_log_dir": "activeclass.experiments.sonar.data",
+    "write_log_dir": "activeclass.experiments.sonar.data",
+    "SonarSettings": "activeclass.experiments.sonar.experiment",
+    "run": "activeclass.experiments.sonar.experiment",
+    "PoseKernelRegressor": "activeclass.experiments.sonar.pipeline",
+    "ThresholdResult": "activeclass.experiments.sonar.pipeline",
+    "correct_target_pixels": "activeclass.experiments.sonar.pipeline",
+    "learn_threshold": "activeclass.experiments.sonar.pipeline",
+    "orderings": "activeclass.experiments.sonar.pipeline",
+    "HullConfig": "activeclass.experiments.sonar.simulator",
+    "Pose": "activeclass.experiments.sonar.simulator",
+    "SonarConfig": "activeclass.experiments.sonar.simulator",
+    "SonarFrame": "activeclass.experiments.sonar.simulator",
+    "SonarScene": "activeclass.experiments.sonar.simulator",
+    "TargetConfig": "activeclass.experiments.sonar.simulator",
+    "render": "activeclass.experiments.sonar.simulator",
+    "render_many": "activeclass.experiments.sonar.simulator",
+}
+
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
