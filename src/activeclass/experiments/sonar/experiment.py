@@ -552,11 +552,9 @@ def _models_predictor(
 ) -> dict[str, Any]:
     """The predicted ordering with :class:`activeclass.models.kernel.NadarayaWatson` (the
     feature-model package's estimator: one bandwidth over standardized pose dimensions, heading
-    circular) in place of :class:`PoseKernelRegressor`; empty if that module is missing."""
-    try:
-        from activeclass.models.kernel import NadarayaWatson
-    except ImportError:  # pragma: no cover - depends on the checkout
-        return {}
+    circular) in place of :class:`PoseKernelRegressor`; empty without training masks."""
+    from activeclass.models.kernel import NadarayaWatson
+
     if data.train.masks is None:
         return {}
     vals = _train_counts(data.train, res.threshold.threshold, settings.count)
