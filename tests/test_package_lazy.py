@@ -8,6 +8,7 @@ import sys
 import pytest
 
 import activeclass as ac
+from activeclass.cli.app import PLUGINS
 
 
 def test_every_public_name_resolves_to_its_module_object():
@@ -37,3 +38,75 @@ def test_import_loads_no_numerical_library_until_a_name_is_used():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "True"]
+
+
+# -- the subpackages' lazy names (activeclass._lazy) and the plug-in commands' --help ----------
+
+LAZY_PACKAGES = (
+    "activeclass.bench",
+    "activeclass.experiments.polyhedra",
+    "activeclass.experiments.sonar",
+    "activeclass.models",
+    "activeclass.sweep",
+    "activeclass.theory",
+)
+
+
+@pytest.mark.parametrize("package", LAZY_PACKAGES)
+def test_a_subpackage_resolves_every_public_name_to_its_defining_module(package: str):
+    import importlib
+
+    mod = importlib.import_module(package)
+    assert set(mod._LAZY) == set(mod.__all__)  # the table and __all__ cannot drift apart
+    for name, where in mod._LAZY.items():
+        assert getattr(mod, name) is getattr(importlib.import_module(where), name), name
+    assert set(mod.__all__) <= set(dir(mod))
+    namespace: dict = {}
+    exec(f"from {package} import *", namespace)
+    assert set(mod.__all__) <= set(namespace)
+    with pytest.raises(AttributeError, match=rf"module '{package}' has no attribute 'nope'"):
+        mod.nope  # noqa: B018
+
+
+HEAVY = ("numpy", "scipy", "pandas", "matplotlib")
+_PROBE = """
+import contextlib, io, runpy, sys
+sys.argv = ["activeclass", *sys.argv[1:], "--help"]
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        runpy.run_module("activeclass", run_name="__main__")
+    except SystemExit as exc:
+        assert exc.code == 0, exc.code
+print(" ".join(sorted({m.partition(".")[0] for m in sys.modules} & set(HEAVY))))
+"""
+
+# Plug-in commands whose --help still loads a numerical library, and why (not xfail: they are
+# owned elsewhere or need more than lazy __init__s; remove an entry once its command is light).
+HEAVY_HELP = {
+    # activeclass.experiments.multiview/__init__ imports .datasets (numpy, pandas) eagerly and
+    # cli._common imports .policies to list DEFAULT_POLICIES while building the parser
+    "benchmark": "multiview imports numpy and pandas to build its parsers",
+    "dataset": "multiview's __init__ imports numpy and pandas",
+    # the generated parsers need every Experiment object: multiview's (above), and the
+    # polyhedra/sonar/theory experiment modules, report and _validation import numpy at the top
+    "reproduce": "building the experiments' parsers imports their modules (numpy, pandas)",
+}
+
+
+def _help_imports(command: str) -> list[str]:
+    code = _PROBE.replace("HEAVY", repr(HEAVY))
+    out = subprocess.run(
+        [sys.executable, "-c", code, command], capture_output=True, text=True, check=True
+    )
+    return out.stdout.split()
+
+
+def test_the_heavy_help_exclusions_name_real_plug_in_commands_that_are_still_heavy():
+    assert set(HEAVY_HELP) <= set(PLUGINS)
+    # the probe sees a heavy import (so the test below can fail): an excluded command's
+    assert "numpy" in _help_imports("dataset")
+
+
+@pytest.mark.parametrize("command", [c for c in PLUGINS if c not in HEAVY_HELP])
+def test_plug_in_help_imports_no_numerical_library(command: str):
+    assert _help_imports(command) == [], f"activeclass {command} --help"
