@@ -5,8 +5,10 @@ spike from another process hits both alike; the ratio says how much the package 
 interpreter's own start. ``activeclass --help`` imports no numerical library (the package's
 names and the plug-in commands load on first use), so it must stay under a second.
 
-Plug-in commands (``sweep``, ``theory``, ...) import their own subpackage to build their
-parser; their ``--help`` times are reported per command (full run only) so a slow one shows.
+Plug-in commands build their parser from argparse-level modules (``sweep``, ``theory``,
+``bench`` and ``models`` load no numpy; ``reproduce``, ``benchmark`` and ``dataset`` still do,
+through the experiments' modules); their ``--help`` times are reported per command (full run
+only) so a slow one shows.
 """
 
 from __future__ import annotations
