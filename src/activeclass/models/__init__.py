@@ -9,6 +9,10 @@
   continuous locations (Nadaraya-Watson, Gaussian-process regression).
 - :mod:`~activeclass.models.dependence`: the conditional-independence assumption, a detector of
   dependent features and a merge remedy.
+- :mod:`~activeclass.models.softscore`: :class:`SoftScoreModel`, outcomes are a classifier's score
+  vectors (likelihood from held-out scores, temperature and tempering exponent, Monte Carlo gain).
+- :mod:`~activeclass.models.templates`: :class:`PoseTemplates`, pose-aware likelihood of a
+  descriptor by interpolating between training yaws (known and unknown pose).
 
 scikit-learn is optional: it is imported inside the functions that use it.
 """
@@ -44,6 +48,16 @@ from activeclass.models.learn import (
     fit_features,
     fit_visibility,
 )
+from activeclass.models.softscore import (
+    PosteriorRatio,
+    ScoreLikelihood,
+    SoftScoreModel,
+    classifier_scores,
+    cluster_se,
+    fit_tau,
+    fit_temperature,
+)
+from activeclass.models.templates import PoseTemplates, TemplateFit, fit_templates, sequence_grid
 
 __all__ = [
     "EXACT_LIMIT",
@@ -58,13 +72,24 @@ __all__ = [
     "Merged",
     "MonteCarloEstimate",
     "NadarayaWatson",
+    "PoseTemplates",
+    "PosteriorRatio",
+    "ScoreLikelihood",
+    "SoftScoreModel",
+    "TemplateFit",
     "calibration",
+    "classifier_scores",
+    "cluster_se",
     "conditional_mutual_information",
     "find_dependent_features",
     "fit_feature_model",
     "fit_features",
+    "fit_tau",
+    "fit_temperature",
+    "fit_templates",
     "fit_visibility",
     "interpolate_visibility",
     "merge_features",
     "predict_information_gain",
+    "sequence_grid",
 ]

@@ -1,0 +1,541 @@
+"""Soft-score observation models: the outcome of a view is a classifier's score vector.
+
+A hard label (the class a classifier names) throws away how sure the classifier was; a view
+whose classifier is confident and right is worth more than one where it hesitates. Here the
+outcome of a view is the whole score vector ``o`` (log-probabilities from ``predict_proba`` or
+the margins of ``decision_function`` of any scikit-learn classifier), and the model has two
+parts:
+
+*likelihood*
+    A :class:`ScoreLikelihood` gives ``log p(o | class c, view m)`` up to a term that depends on
+    ``o`` alone (it cancels in Bayes' rule and in the information gain).
+    :class:`PosteriorRatio` is the estimator for a classifier's scores (see its docstring for
+    the choice); :class:`activeclass.models.templates.PoseTemplates` is a pose-aware one.
+*outcome samples*
+    ``samples[m, c, s]``: ``S`` score vectors representative of what class ``c`` shows at view
+    ``m`` -- held-out cross-validation scores of that class at that view, never the training
+    fit's own scores. They carry the per-view information: a view where class ``c``'s held-out
+    scores are confident and right gains more.
+
+:class:`SoftScoreModel` joins them into an :class:`~activeclass.ObservationModel`, so every
+policy, :func:`activeclass.evaluate`, the environment and sweeps use it unchanged. Information
+gain is a Monte Carlo estimate stratified by hypothesis,
+
+.. math:: I(H; O_m \\mid b) = \\mathbb{H}(b) - \\sum_h b(h)\\, \\frac{1}{S}\\sum_s
+          \\mathbb{H}\\big(b(\\cdot \\mid o_{m,h,s})\\big),
+
+over the stored samples (deterministic) or a seeded resample of them with a standard error
+(:meth:`SoftScoreModel.information_gain_with_se`).
+
+Two corrections for real data:
+
+*temperature* ``T``
+    :func:`fit_temperature` scales scores ``o / T`` to minimize the held-out log-loss; fit it on
+    folds whose held-out views sit between the fold's training views as test views sit between
+    the training views (the multi-view benchmark's alternate-yaw folds).
+*tempering exponent* ``tau``
+    Views of one object are not conditionally independent given the class: its errors repeat
+    across views (a mirror-symmetric object confuses the same way at 0 and 180 degrees). Fusing
+    ``k`` views as if independent multiplies ``k`` likelihoods and over-counts evidence; raising
+    each likelihood to ``tau <= 1`` discounts it. :func:`fit_tau` chooses ``tau`` by the
+    held-out log-loss of the fused posterior of several views of one sequence; ``tau = 1`` is the
+    untempered model.
+
+scikit-learn is needed only by :func:`classifier_scores`' callers (any object with
+``predict_proba`` or ``decision_function`` works).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import entr, log_softmax, logsumexp
+
+from activeclass._validation import as_float_array
+from activeclass.errors import InvalidArgument, InvalidProblem
+from activeclass.models.feature import MonteCarloEstimate
+
+__all__ = [
+    "PosteriorRatio",
+    "ScoreLikelihood",
+    "SoftScoreModel",
+    "classifier_scores",
+    "cluster_se",
+    "fit_tau",
+    "fit_temperature",
+]
+
+_T_BOUNDS = (1e-3, 1e3)
+
+
+def _check_scores(name: str, scores: ArrayLike, ndim: int = 2) -> NDArray[np.float64]:
+    arr = as_float_array(name, scores, ndim=ndim)
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InvalidProblem(
+            f"{name}[{', '.join(map(str, idx))}]: scores must be finite, got {arr[idx]!r} "
+            f"({int(bad.sum())} non-finite values)"
+        )
+    return arr
+
+
+def classifier_scores(classifier: Any, x: ArrayLike) -> NDArray[np.float64]:
+    """Score vectors of a fitted classifier: ``log predict_proba`` or ``decision_function``.
+
+    Parameters
+    ----------
+    classifier : object
+        Fitted; has ``predict_proba`` (preferred) or ``decision_function``.
+    x : array-like of shape (n, n_features)
+
+    Returns
+    -------
+    ndarray of shape (n, n_classes)
+        Log-probabilities (floored at ``log 1e-300``) or margins; a binary
+        ``decision_function`` ``f`` becomes ``(-f/2, f/2)``.
+
+    Raises
+    ------
+    InvalidArgument
+        When the classifier has neither method.
+    InvalidProblem
+        When the scores contain NaN or infinity (the message names the row).
+    """
+    if hasattr(classifier, "predict_proba"):
+        p = np.asarray(classifier.predict_proba(x), dtype=np.float64)
+        s = np.log(np.clip(p, 1e-300, None))
+    elif hasattr(classifier, "decision_function"):
+        s = np.asarray(classifier.decision_function(x), dtype=np.float64)
+        if s.ndim == 1:
+            s = np.stack([-s / 2, s / 2], axis=1)
+    else:
+        raise InvalidArgument(
+            f"classifier: {type(classifier).__name__} has neither predict_proba nor "
+            "decision_function"
+        )
+    return _check_scores("scores", s)
+
+
+def fit_temperature(scores: ArrayLike, labels: ArrayLike) -> float:
+    """The temperature ``T`` minimizing the mean log-loss of ``softmax(scores / T)``.
+
+    Parameters
+    ----------
+    scores : array-like of shape (n, n_classes)
+        Held-out scores (log-probabilities or margins).
+    labels : array-like of int, shape (n,)
+
+    Returns
+    -------
+    float in ``[1e-3, 1e3]``
+        ``T > 1`` softens over-confident scores, ``T < 1`` sharpens under-confident ones.
+    """
+    from scipy.optimize import minimize_scalar
+
+    s = _check_scores("scores", scores)
+    y = np.asarray(labels, dtype=np.intp)
+    if y.shape != (len(s),) or (y < 0).any() or (y >= s.shape[1]).any():
+        raise InvalidArgument(
+            f"labels: expected {len(s)} class indices in [0, {s.shape[1]}), got shape {y.shape}"
+        )
+    rows = np.arange(len(y))
+
+    def nll(log_t: float) -> float:
+        return float(-np.mean(log_softmax(s / np.exp(log_t), axis=1)[rows, y]))
+
+    res = minimize_scalar(nll, bounds=tuple(np.log(_T_BOUNDS)), method="bounded")
+    return float(np.exp(res.x))
+
+
+def fit_tau(
+    log_lik: ArrayLike,
+    labels: ArrayLike,
+    groups: ArrayLike,
+    *,
+    k: int = 3,
+    n_draws: int = 2000,
+    rng: np.random.Generator,
+) -> float:
+    """The tempering exponent ``tau`` minimizing the log-loss of ``k``-view fused posteriors.
+
+    Parameters
+    ----------
+    log_lik : array-like of shape (n, n_classes)
+        Held-out per-view log-likelihoods (temperature already applied).
+    labels : array-like of int, shape (n,)
+    groups : array-like, shape (n,)
+        Which views belong together (one object, one sequence); ``k`` distinct views of one
+        group are fused by ``tau * sum log_lik``.
+    k : int, default 3
+    n_draws : int, default 2000
+        Random ``k``-subsets drawn (groups with fewer than ``k`` views are skipped).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    float in ``[0.05, 1]``
+        1 when no group has ``k`` views.
+    """
+    from scipy.optimize import minimize_scalar
+
+    ll = _check_scores("log_lik", log_lik)
+    y = np.asarray(labels, dtype=np.intp)
+    g = np.asarray(groups)
+    members = [np.flatnonzero(g == v) for v in np.unique(g)]
+    members = [idx for idx in members if len(idx) >= k]
+    if not members:
+        return 1.0
+    pick = rng.integers(len(members), size=n_draws)
+    sets = np.stack([rng.choice(members[i], size=k, replace=False) for i in pick])
+    fused = ll[sets].sum(axis=1)  # (n_draws, C)
+    truth = y[sets[:, 0]]
+    rows = np.arange(n_draws)
+
+    def nll(tau: float) -> float:
+        return float(-np.mean(log_softmax(tau * fused, axis=1)[rows, truth]))
+
+    res = minimize_scalar(nll, bounds=(0.05, 1.0), method="bounded")
+    return float(res.x)
+
+
+def cluster_se(values: ArrayLike, clusters: ArrayLike) -> float:
+    """Cluster-robust standard error of the mean of ``values``.
+
+    :math:`\\mathrm{se} = \\sqrt{\\tfrac{G}{G-1}\\sum_g (\\sum_{i\\in g} (x_i - \\bar x))^2} / n`,
+    ``G`` clusters and ``n`` values: episodes replaying one test sequence are not independent.
+    0 with fewer than two clusters.
+    """
+    x = np.asarray(values, dtype=np.float64).ravel()
+    c = np.asarray(clusters).ravel()
+    if x.shape != c.shape:
+        raise InvalidArgument(f"clusters: expected shape {x.shape}, got {c.shape}")
+    _, inv = np.unique(c, return_inverse=True)
+    n_g = int(inv.max()) + 1 if len(inv) else 0
+    if n_g < 2:
+        return 0.0
+    sums = np.bincount(inv, weights=x - x.mean(), minlength=n_g)
+    return float(np.sqrt(n_g / (n_g - 1) * np.sum(sums**2)) / len(x))
+
+
+@runtime_checkable
+class ScoreLikelihood(Protocol):
+    """``log p(o | c, m)`` of score vectors, up to a term in ``o`` alone."""
+
+    @property
+    def n_views(self) -> int: ...
+
+    @property
+    def n_classes(self) -> int: ...
+
+    @property
+    def n_dims(self) -> int:
+        """Length ``D`` of one outcome vector."""
+        ...
+
+    def log_likelihood_all(self, outcomes: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(B, M, C)`` log-likelihood of each of ``B`` outcomes at every view and class."""
+        ...
+
+
+@dataclass(frozen=True)
+class PosteriorRatio:
+    """The calibrated posterior divided by the training prior: ``log p(o|c) = log q_T(c|o) -
+    log pi_c + const(o)``.
+
+    Why this estimator: with one or a few held-out score vectors per (class, view) -- what a
+    turntable recording gives -- no density in ``D = n_classes`` dimensions (a kernel density on
+    log-probabilities, a Dirichlet fit) can be estimated per (class, view). A classifier trained
+    on all views with prior ``pi`` estimates ``q(c | o)``; Bayes' rule makes
+    ``q(c | o) / pi_c`` proportional to ``p(o | c)`` with a factor that depends on ``o`` only,
+    which cancels in every posterior and information gain. Temperature scaling (``T``) makes
+    ``q`` calibrated. The view does not enter the likelihood (the classifier pools views); it
+    enters the planning through the outcome samples of each view.
+
+    Attributes
+    ----------
+    temperature : float
+    log_prior : ndarray of shape (n_classes,)
+        Log class frequencies of the classifier's training set.
+    n_views : int
+    """
+
+    temperature: float
+    log_prior: NDArray[np.float64]
+    n_views: int
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.temperature) or self.temperature <= 0:
+            raise InvalidArgument(f"temperature: must be > 0, got {self.temperature!r}")
+        lp = _check_scores("log_prior", self.log_prior, ndim=1)
+        object.__setattr__(self, "log_prior", lp)
+        if self.n_views < 1:
+            raise InvalidArgument(f"n_views: must be >= 1, got {self.n_views!r}")
+
+    @property
+    def n_classes(self) -> int:
+        return len(self.log_prior)
+
+    @property
+    def n_dims(self) -> int:
+        return len(self.log_prior)
+
+    def log_likelihood_all(self, outcomes: NDArray[np.float64]) -> NDArray[np.float64]:
+        ll = log_softmax(outcomes / self.temperature, axis=-1) - self.log_prior
+        return np.broadcast_to(ll[:, None, :], (len(ll), self.n_views, self.n_classes))
+
+
+class SoftScoreModel:
+    """An :class:`~activeclass.ObservationModel` whose outcomes are score vectors.
+
+    Parameters
+    ----------
+    likelihood : ScoreLikelihood
+        ``log p(o | c, m)`` (see the module docstring).
+    samples : array-like of shape (n_views, n_classes, S, D)
+        Outcome samples per (view, class), e.g. held-out cross-validation scores.
+    tau : float, default 1
+        Tempering exponent on the likelihood, in ``(0, 1]`` usually (``fit_tau``).
+    pose : {"known", "unknown"}, default "known"
+        ``known``: hypotheses are the ``C`` classes and views absolute. ``unknown``:
+        hypotheses are ``h = c * M + s`` (class ``c`` first seen at view ``s``) and view ``r``
+        is a rotation by ``r`` bins from the first look, showing view ``(s + r) mod M``.
+
+    Notes
+    -----
+    Shapes: ``M`` views, ``N`` hypotheses (``C`` or ``C * M``), ``S`` samples per stratum.
+    The Monte Carlo table ``log p(o_{m,h,s} | h', m)`` of shape ``(M, N, N, S)`` is built once.
+    """
+
+    def __init__(
+        self,
+        likelihood: ScoreLikelihood,
+        samples: ArrayLike,
+        *,
+        tau: float = 1.0,
+        pose: str = "known",
+    ) -> None:
+        if not isinstance(likelihood, ScoreLikelihood):
+            raise InvalidArgument(
+                f"likelihood: expected a ScoreLikelihood, got {type(likelihood).__name__}"
+            )
+        if pose not in ("known", "unknown"):
+            raise InvalidArgument(f"pose: expected 'known' or 'unknown', got {pose!r}")
+        if not np.isfinite(tau) or tau <= 0:
+            raise InvalidArgument(f"tau: must be > 0, got {tau!r}")
+        smp = _check_scores("samples", samples, ndim=4)
+        m, c = likelihood.n_views, likelihood.n_classes
+        if smp.shape[:2] != (m, c) or smp.shape[3] != likelihood.n_dims or smp.shape[2] < 1:
+            raise InvalidProblem(
+                f"samples: expected shape ({m}, {c}, S >= 1, {likelihood.n_dims}), got {smp.shape}"
+            )
+        self._lik = likelihood
+        self._samples = smp
+        self._samples.setflags(write=False)
+        self._tau = float(tau)
+        self._pose = pose
+        self._m, self._c = m, c
+        self._n = c * m if pose == "unknown" else c
+        s = smp.shape[2]
+        flat = smp.reshape(m * c * s, -1)
+        all_ll = self._tau * np.concatenate(
+            [self._lik.log_likelihood_all(flat[i : i + 4096]) for i in range(0, len(flat), 4096)]
+        ).reshape(m, c, s, m, c)  # [view of sample, class of sample, s, view, class]
+        jj = np.arange(s)[None, None, None, None, None, :]
+        if pose == "known":
+            v = np.arange(m)[:, None, None, None]
+            cc = np.arange(c)
+            # table[j, h', h, s] = log p(o_{j,h,s} | h', j)
+            table = all_ll[v, cc[None, None, :, None], jj[0, 0], v, cc[None, :, None, None]]
+        else:
+            r = np.arange(m)
+            absv = (r[:, None] + r[None, :]) % m  # [r, s] -> absolute view shown
+            cc = np.arange(c)
+            # axes (r, c', s', c, s, j): sample of (c, s) at action r, under (c', s')
+            i0 = absv[:, None, None, None, :, None]
+            i1 = cc[None, None, None, :, None, None]
+            i3 = absv[:, None, :, None, None, None]
+            i4 = cc[None, :, None, None, None, None]
+            table = all_ll[i0, i1, jj, i3, i4].reshape(m, c * m, c * m, s)
+        self._table = np.ascontiguousarray(table)
+        self._table.setflags(write=False)
+
+    # -- shape -------------------------------------------------------------------------------
+    @property
+    def n_hypotheses(self) -> int:
+        return self._n
+
+    @property
+    def n_views(self) -> int:
+        return self._m
+
+    @property
+    def n_outcomes(self) -> int:
+        return 0
+
+    @property
+    def n_classes(self) -> int:
+        return self._c
+
+    @property
+    def tau(self) -> float:
+        return self._tau
+
+    @property
+    def pose(self) -> str:
+        return self._pose
+
+    @property
+    def n_samples(self) -> int:
+        return int(self._samples.shape[2])
+
+    @property
+    def mc_table(self) -> NDArray[np.float64]:
+        """Read-only ``(M, N, N, S)`` table ``log p(o_{m,h,s} | h', m)`` (tempered)."""
+        return self._table
+
+    def with_tau(self, tau: float) -> SoftScoreModel:
+        """The same model with another tempering exponent."""
+        return SoftScoreModel(self._lik, self._samples, tau=tau, pose=self._pose)
+
+    def class_of(self, hypotheses: ArrayLike) -> NDArray[np.intp]:
+        """Class index of each hypothesis."""
+        h = np.asarray(hypotheses, dtype=np.intp)
+        return h // self._m if self._pose == "unknown" else h
+
+    def loss(self) -> NDArray[np.float64]:
+        """0/1 loss on the class, ``(C, N)``: the decision is the class, not the pose."""
+        return 1.0 - np.eye(self._c)[:, self.class_of(np.arange(self._n))]
+
+    def __repr__(self) -> str:
+        return (
+            f"SoftScoreModel(n_views={self._m}, n_classes={self._c}, pose={self._pose!r}, "
+            f"n_samples={self.n_samples}, tau={self._tau:g})"
+        )
+
+    # -- protocol ----------------------------------------------------------------------------
+    def check_outcomes(self, name: str, outcomes: Any, n: int) -> NDArray[np.float64]:
+        """Score vectors of shape ``(D,)`` (one for all ``n``) or ``(n, D)``, finite."""
+        d = self._lik.n_dims
+        arr = as_float_array(name, outcomes, ndim=(1, 2))
+        if arr.shape[-1] != d or (arr.ndim == 2 and arr.shape[0] != n):
+            raise InvalidProblem(
+                f"{name}: expected score vectors of shape ({d},) or ({n}, {d}), got {arr.shape}"
+            )
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            row = int(np.argwhere(bad)[0][0]) if arr.ndim == 2 else 0
+            raise InvalidProblem(f"{name}[{row}]: scores must be finite (got NaN or infinity)")
+        return arr if arr.ndim == 2 else np.broadcast_to(arr, (n, d))
+
+    def log_likelihood(self, views: NDArray[np.intp], outcomes: Any) -> NDArray[np.float64]:
+        v = np.asarray(views, dtype=np.intp).reshape(-1)
+        o = np.asarray(outcomes, dtype=np.float64).reshape(len(v), -1)
+        all_ll = self._tau * self._lik.log_likelihood_all(o)  # (B, M, C)
+        rows = np.arange(len(v))
+        if self._pose == "known":
+            return np.asarray(all_ll[rows, v, :])
+        s = np.arange(self._m)
+        absv = (s[None, :] + v[:, None]) % self._m  # (B, S): view seen under start s
+        per = all_ll[rows[:, None], absv, :]  # (B, s, C)
+        return np.ascontiguousarray(per.transpose(0, 2, 1).reshape(len(v), self._n))
+
+    def sample(
+        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: np.random.Generator
+    ) -> NDArray[np.float64]:
+        v = np.asarray(views, dtype=np.intp)
+        h = np.asarray(hypotheses, dtype=np.intp)
+        if self._pose == "known":
+            absv, c = v, h
+        else:
+            absv, c = (h % self._m + v) % self._m, h // self._m
+        j = rng.integers(self.n_samples, size=v.shape)
+        return self._samples[absv, c, j]
+
+    def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Monte Carlo ``I(H; O_m | b)`` over all stored samples, ``(M,)`` or ``(B, M)``."""
+        return self._objective(probs, None, self._table)[0]
+
+    def expected_loss_after(
+        self, probs: NDArray[np.float64], loss: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        return self._objective(probs, np.asarray(loss, dtype=np.float64), self._table)[0]
+
+    def information_gain_with_se(
+        self,
+        probs: ArrayLike,
+        *,
+        n_samples: int | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> MonteCarloEstimate:
+        """Information gain with its Monte Carlo standard error.
+
+        Parameters
+        ----------
+        probs : array-like of shape (N,) or (B, N)
+        n_samples : int, optional
+            Samples per stratum drawn (with replacement) from the stored ones with ``rng``;
+            default all stored samples (then ``rng`` is ignored and ``value`` equals
+            :meth:`information_gain`).
+        rng : numpy.random.Generator, optional
+        """
+        p = as_float_array("probs", probs, ndim=(1, 2))
+        if p.shape[-1] != self._n:
+            raise InvalidProblem(f"probs: expected {self._n} hypotheses, got shape {p.shape}")
+        table = self._table
+        s = self.n_samples
+        if n_samples is not None:
+            if rng is None:
+                raise InvalidArgument("rng: required when n_samples is given")
+            if int(n_samples) != n_samples or n_samples < 2:
+                raise InvalidArgument(f"n_samples: expected an integer >= 2, got {n_samples!r}")
+            s = int(n_samples)
+            idx = rng.integers(self.n_samples, size=(self._m, 1, self._n, s))
+            table = np.take_along_axis(table, np.broadcast_to(idx, (*table.shape[:3], s)), 3)
+        value, se = self._objective(p, None, table)
+        return MonteCarloEstimate(value, se, np.zeros(self._m, dtype=bool), s)
+
+    def _objective(
+        self, probs: NDArray[np.float64], loss: NDArray[np.float64] | None, table: NDArray[Any]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Value and standard error per belief; hypotheses of belief below ``_PRUNE`` (relative
+        to the largest) are dropped as strata and as terms of the posterior (their mass bounds
+        the error), so a sharp belief costs ``K**2`` instead of ``N**2``."""
+        single = probs.ndim == 1
+        p = probs[None] if single else probs
+        m = table.shape[0]
+        value = np.empty((len(p), m))
+        se = np.empty((len(p), m))
+        uniq, inv = np.unique(p, axis=0, return_inverse=True)
+        for u, b in enumerate(uniq):
+            sup = np.flatnonzero(b > _PRUNE * b.max())
+            sub = table[:, sup][:, :, sup] if len(sup) < len(b) else table
+            bs = b[sup] / b[sup].sum()
+            lo = None if loss is None else loss[:, sup]
+            v, e = _stratified(sub, bs, lo)
+            value[inv.ravel() == u] = v
+            se[inv.ravel() == u] = e
+        return (value[0], se[0]) if single else (value, se)
+
+
+_PRUNE = 1e-12
+
+
+def _stratified(
+    table: NDArray[np.float64], b: NDArray[np.float64], loss: NDArray[np.float64] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Stratified Monte Carlo for one belief ``b`` (K,) over a ``(M, K, K, S)`` table."""
+    s = table.shape[3]
+    joint = table + np.log(b)[None, :, None, None]  # (M, K', K, S)
+    lse = logsumexp(joint, axis=1, keepdims=True)
+    post = np.exp(joint - lse)
+    if loss is None:
+        term = entr(b).sum() - entr(post).sum(axis=1)  # (M, K, S)
+    else:
+        term = np.einsum("dk,jkhs->jhsd", loss, post).min(axis=-1)
+    mean = term.mean(axis=-1)  # (M, K)
+    var = term.var(axis=-1, ddof=1) if s > 1 else np.zeros_like(mean)
+    return (b * mean).sum(axis=-1), np.sqrt((b * b * var).sum(axis=-1) / s)

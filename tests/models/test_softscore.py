@@ -1,0 +1,218 @@
+"""Tests of the soft-score observation model (activeclass.models.softscore)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.special import log_softmax
+
+import activeclass as ac
+from activeclass.errors import InvalidArgument, InvalidProblem
+from activeclass.experiments.multiview import model as mvm
+from activeclass.models.softscore import (
+    PosteriorRatio,
+    SoftScoreModel,
+    classifier_scores,
+    cluster_se,
+    fit_tau,
+    fit_temperature,
+)
+
+M, C, K = 3, 3, 4
+
+
+class OneHot:
+    """A discretized case: outcomes are one-hot vectors of K symbols, likelihood a table."""
+
+    def __init__(self, table: np.ndarray) -> None:
+        self.table = table  # (M, C, K)
+        self.n_views, self.n_classes, self.n_dims = table.shape
+
+    def log_likelihood_all(self, o: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore"):
+            return np.log(self.table[:, :, o.argmax(axis=1)]).transpose(2, 0, 1)
+
+
+def _discrete(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A table with probabilities in tenths and samples listing each outcome in proportion."""
+    rng = np.random.default_rng(seed)
+    counts = np.stack([rng.multinomial(10, np.ones(K) / K, size=C) for _ in range(M)])
+    table = counts / 10.0
+    samples = np.zeros((M, C, 10, K))
+    for m in range(M):
+        for c in range(C):
+            samples[m, c, np.arange(10), np.repeat(np.arange(K), counts[m, c])] = 1.0
+    return table, samples
+
+
+def test_ig_matches_exact_enumeration_on_a_discretized_case() -> None:
+    table, samples = _discrete()
+    model = SoftScoreModel(OneHot(table), samples)
+    exact = ac.TabularModel(table.transpose(0, 2, 1))
+    b = np.random.default_rng(1).dirichlet(np.ones(C), size=5)
+    np.testing.assert_allclose(model.information_gain(b), exact.information_gain(b), atol=1e-12)
+    loss = 1.0 - np.eye(C)
+    np.testing.assert_allclose(
+        model.expected_loss_after(b, loss), exact.expected_loss_after(b, loss), atol=1e-12
+    )
+
+
+def test_unknown_pose_matches_the_tabular_unknown_pose_problem() -> None:
+    table, samples = _discrete(2)
+    model = SoftScoreModel(OneHot(table), samples, pose="unknown")
+    problem = mvm.unknown_pose_problem(
+        table.transpose(0, 2, 1), ["a", "b", "c"], np.arange(M) * 120.0
+    )
+    assert model.n_hypotheses == C * M == problem.n_hypotheses
+    b = np.random.default_rng(3).dirichlet(np.ones(C * M), size=4)
+    np.testing.assert_allclose(
+        model.information_gain(b), problem.model.information_gain(b), atol=1e-12
+    )
+    # the likelihood of an outcome seen after rotation r under (class, start)
+    o = np.eye(K)[[1, 3]]
+    views = np.array([0, 2])
+    np.testing.assert_allclose(
+        np.exp(model.log_likelihood(views, o)),
+        problem.model.likelihood[views, [1, 3], :],
+        atol=1e-12,
+    )
+    # relative views: hypothesis (c=1, s=2) at rotation 2 shows absolute view (2+2)%3 = 1
+    rng = np.random.default_rng(0)
+    drawn = model.sample(np.array([2] * 50), np.array([1 * M + 2] * 50), rng=rng)
+    assert set(map(tuple, drawn)) <= set(map(tuple, samples[1, 1]))
+    assert model.class_of([0, 3, 8]).tolist() == [0, 1, 2]
+    assert model.loss().shape == (C, C * M)
+
+
+def test_mc_standard_errors_cover_the_full_sample_value_at_the_stated_rate() -> None:
+    rng = np.random.default_rng(5)
+    table = rng.dirichlet(np.ones(K), size=(M, C))
+    samples = np.eye(K)[
+        np.stack([[rng.choice(K, size=400, p=table[m, c]) for c in range(C)] for m in range(M)])
+    ]
+    model = SoftScoreModel(OneHot(table), samples)
+    b = np.array([0.5, 0.3, 0.2])
+    full = model.information_gain(b)
+    hits = []
+    for seed in range(300):
+        est = model.information_gain_with_se(b, n_samples=60, rng=np.random.default_rng(seed))
+        hits.append(np.abs(est.value - full) <= 1.96 * est.standard_error)
+    rate = np.mean(hits)
+    assert 0.88 <= rate <= 0.99, rate
+    # without n_samples the estimate is the deterministic one
+    np.testing.assert_allclose(model.information_gain_with_se(b).value, full)
+
+
+def test_tau_one_reproduces_the_untempered_model_and_tau_scales_log_likelihood() -> None:
+    table, samples = _discrete(4)
+    lik = OneHot(table)
+    base = SoftScoreModel(lik, samples)
+    one = base.with_tau(1.0)
+    b = np.full(C, 1 / C)
+    np.testing.assert_array_equal(one.information_gain(b), base.information_gain(b))
+    half = base.with_tau(0.5)
+    o = np.eye(K)[[0, 2]]
+    np.testing.assert_allclose(
+        half.log_likelihood(np.array([0, 1]), o), 0.5 * base.log_likelihood(np.array([0, 1]), o)
+    )
+    assert np.all(half.information_gain(b) <= base.information_gain(b) + 1e-12)
+
+
+def test_temperature_fit_recovers_a_known_temperature() -> None:
+    rng = np.random.default_rng(0)
+    n, c, t_true = 4000, 5, 2.5
+    logits = rng.normal(0, 3.0, size=(n, c))
+    p = np.exp(log_softmax(logits / t_true, axis=1))
+    y = np.array([rng.choice(c, p=row) for row in p])
+    assert fit_temperature(logits, y) == pytest.approx(t_true, rel=0.1)
+
+
+def test_tau_fit_discounts_repeated_evidence() -> None:
+    rng = np.random.default_rng(1)
+    # three "views" of an object are the same noisy score: fusing three over-counts by 3
+    n_obj, c = 600, 4
+    y = rng.integers(c, size=n_obj)
+    logits = rng.normal(0, 1.0, size=(n_obj, c))
+    logits[np.arange(n_obj), y] += 1.0
+    ll = log_softmax(logits, axis=1)
+    tau = fit_tau(
+        np.repeat(ll, 3, axis=0),
+        np.repeat(y, 3),
+        np.repeat(np.arange(n_obj), 3),
+        k=3,
+        rng=np.random.default_rng(0),
+    )
+    assert tau < 0.6
+
+
+def test_posterior_ratio_and_classifier_scores() -> None:
+    pytest.importorskip("sklearn")
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.svm import LinearSVC
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(60, 3))
+    y = (x[:, 0] > 0).astype(int)
+    clf = LogisticRegression().fit(x, y)
+    s = classifier_scores(clf, x)
+    np.testing.assert_allclose(np.exp(s), clf.predict_proba(x), atol=1e-12)
+    margins = classifier_scores(LinearSVC().fit(x, y), x)
+    assert margins.shape == (60, 2)
+    pr = PosteriorRatio(1.0, np.log([0.25, 0.75]), n_views=2)
+    ll = pr.log_likelihood_all(s)
+    assert ll.shape == (60, 2, 2)
+    np.testing.assert_allclose(ll[:, 0], s - np.log([0.25, 0.75]))
+
+    class NoScores:
+        def predict(self, x: np.ndarray) -> np.ndarray:
+            return x
+
+    with pytest.raises(InvalidArgument, match="neither predict_proba nor decision_function"):
+        classifier_scores(NoScores(), x)
+
+    class NaNScores:
+        def predict_proba(self, x: np.ndarray) -> np.ndarray:
+            out = np.full((len(x), 2), 0.5)
+            out[3, 1] = np.nan
+            return out
+
+    with pytest.raises(InvalidProblem, match=r"scores\[3, 1\]: scores must be finite"):
+        classifier_scores(NaNScores(), x)
+
+
+def test_bad_arguments() -> None:
+    table, samples = _discrete()
+    lik = OneHot(table)
+    with pytest.raises(InvalidProblem, match="samples: expected shape"):
+        SoftScoreModel(lik, samples[:, :2])
+    with pytest.raises(InvalidArgument, match="tau: must be > 0"):
+        SoftScoreModel(lik, samples, tau=0.0)
+    with pytest.raises(InvalidArgument, match="pose: expected"):
+        SoftScoreModel(lik, samples, pose="sideways")
+    model = SoftScoreModel(lik, samples)
+    bad = np.zeros((2, K))
+    bad[1, 0] = np.nan
+    with pytest.raises(InvalidProblem, match=r"obs\[1\]: scores must be finite"):
+        model.check_outcomes("obs", bad, 2)
+    with pytest.raises(InvalidArgument, match="rng: required"):
+        model.information_gain_with_se(np.full(C, 1 / C), n_samples=10)
+    with pytest.raises(InvalidArgument, match="temperature"):
+        PosteriorRatio(0.0, np.zeros(2), 1)
+
+
+def test_evaluate_and_policies_run_unchanged_on_the_soft_model() -> None:
+    table, samples = _discrete()
+    problem = ac.Problem(SoftScoreModel(OneHot(table), samples))
+    df = ac.evaluate(problem, ["random", "ig-adaptive"], n_views=2, n_episodes=8, seed=0)
+    assert set(df["policy"]) == {"random", "ig-adaptive"}
+
+
+def test_cluster_se_against_a_hand_computation() -> None:
+    x = np.array([1.0, 0.0, 1.0, 1.0, 0.0, -1.0])
+    g = np.array([0, 0, 1, 1, 2, 2])
+    # mean 1/3; cluster sums of deviations: 1/3, 4/3, -5/3; sum of squares 42/9
+    expected = np.sqrt(3 / 2 * 42 / 9) / 6
+    assert cluster_se(x, g) == pytest.approx(expected)
+    assert cluster_se(x, np.zeros(6)) == 0.0
+    with pytest.raises(InvalidArgument, match="clusters: expected shape"):
+        cluster_se(x, g[:3])
