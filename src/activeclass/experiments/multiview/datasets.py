@@ -62,6 +62,7 @@ from activeclass.errors import InvalidProblem
 
 __all__ = [
     "MANIFEST_COLUMNS",
+    "MAX_IMAGE_PIXELS",
     "SPLIT_KINDS",
     "Manifest",
     "ReplayInstances",
@@ -78,6 +79,8 @@ __all__ = [
 
 #: Column order of a written manifest; ``sequence`` and ``split`` are optional on input.
 MANIFEST_COLUMNS = ("path", "label", "view_deg", "sequence", "split")
+#: Largest image (width x height) :func:`load_images` decodes: 4096 x 4096.
+MAX_IMAGE_PIXELS = 1 << 24
 #: Names accepted by :func:`make_split`.
 SPLIT_KINDS = ("sparse", "interleaved", "cross", "manifest")
 
@@ -352,22 +355,44 @@ def load_image(path: str) -> NDArray[np.float64]:
     return load_images([path])[0]
 
 
-def load_images(paths: Iterable[str]) -> list[NDArray[np.float64]]:
-    """Load many images (see :func:`load_image`); a MAT file is read once per call."""
+def load_images(
+    paths: Iterable[str], *, rows: Iterable[int] | None = None
+) -> list[NDArray[np.float64]]:
+    """Load many images (see :func:`load_image`); a MAT file is read once per call.
+
+    ``rows`` (the manifest row of each path) makes an error name the row. Images of different
+    sizes and modes are fine (descriptors resample, colour is converted to grayscale).
+
+    Raises
+    ------
+    InvalidProblem
+        On a missing or unreadable file, or an image above :data:`MAX_IMAGE_PIXELS` pixels
+        (checked from the header, before decoding: a decompression bomb is never expanded).
+    """
+    paths = list(paths)
+    row_of = list(range(len(paths))) if rows is None else list(rows)
     mats: dict[str, NDArray[np.float64]] = {}
     out = []
-    for p in paths:
-        file_part, frag = _split_fragment(p)
-        if frag is not None:
-            if file_part not in mats:
-                mats[file_part] = _read_mat_images(file_part)
-            x = mats[file_part]
-            if not 0 <= frag < len(x):
-                raise InvalidProblem(f"image {p!r}: row {frag} outside 0..{len(x) - 1}")
-            out.append(x[frag])
-        else:
-            out.append(_read_picture(file_part))
+    for p, row in zip(paths, row_of, strict=True):
+        try:
+            out.append(_load_one(p, mats))
+        except InvalidProblem as exc:
+            if rows is None:
+                raise
+            raise InvalidProblem(f"manifest row {row}: {exc}") from exc
     return out
+
+
+def _load_one(p: str, mats: dict[str, NDArray[np.float64]]) -> NDArray[np.float64]:
+    file_part, frag = _split_fragment(p)
+    if frag is not None:
+        if file_part not in mats:
+            mats[file_part] = _read_mat_images(file_part)
+        x = mats[file_part]
+        if not 0 <= frag < len(x):
+            raise InvalidProblem(f"image {p!r}: row {frag} outside 0..{len(x) - 1}")
+        return x[frag]
+    return _read_picture(file_part)
 
 
 def _read_mat_images(path: str) -> NDArray[np.float64]:
@@ -391,6 +416,12 @@ def _read_picture(path: str) -> NDArray[np.float64]:
         from PIL import Image
 
         with Image.open(path) as im:
+            w, h = im.size  # from the header: nothing decoded yet
+            if w * h > MAX_IMAGE_PIXELS:
+                raise InvalidProblem(
+                    f"image {path!r}: {w} x {h} pixels is above the limit of "
+                    f"{MAX_IMAGE_PIXELS} (a decompression bomb or not an object image)"
+                )
             arr = np.asarray(im.convert("L"), dtype=np.float64)
     except ImportError:  # pragma: no cover - Pillow ships with matplotlib
         import cv2
@@ -399,7 +430,7 @@ def _read_picture(path: str) -> NDArray[np.float64]:
         if raw is None:
             raise InvalidProblem(f"image {path!r}: not a readable image") from None
         arr = raw.astype(np.float64)
-    except OSError as exc:
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
         raise InvalidProblem(f"image {path!r}: not a readable image ({exc})") from exc
     return arr / 255.0
 
@@ -462,6 +493,7 @@ def make_split(
     *,
     train_spacing: float = 30.0,
     cross_train: str = "object",
+    offset_deg: float = 0.0,
 ) -> Split:
     """Split a manifest into training and test images (see the module docstring).
 
@@ -473,6 +505,9 @@ def make_split(
         Degrees between training viewpoints; rounded so that ``360 / spacing`` is an integer.
     cross_train : str, default "object"
         For ``cross``: prefix of the (short) names of the training sequences.
+    offset_deg : float, default 0
+        Yaw of the first training viewpoint: replicate splits shift the grid by a fraction of
+        the spacing (``0, spacing / R, ...``) to use other frames for training and test.
 
     Raises
     ------
@@ -486,7 +521,9 @@ def make_split(
         raise InvalidProblem(f"train_spacing: must be in (0, 180] degrees, got {train_spacing!r}")
     n_views = max(2, round(360.0 / train_spacing))
     spacing = 360.0 / n_views
-    centres = np.arange(n_views, dtype=np.float64) * spacing
+    if not np.isfinite(offset_deg):
+        raise InvalidProblem(f"offset_deg: must be a finite number, got {offset_deg!r}")
+    centres = np.mod(offset_deg + np.arange(n_views, dtype=np.float64) * spacing, 360.0)
     t = manifest.table
     yaw = t["view_deg"].to_numpy()
     seqs = t["sequence"].to_numpy()

@@ -1,11 +1,13 @@
 """Image descriptors: fixed-length feature vectors from grayscale images of any size.
 
-Two descriptors, chosen by name with :func:`make_descriptor`:
+Three descriptors, chosen by name with :func:`make_descriptor`:
 
 ``pixels``
     Area-resample to ``size x size`` (16 by default), standardize each image to zero mean and
     unit variance (sonar gain changes between frames), then project on the leading principal
     components of the *training* images (PCA by SVD, numpy only).
+``wpixels``
+    The same at 32 x 32, whitened (each component divided by its training standard deviation).
 ``hog``
     Histogram of oriented gradients (:func:`skimage.feature.hog`, an optional dependency) of
     the image area-resampled to ``size x size`` (32 by default).
@@ -80,12 +82,18 @@ class PixelPCA:
     n_components : int, default 40
         Principal components kept (at most ``min(n_train - 1, size**2)``); 0 keeps the raw
         standardized pixels.
+    whiten : bool, default False
+        Divide each component by its training standard deviation (``wpixels``: the descriptor
+        of the pose-aware templates, where an isotropic distance suits whitened components).
     """
 
-    def __init__(self, *, size: int = 16, n_components: int = 40) -> None:
+    def __init__(
+        self, *, size: int = 16, n_components: int = 40, whiten: bool = False, name: str = "pixels"
+    ) -> None:
         self.size = size
         self.n_components = n_components
-        self.name = "pixels"
+        self.whiten = whiten
+        self.name = name
         self._mean: NDArray[np.float64] | None = None
         self._basis: NDArray[np.float64] | None = None
 
@@ -105,8 +113,11 @@ class PixelPCA:
         if k <= 0:
             self._basis = np.eye(x.shape[1])
         else:
-            _, _, vt = np.linalg.svd(x - self._mean, full_matrices=False)
+            _, sv, vt = np.linalg.svd(x - self._mean, full_matrices=False)
             self._basis = vt[:k].T
+            if self.whiten:
+                sd = sv[:k] / np.sqrt(max(len(x) - 1, 1))
+                self._basis = self._basis / np.where(sd > 1e-12, sd, 1.0)
         return self
 
     def transform(self, images: Sequence[NDArray[np.float64]]) -> NDArray[np.float64]:
@@ -156,13 +167,15 @@ class HOGDescriptor:
 
 
 #: Registry of descriptor names.
-DESCRIPTORS = ("pixels", "hog")
+DESCRIPTORS = ("pixels", "wpixels", "hog")
 
 
 def make_descriptor(name: str) -> Descriptor:
     """A fresh descriptor by name (one of :data:`DESCRIPTORS`)."""
     if name == "pixels":
         return PixelPCA()
+    if name == "wpixels":
+        return PixelPCA(size=32, whiten=True, name="wpixels")
     if name == "hog":
         return HOGDescriptor()
     raise InvalidProblem(f"descriptor: expected one of {list(DESCRIPTORS)}, got {name!r}")

@@ -1,4 +1,6 @@
-"""``sweep``: the passive sequential baseline of a vehicle circling an object."""
+"""Benchmark baselines: ``sweep`` (a vehicle circling the object) and ``ig-first-then-random``
+(the information-gain first view, then random views: separates the first-view choice from
+adaptivity)."""
 
 from __future__ import annotations
 
@@ -7,22 +9,42 @@ from numpy.typing import NDArray
 
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem
-from activeclass.policies.base import Policy, StepContext
+from activeclass.objectives import information_gain
+from activeclass.policies.base import Policy, StepContext, argmax_available
+from activeclass.policies.basic import Random
 from activeclass.problem import Problem
 
-__all__ = ["DEFAULT_POLICIES", "Sweep"]
+__all__ = ["DEFAULT_POLICIES", "IGFirstThenRandom", "Sweep"]
 
 #: Policies the benchmark runs by default, by their output names (``ig-cost-aware`` is the
-#: library's ``cost-aware``; ``ec2`` is skipped when the library does not provide it).
+#: library's ``cost-aware``). A policy infeasible for the model or its size (``lookahead-2``
+#: and ``ec2`` need a discrete-outcome model) is skipped with a line in the report.
 DEFAULT_POLICIES = (
     "random",
     "sweep",
+    "ig-first-then-random",
     "ig-adaptive",
     "ig-nonadaptive",
     "ig-cost-aware",
     "ec2",
     "lookahead-2",
 )
+
+
+class IGFirstThenRandom(Policy):
+    """The view of largest information gain first, then uniformly random views.
+
+    Compared with ``ig-adaptive`` on the same episodes it measures what adaptivity adds beyond
+    a good first view; compared with ``random`` what the first-view choice is worth.
+    """
+
+    name = "ig-first-then-random"
+    stochastic = True
+
+    def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
+        if ctx.step == 0:
+            return argmax_available(information_gain(problem, belief), ctx.available)
+        return Random().select_batch(problem, belief, ctx)
 
 
 class Sweep(Policy):

@@ -1,0 +1,330 @@
+"""Candidate observation models of the benchmark, each fitted and cross-validated on training only.
+
+Three families (:data:`CANDIDATES`):
+
+``logreg-pixels``, ``logreg-hog``
+    Soft scores: multinomial logistic regression on standardized descriptors; the outcome is its
+    log-probability vector, the likelihood the calibrated posterior over the prior
+    (:class:`activeclass.models.PosteriorRatio`), the temperature fitted on held-out scores.
+``templates-wpixels``
+    Pose-aware templates (:class:`activeclass.models.PoseTemplates`) on whitened 32 x 32 pixel
+    PCA; the only family whose likelihood depends on the view, so the only one that can locate
+    the pose when it is unknown.
+``confusion``, ``kernel``
+    The hard-label 1-NN tables of :mod:`~activeclass.experiments.multiview.model` (baseline).
+
+Every candidate gives held-out log-likelihoods of the training images at every view
+(``cv_ll``) from folds that hold out a view between two training views (alternate yaws for
+the classifiers, leave-one-view-out interpolation for the templates), and the same for the
+test images (``test_ll``, reported, never used to choose). :func:`choose` takes the candidate
+with the best held-out single-view log-loss under the run's pose setting.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import log_softmax, logsumexp
+
+from activeclass.errors import InvalidProblem
+from activeclass.experiments.multiview import model as mvm
+from activeclass.models.softscore import (
+    PosteriorRatio,
+    SoftScoreModel,
+    classifier_scores,
+    fit_tau,
+    fit_temperature,
+)
+from activeclass.models.templates import fit_templates, sequence_grid
+from activeclass.observation import TabularModel
+
+__all__ = ["CANDIDATES", "Candidate", "TrainData", "choose", "fit_candidate", "score_candidate"]
+
+#: Candidate names, in the order they are fitted and reported.
+CANDIDATES = ("templates-wpixels", "logreg-pixels", "logreg-hog", "confusion", "kernel")
+
+
+@dataclass(frozen=True, eq=False)
+class TrainData:
+    """Training and test descriptors of one split (descriptor name -> arrays).
+
+    Attributes
+    ----------
+    train_x, test_x : dict of str to ndarray of shape (n, D)
+    label, view : ndarray of int, shape (n_train,)
+    sequence : ndarray of str, shape (n_train,)
+    yaw : ndarray of shape (n_train,)
+    test_view : ndarray of int, shape (n_test,)
+    n_classes, n_views : int
+    offset : float
+        Where test views sit between training views (1/2 for the sparse split).
+    """
+
+    train_x: dict[str, NDArray[np.float64]]
+    test_x: dict[str, NDArray[np.float64]]
+    label: NDArray[np.intp]
+    view: NDArray[np.intp]
+    sequence: NDArray[np.str_]
+    yaw: NDArray[np.float64]
+    test_view: NDArray[np.intp]
+    n_classes: int
+    n_views: int
+    offset: float
+
+
+@dataclass(frozen=True, eq=False)
+class Candidate:
+    """A fitted candidate (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+    tau : float
+        Tempering exponent (1 for the hard tables).
+    cv_ll : ndarray of shape (n_cv, M, C)
+        Held-out log-likelihoods (``tau`` applied) of held-out training images.
+    cv_label, cv_view : ndarray of int, shape (n_cv,)
+    test_obs : ndarray
+        Outcome of every test image: ``(n_test, D)`` scores or ``(n_test,)`` labels.
+    test_ll : ndarray of shape (n_test, M, C)
+    model : SoftScoreModel or TabularModel
+        Known-pose observation model.
+    table : ndarray of shape (M, O, C) or None
+        The likelihood table of a hard candidate.
+    params : dict
+    """
+
+    name: str
+    tau: float
+    cv_ll: NDArray[np.float64]
+    cv_label: NDArray[np.intp]
+    cv_view: NDArray[np.intp]
+    test_obs: NDArray[Any]
+    test_ll: NDArray[np.float64]
+    model: Any
+    table: NDArray[np.float64] | None
+    params: dict[str, float]
+
+    def soft(self, pose: str) -> SoftScoreModel:
+        """The soft model for ``pose`` (``known`` or ``unknown``)."""
+        m: SoftScoreModel = self.model
+        return m if pose == "known" else SoftScoreModel(m._lik, m._samples, tau=m.tau, pose=pose)
+
+
+def _clf_fit(x: NDArray[np.float64], y: NDArray[np.intp]) -> Any:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    return make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000)).fit(x, y)
+
+
+def _full_scores(clf: Any, x: NDArray[np.float64], n_classes: int) -> NDArray[np.float64]:
+    """Scores over all ``n_classes`` (a class missing from a fold's training gets -inf-ish)."""
+    s = classifier_scores(clf, x)
+    out = np.full((len(x), n_classes), np.log(1e-300))
+    out[:, np.asarray(clf.classes_, dtype=np.intp)] = s
+    return out
+
+
+def _samples_from_heldout(
+    scores: NDArray[np.float64],
+    label: NDArray[np.intp],
+    view: NDArray[np.intp],
+    n_classes: int,
+    n_views: int,
+    n_samples: int,
+    offset: float,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """``(M, C, S, D)``: held-out scores of class ``c`` at the training views around view ``m``."""
+    out = np.empty((n_views, n_classes, n_samples, scores.shape[1]))
+    for c in range(n_classes):
+        mine = label == c
+        for m in range(n_views):
+            near = [m, (m + 1) % n_views] if offset > 0 else [m]
+            pool = np.flatnonzero(mine & np.isin(view, near))
+            if pool.size == 0:
+                pool = np.flatnonzero(mine)
+            out[m, c] = scores[rng.choice(pool, size=n_samples)]
+    return out
+
+
+def fit_candidate(
+    name: str, data: TrainData, *, n_samples: int, tau: float | None, rng: np.random.Generator
+) -> Candidate:
+    """Fit candidate ``name`` on the training data and score the test images.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CANDIDATES`.
+    data : TrainData
+    n_samples : int
+        Outcome samples per (view, class) of the soft models.
+    tau : float or None
+        Tempering exponent of the soft models; ``None`` fits it (:func:`fit_tau`).
+    rng : numpy.random.Generator
+    """
+    c_n, m_n = data.n_classes, data.n_views
+    if name.startswith("logreg-"):
+        desc = name.split("-", 1)[1]
+        x, xt = data.train_x[desc], data.test_x[desc]
+        fold = mvm._folds(data.sequence, data.yaw)
+        cv = np.empty((len(x), c_n))
+        for f in (0, 1):
+            tr, te = fold != f, fold == f
+            cv[te] = _full_scores(_clf_fit(x[tr], data.label[tr]), x[te], c_n)
+        temp = fit_temperature(cv, data.label)
+        prior = np.bincount(data.label, minlength=c_n) / len(data.label)
+        lik = PosteriorRatio(temp, np.log(np.maximum(prior, 1e-12)), m_n)
+        cv_ll1 = lik.log_likelihood_all(cv)[:, 0, :]
+        t = _tau(tau, cv_ll1, data.label, data.sequence, rng)
+        samples = _samples_from_heldout(
+            cv, data.label, data.view, c_n, m_n, n_samples, data.offset, rng
+        )
+        model = SoftScoreModel(lik, samples, tau=t)
+        test_obs = _full_scores(_clf_fit(x, data.label), xt, c_n)
+        return Candidate(
+            name,
+            t,
+            t * lik.log_likelihood_all(cv),
+            data.label,
+            data.view,
+            test_obs,
+            t * lik.log_likelihood_all(test_obs),
+            model,
+            None,
+            {"temperature": temp, "tau": t},
+        )
+    if name.startswith("templates-"):
+        desc = name.split("-", 1)[1]
+        grid, gcls, names = sequence_grid(
+            data.train_x[desc],
+            data.label,
+            data.view,
+            data.sequence,
+            n_classes=c_n,
+            n_views=m_n,
+        )
+        tf = fit_templates(
+            grid,
+            gcls,
+            n_classes=c_n,
+            offset=data.offset,
+            n_samples=n_samples,
+            rng=rng,
+            names=names,
+        )
+        own = tf.cv_log_lik[np.arange(len(tf.cv_label)), tf.cv_view]
+        t = _tau(tau, own, tf.cv_label, tf.cv_group, rng)
+        model = SoftScoreModel(tf.templates, tf.samples, tau=t)
+        xt = data.test_x[desc]
+        return Candidate(
+            name,
+            t,
+            t * tf.cv_log_lik,
+            tf.cv_label,
+            tf.cv_view,
+            xt,
+            t * tf.templates.log_likelihood_all(xt),
+            model,
+            None,
+            {"temperature": tf.templates.temperature, "tau": t},
+        )
+    if name in mvm.MODELS:
+        desc = "pixels"
+        x, xt = data.train_x[desc], data.test_x[desc]
+        rec = mvm.cross_validate(
+            x, data.label, data.view, data.sequence, data.yaw, n_classes=c_n, n_views=m_n
+        )
+        fit = mvm.fit_model(name, rec, n_classes=c_n, n_views=m_n)
+        # held-out rows: the table fitted on one fold, read at the other fold's outcomes
+        cv_ll = np.empty((len(rec.label), m_n, c_n))
+        for f in (0, 1):
+            tab = mvm.likelihood_table(
+                name, rec, n_classes=c_n, n_views=m_n, mask=rec.fold == f, **fit.params
+            )
+            ev = rec.fold != f
+            cv_ll[ev] = np.log(tab[:, rec.pred[ev], :]).transpose(1, 0, 2)
+        pred = np.argmin(mvm.class_distances(x, data.label, xt, c_n), axis=1).astype(np.intp)
+        return Candidate(
+            name,
+            1.0,
+            cv_ll,
+            rec.label,
+            rec.view,
+            pred,
+            np.log(fit.likelihood[:, pred, :]).transpose(1, 0, 2),
+            TabularModel(fit.likelihood),
+            fit.likelihood,
+            dict(fit.params),
+        )
+    raise InvalidProblem(f"model: expected one of {list(CANDIDATES)}, got {name!r}")
+
+
+def _tau(
+    tau: float | None,
+    ll: NDArray[np.float64],
+    label: NDArray[np.intp],
+    groups: NDArray[Any],
+    rng: np.random.Generator,
+) -> float:
+    if tau is not None:
+        return float(tau)
+    return fit_tau(ll, label, groups, k=3, rng=rng)
+
+
+def class_log_posterior(ll: NDArray[np.float64], view: NDArray[np.intp], pose: str) -> NDArray[Any]:
+    """Single-view class log-posterior (uniform prior), ``(n, C)``: at the image's own view with
+    known pose, marginalized over the (uniform) unknown start view otherwise."""
+    if pose == "known":
+        return np.asarray(log_softmax(ll[np.arange(len(ll)), view], axis=1))
+    return np.asarray(log_softmax(logsumexp(ll, axis=1), axis=1))
+
+
+def score_candidate(
+    cand: Candidate,
+    pose: str,
+    *,
+    test_label: NDArray[np.intp],
+    test_view: NDArray[np.intp],
+) -> dict[str, Any]:
+    """Calibration and the Spearman check of one candidate (CV: training only; test: reported).
+
+    Returns a dict with ``cv_logloss``, ``cv_ece``, ``cv_accuracy`` (single view, ``pose``),
+    the same on the test images, ``ig_from_prior_per_view`` (known pose, uniform prior),
+    ``test_accuracy_per_view`` and ``spearman_ig_vs_test_accuracy``.
+    """
+    from scipy.stats import spearmanr
+
+    out: dict[str, Any] = {"params": cand.params}
+    for part, ll, view, lab in (
+        ("cv", cand.cv_ll, cand.cv_view, cand.cv_label),
+        ("test", cand.test_ll, test_view, test_label),
+    ):
+        lp = class_log_posterior(ll, view, pose)
+        rel, _, acc = mvm._reliability_of_rows(np.exp(lp), lab)
+        out[f"{part}_logloss"] = float(-np.mean(lp[np.arange(len(lab)), lab]))
+        out[f"{part}_ece"] = rel.ece
+        out[f"{part}_accuracy"] = acc
+    c_n = cand.test_ll.shape[2]
+    ig = np.asarray(cand.model.information_gain(np.full(c_n, 1.0 / c_n)))
+    lp_known = class_log_posterior(cand.test_ll, test_view, "known")
+    right = np.argmax(lp_known, axis=1) == test_label
+    m_n = cand.test_ll.shape[1]
+    acc_v = np.array([right[test_view == m].mean() for m in range(m_n)])
+    rho = spearmanr(ig, acc_v).statistic if ig.std() > 0 and acc_v.std() > 0 else float("nan")
+    out["ig_from_prior_per_view"] = ig.tolist()
+    out["test_accuracy_per_view"] = acc_v.tolist()
+    out["spearman_ig_vs_test_accuracy"] = float(rho)
+    return out
+
+
+def choose(scores: dict[str, dict[str, Any]], candidates: Sequence[str]) -> str:
+    """The candidate with the lowest held-out (training CV) single-view log-loss."""
+    return min(candidates, key=lambda k: scores[k]["cv_logloss"])
