@@ -52,7 +52,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import entr, log_softmax, logsumexp
+from scipy.special import entr, log_softmax
 
 from activeclass._validation import as_float_array
 from activeclass.errors import InvalidArgument, InvalidProblem
@@ -501,9 +501,13 @@ class SoftScoreModel:
     def _objective(
         self, probs: NDArray[np.float64], loss: NDArray[np.float64] | None, table: NDArray[Any]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Value and standard error per belief; hypotheses of belief below ``_PRUNE`` (relative
-        to the largest) are dropped as strata and as terms of the posterior (their mass bounds
-        the error), so a sharp belief costs ``K**2`` instead of ``N**2``."""
+        """Value and standard error per belief (identical beliefs computed once).
+
+        The least likely hypotheses holding together at most ``_PRUNE`` of the belief's mass
+        are dropped as strata and from the posterior (the rest renormalized): the gain changes
+        by about that mass times ``log N``, and a sharp belief costs ``K**2`` instead of
+        ``N**2``.
+        """
         single = probs.ndim == 1
         p = probs[None] if single else probs
         m = table.shape[0]
@@ -511,17 +515,23 @@ class SoftScoreModel:
         se = np.empty((len(p), m))
         uniq, inv = np.unique(p, axis=0, return_inverse=True)
         for u, b in enumerate(uniq):
-            sup = np.flatnonzero(b > _PRUNE * b.max())
-            sub = table[:, sup][:, :, sup] if len(sup) < len(b) else table
-            bs = b[sup] / b[sup].sum()
-            lo = None if loss is None else loss[:, sup]
-            v, e = _stratified(sub, bs, lo)
+            order = np.argsort(b)[::-1]
+            keep = int(np.searchsorted(np.cumsum(b[order]), 1.0 - _PRUNE * b.sum())) + 1
+            sup = np.sort(order[: min(max(keep, 1), len(b))])
+            if 2 * len(sup) > len(b):  # a copy would cost more than it saves: zero the rest
+                bs = np.zeros_like(b)
+                bs[sup] = b[sup] / b[sup].sum()
+                v, e = _stratified(table, bs, loss)
+            else:
+                sub = table[:, sup[:, None], sup[None, :]]
+                lo = None if loss is None else loss[:, sup]
+                v, e = _stratified(sub, b[sup] / b[sup].sum(), lo)
             value[inv.ravel() == u] = v
             se[inv.ravel() == u] = e
         return (value[0], se[0]) if single else (value, se)
 
 
-_PRUNE = 1e-12
+_PRUNE = 1e-4
 
 
 def _stratified(
@@ -529,13 +539,20 @@ def _stratified(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Stratified Monte Carlo for one belief ``b`` (K,) over a ``(M, K, K, S)`` table."""
     s = table.shape[3]
-    joint = table + np.log(b)[None, :, None, None]  # (M, K', K, S)
-    lse = logsumexp(joint, axis=1, keepdims=True)
-    post = np.exp(joint - lse)
+    with np.errstate(divide="ignore"):
+        joint = table + np.log(b)[None, :, None, None]  # (M, K', K, S)
+    top = joint.max(axis=1, keepdims=True)
+    joint -= np.where(np.isfinite(top), top, 0.0)
+    # exp(-745) is the smallest double: clamping keeps 0 * -inf out of the sums
+    np.maximum(joint, -745.0, out=joint)
+    ex = np.exp(joint)
+    z = ex.sum(axis=1)  # (M, K, S)
     if loss is None:
-        term = entr(b).sum() - entr(post).sum(axis=1)  # (M, K, S)
+        # H(post) = log z - sum_k' ex * joint / z  (joint <= 0 after the shift)
+        h_post = np.log(z) - np.einsum("jkhs,jkhs->jhs", ex, joint) / z
+        term = entr(b).sum() - h_post  # (M, K, S)
     else:
-        term = np.einsum("dk,jkhs->jhsd", loss, post).min(axis=-1)
+        term = np.einsum("dk,jkhs->jhsd", loss, ex).min(axis=-1) / z
     mean = term.mean(axis=-1)  # (M, K)
     var = term.var(axis=-1, ddof=1) if s > 1 else np.zeros_like(mean)
     return (b * mean).sum(axis=-1), np.sqrt((b * b * var).sum(axis=-1) / s)

@@ -15,7 +15,8 @@ descriptor, isotropic is the natural choice). The temperature ``T`` is fitted by
 :func:`fit_templates` on a leave-one-view-out interpolation that reproduces the test geometry:
 every training image ``x_{q,k}`` is predicted from the midpoint of its neighbours
 ``(x_{q,k-1} + x_{q,k+1}) / 2`` (a held-out view midway between the references, at twice the
-test gap). The same held-out residuals ``x_{q,k} - (x_{q,k-1} + x_{q,k+1}) / 2`` give the
+test gap; for the held-out log-likelihood at other views, the image's own sequence's
+midpoints that contain it are left out). The same held-out residuals ``x_{q,k} - (x_{q,k-1} + x_{q,k+1}) / 2`` give the
 outcome samples of :class:`~activeclass.models.softscore.SoftScoreModel`: template plus a
 residual of that class measured at the neighbouring views (a residual bootstrap).
 
@@ -165,8 +166,9 @@ class TemplateFit:
     templates : PoseTemplates
     samples : ndarray of shape (M, C, S, D)
         Outcome samples (template plus held-out residual).
-    cv_log_lik : ndarray of shape (n_heldout, C)
-        Held-out class log-likelihoods of every training image at its own view (fitted ``T``).
+    cv_log_lik : ndarray of shape (n_heldout, M, C)
+        Held-out log-likelihoods of every training image at every view and class (fitted
+        ``T``); its own view is ``cv_view``.
     cv_label, cv_view : ndarray of int, shape (n_heldout,)
     cv_group : ndarray of str, shape (n_heldout,)
         Sequence of each held-out image (for :func:`~activeclass.models.softscore.fit_tau`).
@@ -212,22 +214,35 @@ def fit_templates(
         raise InvalidProblem(f"templates: need at least 3 training views per turn, got {m}")
     mid = 0.5 * (np.roll(grid, 1, axis=1) + np.roll(grid, -1, axis=1))  # (Q, M, D)
     resid = grid - mid
-    # held-out image (q, k) against every sequence's midpoint template at k
-    d2 = ((grid[:, None, :, :] - mid[None, :, :, :]) ** 2).sum(axis=3)  # (Q_held, Q_ref, M)
-    d2 = d2.transpose(0, 2, 1).reshape(q_n * m, q_n)
+    # held-out image (q, k) against every sequence's midpoint template at every view k'
+    flat_x = grid.reshape(q_n * m, -1)
+    flat_t = mid.reshape(q_n * m, -1)
+    d2_all = np.clip(
+        (flat_x**2).sum(1)[:, None] + (flat_t**2).sum(1)[None, :] - 2.0 * flat_x @ flat_t.T,
+        0.0,
+        None,
+    ).reshape(q_n * m, q_n, m)  # (held-out image, reference sequence, view)
+    own = np.tile(np.arange(m), q_n)
+    held_q = np.repeat(np.arange(q_n), m)
+    # the own sequence's midpoints at k - 1 and k + 1 contain the held-out image itself
+    for step in (-1, 1):
+        d2_all[np.arange(q_n * m), held_q, (own + step) % m] = np.inf
+    d2 = d2_all[np.arange(q_n * m), :, own]  # (held-out, reference sequence) at its own view
     label = np.repeat(grid_class, m)
     log_n = np.log(np.maximum(np.bincount(grid_class, minlength=n_classes), 1))
-    scale = float(np.median(d2)) or 1.0
+    scale = float(np.median(d2[np.isfinite(d2)])) or 1.0
 
-    def class_ll(t: float) -> NDArray[np.float64]:
-        z = -d2 / t
-        out = np.stack([logsumexp(z[:, grid_class == c], axis=1) for c in range(n_classes)], axis=1)
+    def class_ll(t: float, d: NDArray[np.float64]) -> NDArray[np.float64]:
+        z = -d / t
+        out = np.stack([logsumexp(z[:, grid_class == c], axis=1) for c in range(n_classes)], -1)
         return out - log_n
 
     rows = np.arange(len(label))
 
     def nll(log_t: float) -> float:
-        return float(-np.mean(log_softmax(class_ll(scale * np.exp(log_t)), axis=1)[rows, label]))
+        return float(
+            -np.mean(log_softmax(class_ll(scale * np.exp(log_t), d2), axis=1)[rows, label])
+        )
 
     res = minimize_scalar(nll, bounds=(np.log(1e-4), np.log(1e3)), method="bounded")
     temp = scale * float(np.exp(res.x))
@@ -248,7 +263,7 @@ def fit_templates(
     return TemplateFit(
         tpl,
         samples,
-        class_ll(temp),
+        class_ll(temp, d2_all),
         label.astype(np.intp),
         np.tile(np.arange(m), q_n).astype(np.intp),
         np.repeat(seq_names, m),

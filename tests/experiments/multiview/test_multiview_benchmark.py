@@ -1,4 +1,5 @@
-"""End to end: the benchmark and the CLI on synthetic trees and on a subset of the real data."""
+"""End to end: the benchmark protocol, the CLI and the experiment, on synthetic trees and on a
+subset of the real data (skipped without it)."""
 
 from __future__ import annotations
 
@@ -7,18 +8,21 @@ import os
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from activeclass.errors import InvalidProblem
 from activeclass.experiments.multiview.benchmark import (
     BenchmarkConfig,
+    hindsight_oracle,
+    paired_differences,
     run_benchmark,
-    views_to_accuracy,
 )
 from activeclass.experiments.multiview.cli import main
 from activeclass.experiments.multiview.datasets import Manifest, scan_turntable, write_manifest
+from activeclass.report import views_to_reach
 
-FAST = ("random", "sweep", "ig-adaptive", "ig-nonadaptive", "ig-cost-aware")
+FAST = ("random", "ig-first-then-random", "ig-adaptive", "sweep")
 
 
 def _check_outputs(out: Path, summary: dict, *, policies: tuple[str, ...], n_views: int) -> None:
@@ -26,27 +30,24 @@ def _check_outputs(out: Path, summary: dict, *, policies: tuple[str, ...], n_vie
     assert on_disk["headline"] == json.loads(json.dumps(summary["headline"]))
     hl = on_disk["headline"]
     assert set(hl["views_to_accuracy"]) == set(policies)
-    for p in policies:
-        for t in ("0.9", "0.95"):
-            k = hl["views_to_accuracy"][p][t]
-            assert k is None or 1 <= k <= n_views
-        assert set(hl["accuracy_at"][p]) == {"1", "3", "5"}
-    assert 0.0 <= hl["single_view_accuracy"] <= 1.0
     acc = [c for c in on_disk["curves"] if c["metric"] == "accuracy"]
     assert {c["policy"] for c in acc} == set(policies)
     for c in acc:
         assert c["n_views"] == list(range(1, n_views + 1))
         assert all(0.0 <= x <= 1.0 for x in c["mean"])
         # the headline is read off the curve
-        assert hl["views_to_accuracy"][c["policy"]]["0.9"] == views_to_accuracy(c["mean"], 0.9)
+        assert hl["views_to_accuracy"][c["policy"]]["0.9"] == views_to_reach(c, 0.9)
     cost = {c["policy"]: c["mean"] for c in on_disk["curves"] if c["metric"] == "rotation_cost_deg"}
     assert all(np.all(np.diff(v) >= 0) for v in cost.values())  # cumulative rotation
-    assert cost["sweep"][0] == 0.0  # sweep starts where the sensor is
+    if "sweep" in cost:
+        assert cost["sweep"][0] == 0.0  # sweep starts where the sensor is
+    pd_rows = on_disk["paired_differences"]
+    assert {r["policy"] for r in pd_rows} == set(policies) - {"random"}
+    for r in pd_rows:
+        assert r["difference"] == pytest.approx(r["accuracy"] - r["accuracy_baseline"])
+    assert all(0.0 <= v <= 1.0 for v in hl["oracle_accuracy_at"].values())
     report = (out / "report.md").read_text()
-    assert "Single-view accuracy of the split" in report
-    assert "confusion matrix" in report
-    for m in ("confusion", "kernel", "kernel-iso"):
-        assert m in on_disk["observation_model"]["models"]
+    assert "Paired differences against random" in report and "hindsight oracle" in report
 
 
 @pytest.mark.parametrize("setting", ["known", "unknown"])
@@ -57,18 +58,22 @@ def test_benchmark_on_synthetic_tree(tmp_path: Path, turntable_tree: Path, setti
         out=str(tmp_path / "out"),
         setting=setting,
         train_spacing=60,
-        episodes=24,
+        episodes=12,
+        replicates=2,
         policies=FAST,
+        candidates=("templates-wpixels", "logreg-pixels", "confusion"),
         figures=False,
-        descriptor="pixels",
     )
     summary = run_benchmark(cfg)
     _check_outputs(tmp_path / "out", summary, policies=FAST, n_views=6)
     assert summary["dataset"]["n_hypotheses"] == (3 * 6 if setting == "unknown" else 3)
-    # the default model is chosen on the training split: the best cross-validated likelihood
-    models = summary["observation_model"]["models"]
-    best = max(models, key=lambda k: models[k]["cv_loglik"])
-    assert summary["observation_model"]["chosen"] == best
+    assert len(summary["replicates"]) == 2
+    offsets = [r["offset_deg"] for r in summary["replicates"]]
+    assert offsets == [0.0, 30.0]  # the yaw grid shifts by spacing / replicates
+    for rep in summary["replicates"]:
+        # the default model is chosen on the training split: the best CV log-loss
+        models = rep["models"]
+        assert rep["chosen_model"] == min(models, key=lambda k: models[k]["cv_logloss"])
 
 
 def test_benchmark_is_reproducible(tmp_path: Path, turntable_tree: Path) -> None:
@@ -79,23 +84,174 @@ def test_benchmark_is_reproducible(tmp_path: Path, turntable_tree: Path) -> None
             manifest=str(manifest),
             out=str(tmp_path / f"o{i}"),
             train_spacing=90,
-            episodes=16,
+            episodes=8,
+            replicates=1,
             policies=("random", "ig-adaptive"),
+            candidates=("templates-wpixels",),
             figures=False,
-            descriptor="pixels",
             seed=3,
         )
         runs.append(run_benchmark(cfg)["curves"])
     assert runs[0] == runs[1]
 
 
-def test_config_rejects_bad_values(tmp_path: Path) -> None:
+def test_infeasible_policies_are_skipped_with_a_line(tmp_path: Path, turntable_tree: Path) -> None:
+    manifest = write_manifest(scan_turntable(turntable_tree), tmp_path / "m.csv")
+    cfg = BenchmarkConfig(
+        manifest=str(manifest),
+        out=str(tmp_path / "out"),
+        train_spacing=90,
+        episodes=6,
+        replicates=1,
+        model="templates-wpixels",
+        candidates=("templates-wpixels",),
+        policies=("random", "lookahead-2", "ec2", "ig-adaptive"),
+        figures=False,
+    )
+    summary = run_benchmark(cfg)
+    assert set(summary["skipped_policies"]) == {"lookahead-2", "ec2"}
+    assert "tabular" in summary["skipped_policies"]["lookahead-2"]
+    assert {c["policy"] for c in summary["curves"]} == {"random", "ig-adaptive"}
+    assert "## Skipped policies" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_paired_differences_against_a_hand_computation() -> None:
+    # two replicates x 3 episodes at step 2; sequences s0, s1, s0 / s1, s1, s2
+    rows = []
+    correct = {"random": [0, 1, 0, 1, 0, 1], "ig": [1, 1, 1, 0, 1, 1]}
+    seqs = ["s0", "s1", "s0", "s1", "s1", "s2"]
+    for pol, cs in correct.items():
+        for j, c in enumerate(cs):
+            rows.append(
+                {
+                    "policy": pol,
+                    "replicate": j // 3,
+                    "episode": j % 3,
+                    "step": 2,
+                    "correct": bool(c),
+                    "sequence": seqs[j],
+                }
+            )
+    out = paired_differences(pd.DataFrame(rows), steps=(2,))
+    assert len(out) == 1
+    r = out[0]
+    d = np.array([1, 0, 1, -1, 1, 0], dtype=float)
+    assert r["difference"] == pytest.approx(d.mean())
+    # cluster sums of deviations from the mean (1/3): s0 {1, 1}, s1 {0, -1, 1}, s2 {0}
+    dev = d - d.mean()
+    sums = np.array([dev[[0, 2]].sum(), dev[[1, 3, 4]].sum(), dev[[5]].sum()])
+    assert r["se"] == pytest.approx(np.sqrt(3 / 2 * (sums**2).sum()) / 6)
+    assert r["n_clusters"] == 3 and r["n_episodes"] == 6
+
+
+def test_hindsight_oracle_on_a_tiny_case() -> None:
+    # 2 episodes, 3 views, 2 classes; episode 0 is right only at view 2, episode 1 never
+    ll = np.log(
+        np.array(
+            [
+                [[0.2, 0.8], [0.3, 0.7], [0.9, 0.1]],
+                [[0.9, 0.1], [0.8, 0.2], [0.6, 0.4]],
+            ]
+        )
+    )
+    acc = hindsight_oracle(ll, np.array([0, 1]), np.array([0, 1]), k_max=3)
+    # k=1: episode 0 right with view 2; k=2: {1,2}: 0.3*0.9 vs 0.7*0.1 -> right; k=3 wrong
+    assert acc == [0.5, 0.5, 0.0]
+
+
+def test_config_rejects_bad_values() -> None:
     with pytest.raises(InvalidProblem, match="setting"):
         BenchmarkConfig(manifest="m.csv", out="o", setting="sideways")
     with pytest.raises(InvalidProblem, match="episodes"):
         BenchmarkConfig(manifest="m.csv", out="o", episodes=0)
     with pytest.raises(InvalidProblem, match="model"):
         BenchmarkConfig(manifest="m.csv", out="o", model="svm")
+    with pytest.raises(InvalidProblem, match="replicates"):
+        BenchmarkConfig(manifest="m.csv", out="o", replicates=0)
+    with pytest.raises(InvalidProblem, match="candidates"):
+        BenchmarkConfig(manifest="m.csv", out="o", candidates=("nope",))
+    with pytest.raises(InvalidProblem, match="tau"):
+        BenchmarkConfig(manifest="m.csv", out="o", tau=-1.0)
+
+
+def _bad_manifests(tmp_path: Path, turntable_tree: Path) -> dict[str, tuple[Path, str]]:
+    from PIL import Image
+
+    full = scan_turntable(turntable_tree).table
+    out: dict[str, tuple[Path, str]] = {}
+    one = full[full["label"] == "alpha"].reset_index(drop=True)
+    out["one class"] = (write_manifest(Manifest(one), tmp_path / "one.csv"), "only one class")
+    missing = full.copy()
+    missing.loc[5, "path"] = str(tmp_path / "gone.png")
+    out["missing"] = (write_manifest(Manifest(missing), tmp_path / "missing.csv"), "no such file")
+    junk = tmp_path / "junk.png"
+    junk.write_bytes(b"not a png at all")
+    unreadable = full.copy()
+    unreadable.loc[0, "path"] = str(junk)
+    out["unreadable"] = (
+        write_manifest(Manifest(unreadable), tmp_path / "unreadable.csv"),
+        r"manifest row 0: image .* not a readable image",
+    )
+    # a decompression bomb: a tiny file whose header claims 5000 x 5000 pixels (PIL itself
+    # only warns below 89M pixels; our cap refuses it before decoding)
+    bomb = tmp_path / "bomb.png"
+    Image.new("1", (5000, 5000)).save(bomb, optimize=True)
+    assert bomb.stat().st_size < 1_000_000
+    bombed = full.copy()
+    bombed.loc[0, "path"] = str(bomb)
+    out["bomb"] = (
+        write_manifest(Manifest(bombed), tmp_path / "bomb.csv"),
+        r"manifest row 0: .*5000 x 5000 pixels is above the limit",
+    )
+    return out
+
+
+@pytest.mark.parametrize("case", ["one class", "missing", "unreadable", "bomb"])
+def test_bad_input_is_one_line_exit_2_and_nothing_written(
+    tmp_path: Path, turntable_tree: Path, case: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    manifest, match = _bad_manifests(tmp_path, turntable_tree)[case]
+    out = tmp_path / "out"
+    rc = main(
+        [
+            "benchmark",
+            "multiview",
+            "--manifest",
+            str(manifest),
+            "--out",
+            str(out),
+            "--train-spacing",
+            "90",
+            "--episodes",
+            "4",
+            "--replicates",
+            "1",
+            "--no-figures",
+            "--no-progress",
+            "--policies",
+            "random",
+        ]
+    )
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith("activeclass: error:") and len(err.strip().splitlines()) == 1
+    import re
+
+    assert re.search(match, err), err
+    assert not out.exists()  # nothing written half-way
+
+
+def test_mixed_sizes_and_modes_are_read(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from activeclass.experiments.multiview.datasets import load_images
+
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    Image.new("RGB", (10, 7), (255, 0, 0)).save(a)
+    Image.new("L", (5, 9), 128).save(b)
+    imgs = load_images([str(a), str(b)], rows=[3, 4])
+    assert imgs[0].shape == (7, 10) and imgs[1].shape == (9, 5)
+    assert 0.0 <= imgs[0].min() and imgs[1].max() <= 1.0
 
 
 def test_cli_manifest_and_benchmark(tmp_path: Path, turntable_tree: Path, capsys) -> None:
@@ -126,12 +282,15 @@ def test_cli_manifest_and_benchmark(tmp_path: Path, turntable_tree: Path, capsys
             "--train-spacing",
             "90",
             "--episodes",
-            "12",
+            "6",
+            "--replicates",
+            "1",
             "--policies",
             "random,sweep",
             "--no-figures",
-            "--descriptor",
-            "pixels",
+            "--no-progress",
+            "--candidates",
+            "templates-wpixels,confusion",
             "--setting",
             "both",
         ]
@@ -140,7 +299,29 @@ def test_cli_manifest_and_benchmark(tmp_path: Path, turntable_tree: Path, capsys
     assert (tmp_path / "b" / "known" / "summary.json").is_file()
     assert (tmp_path / "b" / "unknown" / "report.md").is_file()
     assert "views to 90%/95%" in capsys.readouterr().out
-    # a user error is one line on stderr and exit code 2
+    rc = main(
+        [
+            "benchmark",
+            "turntable",
+            "--data",
+            str(turntable_tree),
+            "--out",
+            str(tmp_path / "t"),
+            "--train-spacing",
+            "90",
+            "--episodes",
+            "4",
+            "--replicates",
+            "1",
+            "--policies",
+            "random",
+            "--no-figures",
+            "--no-progress",
+            "--candidates",
+            "confusion",
+        ]
+    )
+    assert rc == 0 and (tmp_path / "t" / "manifest.csv").is_file()
     assert (
         main(
             [
@@ -157,6 +338,39 @@ def test_cli_manifest_and_benchmark(tmp_path: Path, turntable_tree: Path, capsys
     assert "no such file" in capsys.readouterr().err
 
 
+def test_experiment_runs_on_a_shared_data_layout(tmp_path: Path) -> None:
+    pytest.importorskip("PIL")
+    from activeclass.experiments import protocol
+    from activeclass.experiments.multiview.experiment import MultiviewConfig, MultiviewExperiment
+
+    from .conftest import write_turntable
+
+    data = tmp_path / "data"
+    write_turntable(data / "marine-debris-fls" / "turntable-cropped")
+    exp = MultiviewExperiment()
+    assert exp.name == "multiview" and protocol.BUILTIN["multiview"].endswith("MultiviewExperiment")
+    cfg = MultiviewConfig(
+        datasets=("turntable", "coil20"),
+        settings=("known",),
+        episodes=6,
+        replicates=1,
+        policies=("random", "ig-adaptive"),
+        figures=False,
+    )
+    ctx = protocol.RunContext(out=tmp_path / "out", data_dir=data, progress=False)
+    summary = exp.run(ctx, cfg)
+    assert set(summary["headline"]["runs"]) == {"turntable-known"}
+    assert summary["headline"]["datasets_absent"] == ["coil20"]
+    on_disk = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert {c["experiment"] for c in on_disk["curves"]} == {"multiview-turntable-known"}
+    rows = exp.claims(on_disk)
+    assert len(rows) == 1 and rows[0].claim == "views-pay-on-real-data"
+    assert rows[0].verdict in ("reproduced", "partly", "not reproduced")
+    with pytest.raises(protocol.ExperimentSkipped, match="no real multi-view data"):
+        exp.run(protocol.RunContext(out=tmp_path / "o2", data_dir=tmp_path / "nothing"), cfg)
+    assert MultiviewConfig.quick().replicates == 1
+
+
 def _shared_data() -> Path:
     """``<repo>/../shared/data`` or ``$ACTIVECLASS_SHARED_DATA``."""
     env = os.environ.get("ACTIVECLASS_SHARED_DATA")
@@ -165,57 +379,29 @@ def _shared_data() -> Path:
     return (Path(__file__).resolve().parents[3] / ".." / "shared" / "data").resolve()
 
 
-def _turntable_root() -> Path:
+def test_turntable_subset_end_to_end(tmp_path: Path) -> None:
     root = _shared_data() / "marine-debris-fls" / "turntable-cropped"
     if not root.is_dir():
         pytest.skip(
             f"real sonar data not found at {root} (set ACTIVECLASS_SHARED_DATA); "
             "the suite passes without it"
         )
-    return root
-
-
-def test_turntable_subset_end_to_end(tmp_path: Path) -> None:
-    root = _turntable_root()
-    full = scan_turntable(root)
-    t = full.table
-    keep = t["label"].isin(["can", "large-tire", "plastic-bottle", "wrench"])
-    manifest = write_manifest(Manifest(t[keep].reset_index(drop=True)), tmp_path / "m.csv")
     pytest.importorskip("matplotlib")
+    t = scan_turntable(root).table
+    keep = t["label"].isin(["can", "large-tire", "plastic-bottle", "wrench"])
     cfg = BenchmarkConfig(
-        manifest=str(manifest),
+        manifest=str(tmp_path / "out" / "manifest.csv"),
         out=str(tmp_path / "out"),
-        episodes=48,
+        episodes=24,
+        replicates=1,
         policies=FAST,
-        descriptor="pixels",
     )
-    summary = run_benchmark(cfg)
+    summary = run_benchmark(cfg, manifest=Manifest(t[keep].reset_index(drop=True)))
     _check_outputs(tmp_path / "out", summary, policies=FAST, n_views=12)
     assert summary["dataset"]["n_classes"] == 4 and summary["dataset"]["n_views"] == 12
     # Known facts of this data: one sequence per (class, pose, crop), 12 sparse views each.
     assert summary["dataset"]["n_test_instances"] == 4 + 2 + 4 + 2
-    assert summary["split"]["single_view_accuracy"] > 0.5  # 4 classes: chance is 0.25
-    for f in ("accuracy.png", "informativeness_polar.png", "reliability.png"):
+    assert summary["headline"]["single_view_accuracy"] > 0.5  # 4 classes: chance is 0.25
+    for f in ("accuracy.png", "ig_vs_accuracy.png"):
         assert (tmp_path / "out" / f).stat().st_size > 1000
-
-
-def test_every_default_policy_runs(tmp_path: Path, turntable_tree: Path) -> None:
-    from activeclass.experiments.multiview.policies import DEFAULT_POLICIES
-
-    manifest = write_manifest(scan_turntable(turntable_tree), tmp_path / "m.csv")
-    cfg = BenchmarkConfig(
-        manifest=str(manifest),
-        out=str(tmp_path / "out"),
-        setting="unknown",
-        train_spacing=90,
-        episodes=8,
-        figures=False,
-        descriptor="pixels",
-    )
-    summary = run_benchmark(cfg)
-    ran = {c["policy"] for c in summary["curves"]}
-    skipped = {p for p in DEFAULT_POLICIES if any(f"policy {p} " in n for n in summary["notes"])}
-    assert ran | skipped == set(DEFAULT_POLICIES) and "lookahead-2" in ran
-    for c in summary["curves"]:
-        # stopped episodes are carried forward: every step averages every episode
-        assert len(set(c["n_episodes"])) == 1
+    assert (tmp_path / "out" / "manifest.csv").is_file()

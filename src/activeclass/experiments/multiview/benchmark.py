@@ -47,6 +47,7 @@ from activeclass.experiments.multiview import model as mvm
 from activeclass.experiments.multiview.datasets import (
     SPLIT_KINDS,
     Manifest,
+    check_files,
     group_instances,
     load_images,
     make_split,
@@ -97,8 +98,9 @@ class BenchmarkConfig:
         Candidates fitted and reported (:data:`~.candidates.CANDIDATES`).
     tau : float or None
         Tempering exponent of soft models; ``None`` fits it on training folds.
-    n_samples : int
-        Monte Carlo outcome samples per (view, class) of soft models.
+    n_samples : int or None
+        Monte Carlo outcome samples per (view, class) of soft models (default 16 with known
+        pose, 8 with unknown pose, where one gain costs ``M * (C M)**2 * S``).
     policies : tuple of str
         Output names (``ig-cost-aware`` is the harness's ``cost-aware``).
     max_views : int or None
@@ -122,7 +124,7 @@ class BenchmarkConfig:
     model: str = "auto"
     candidates: tuple[str, ...] = mvc.CANDIDATES
     tau: float | None = None
-    n_samples: int = 16
+    n_samples: int | None = None
     policies: tuple[str, ...] = DEFAULT_POLICIES
     max_views: int | None = None
     lookahead_episodes: int | None = None
@@ -153,7 +155,7 @@ class BenchmarkConfig:
             )
         if self.tau is not None and not (np.isfinite(self.tau) and self.tau > 0):
             raise InvalidProblem(f"tau: must be > 0, got {self.tau!r}")
-        if self.n_samples < 2:
+        if self.n_samples is not None and self.n_samples < 2:
             raise InvalidProblem(f"n_samples: must be >= 2, got {self.n_samples!r}")
         if self.max_views is not None and self.max_views < 1:
             raise InvalidProblem(f"max_views: must be >= 1, got {self.max_views!r}")
@@ -494,14 +496,13 @@ def _run_replicate(
     data = _train_data(manifest, split, classes, _descriptors(cfg.candidates), notes)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, r]))
     fitted: dict[str, mvc.Candidate] = {}
+    n_samples = cfg.n_samples or (16 if cfg.setting == "known" else 8)
     for name in cfg.candidates:
         desc = name.split("-", 1)[1] if "-" in name else "pixels"
         if desc not in data.train_x:
             continue
         try:
-            fitted[name] = mvc.fit_candidate(
-                name, data, n_samples=cfg.n_samples, tau=cfg.tau, rng=rng
-            )
+            fitted[name] = mvc.fit_candidate(name, data, n_samples=n_samples, tau=cfg.tau, rng=rng)
         except (Error, ImportError) as exc:
             notes.append(f"replicate {r}: model {name} skipped: {exc}")
     if not fitted:
@@ -701,6 +702,7 @@ def run_benchmark(cfg: BenchmarkConfig, *, manifest: Manifest | None = None) -> 
     t_start = time.perf_counter()
     cpu_start = time.process_time()
     man = manifest if manifest is not None else read_manifest(cfg.manifest)
+    check_files(man)
     if len(man.labels) < 2:
         raise InvalidProblem(
             f"manifest: only one class ({man.labels[0]!r}); active classification needs two"
@@ -722,6 +724,10 @@ def run_benchmark(cfg: BenchmarkConfig, *, manifest: Manifest | None = None) -> 
         for r in range(n_rep):
             reps.append(_run_replicate(cfg, man, r, cfg.max_views, timings, notes, skipped, bar))
     df = pd.concat([rp.frame for rp in reps], ignore_index=True)
+    partial = sorted(set(df["policy"]) & set(skipped))
+    if partial:  # ran in some replicates only: pooled curves would mix models
+        notes.append(f"policies {partial} ran in some replicates only; left out of the tables")
+        df = df[~df["policy"].isin(partial)]
     experiment = f"multiview-{cfg.setting}-{cfg.split}"
     curves = _curves(df, experiment)
     acc = {c["policy"]: c for c in curves if c["metric"] == "accuracy"}

@@ -115,12 +115,16 @@ class Candidate:
         return m if pose == "known" else SoftScoreModel(m._lik, m._samples, tau=m.tau, pose=pose)
 
 
-def _clf_fit(x: NDArray[np.float64], y: NDArray[np.intp]) -> Any:
+#: Inverse regularization strengths of the logistic regression, chosen per run by training CV.
+_C_GRID = (0.01, 0.1, 1.0, 10.0)
+
+
+def _clf_fit(x: NDArray[np.float64], y: NDArray[np.intp], reg: float) -> Any:
     from sklearn.linear_model import LogisticRegression
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    return make_pipeline(StandardScaler(), LogisticRegression(C=1.0, max_iter=2000)).fit(x, y)
+    return make_pipeline(StandardScaler(), LogisticRegression(C=reg, max_iter=2000)).fit(x, y)
 
 
 def _full_scores(clf: Any, x: NDArray[np.float64], n_classes: int) -> NDArray[np.float64]:
@@ -175,11 +179,18 @@ def fit_candidate(
         desc = name.split("-", 1)[1]
         x, xt = data.train_x[desc], data.test_x[desc]
         fold = mvm._folds(data.sequence, data.yaw)
-        cv = np.empty((len(x), c_n))
-        for f in (0, 1):
-            tr, te = fold != f, fold == f
-            cv[te] = _full_scores(_clf_fit(x[tr], data.label[tr]), x[te], c_n)
-        temp = fit_temperature(cv, data.label)
+        best: tuple[float, float, float, NDArray[np.float64]] | None = None
+        for reg in _C_GRID:  # the regularization, chosen by held-out log-loss after T
+            cv = np.empty((len(x), c_n))
+            for f in (0, 1):
+                tr, te = fold != f, fold == f
+                cv[te] = _full_scores(_clf_fit(x[tr], data.label[tr], reg), x[te], c_n)
+            temp = fit_temperature(cv, data.label)
+            loss = -float(np.mean(log_softmax(cv / temp, axis=1)[np.arange(len(x)), data.label]))
+            if best is None or loss < best[0]:
+                best = (loss, reg, temp, cv)
+        assert best is not None
+        _, reg, temp, cv = best
         prior = np.bincount(data.label, minlength=c_n) / len(data.label)
         lik = PosteriorRatio(temp, np.log(np.maximum(prior, 1e-12)), m_n)
         cv_ll1 = lik.log_likelihood_all(cv)[:, 0, :]
@@ -188,7 +199,7 @@ def fit_candidate(
             cv, data.label, data.view, c_n, m_n, n_samples, data.offset, rng
         )
         model = SoftScoreModel(lik, samples, tau=t)
-        test_obs = _full_scores(_clf_fit(x, data.label), xt, c_n)
+        test_obs = _full_scores(_clf_fit(x, data.label, reg), xt, c_n)
         return Candidate(
             name,
             t,
@@ -199,7 +210,7 @@ def fit_candidate(
             t * lik.log_likelihood_all(test_obs),
             model,
             None,
-            {"temperature": temp, "tau": t},
+            {"C": reg, "temperature": temp, "tau": t},
         )
     if name.startswith("templates-"):
         desc = name.split("-", 1)[1]

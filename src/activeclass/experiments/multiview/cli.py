@@ -3,8 +3,14 @@
 Wired into the top-level CLI as::
 
     activeclass benchmark multiview --manifest FILE --out DIR [--setting known|unknown|both]
-        [--split sparse|interleaved|cross|manifest] [--train-spacing DEG] [--episodes E] ...
+        [--split sparse|interleaved|cross|manifest] [--train-spacing DEG] [--episodes E]
+        [--replicates R] [--model auto|NAME] [--tau T] ...
     activeclass benchmark turntable --data DIR [--out DIR] [same options]
+
+Both are presets of the one real-data experiment ``multiview``
+(:class:`~activeclass.experiments.multiview.experiment.MultiviewExperiment`, run by
+``activeclass reproduce multiview``): ``turntable`` reads the sonar turntable tree, ``multiview``
+any manifest (COIL-20: ``dataset manifest COIL20.mat --format coil``).
     activeclass dataset manifest DIR --format turntable|coil [--out FILE]
 
 :func:`add_benchmark_parsers` and :func:`add_dataset_parsers` add the sub-commands to an
@@ -27,14 +33,15 @@ __all__ = ["add_benchmark_parsers", "add_dataset_parsers", "build_parser", "main
 
 
 def _common(p: argparse.ArgumentParser) -> None:
+    from activeclass.experiments.multiview.candidates import CANDIDATES
     from activeclass.experiments.multiview.policies import DEFAULT_POLICIES
 
     p.add_argument(
         "--setting",
         choices=["known", "unknown", "both"],
         default="known",
-        help="known pose (absolute yaw views) or unknown pose (class x start yaw); "
-        "'both' writes OUT/known and OUT/unknown",
+        help="known pose (absolute yaw views) or unknown pose (class x start yaw, views relative "
+        "to the first look); 'both' writes OUT/known and OUT/unknown",
     )
     p.add_argument(
         "--split", choices=["sparse", "interleaved", "cross", "manifest"], default="sparse"
@@ -46,10 +53,36 @@ def _common(p: argparse.ArgumentParser) -> None:
         metavar="DEG",
         help="degrees between training viewpoints (default 30)",
     )
-    p.add_argument("--episodes", type=int, default=600, help="episodes per policy (default 600)")
-    p.add_argument("--descriptor", default="auto", help="pixels, hog or auto (default)")
     p.add_argument(
-        "--model", default="auto", help="confusion, kernel, kernel-iso or auto (default)"
+        "--episodes", type=int, default=300, help="episodes per policy and replicate (300)"
+    )
+    p.add_argument(
+        "--replicates",
+        type=int,
+        default=3,
+        help="replicate splits with the training-yaw grid shifted by spacing/R (default 3)",
+    )
+    p.add_argument(
+        "--model",
+        default="auto",
+        help="auto (best training-CV log-loss, default) or one of " + ", ".join(CANDIDATES),
+    )
+    p.add_argument(
+        "--candidates",
+        default=",".join(CANDIDATES),
+        help="comma-separated candidate models fitted and reported",
+    )
+    p.add_argument(
+        "--tau",
+        type=float,
+        default=None,
+        help="tempering exponent of soft models (default: fitted on training folds)",
+    )
+    p.add_argument(
+        "--n-samples",
+        type=int,
+        default=None,
+        help="Monte Carlo samples per (view, class) (default 16 known, 8 unknown pose)",
     )
     p.add_argument(
         "--policies", default=",".join(DEFAULT_POLICIES), help="comma-separated output names"
@@ -59,15 +92,9 @@ def _common(p: argparse.ArgumentParser) -> None:
         "--lookahead-episodes",
         type=int,
         default=None,
-        help="episode cap for lookahead-* (default 300 known, 24 unknown pose, where its "
-        "tree holds (M*O)^2*N floats per belief)",
+        help="episode cap for lookahead-* per replicate (default 100)",
     )
-    p.add_argument(
-        "--ec2-episodes",
-        type=int,
-        default=None,
-        help="episode cap for ec2 (default: none with known pose, 200 with unknown pose)",
-    )
+    p.add_argument("--ec2-episodes", type=int, default=None, help="episode cap for ec2")
     p.add_argument(
         "--cross-train",
         default="object",
@@ -76,6 +103,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sweep-step", type=int, default=1, help="sweep rotation in view bins")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
 
 
 def add_benchmark_parsers(sub: Any) -> None:
@@ -120,54 +148,70 @@ def _configs(args: argparse.Namespace, manifest: str) -> list[Any]:
     from activeclass.experiments.multiview.benchmark import BenchmarkConfig
 
     settings = ["known", "unknown"] if args.setting == "both" else [args.setting]
-    policies = tuple(p.strip() for p in args.policies.split(",") if p.strip())
-    out = []
-    for s in settings:
-        out.append(
-            BenchmarkConfig(
-                manifest=manifest,
-                out=str(Path(args.out) / s) if len(settings) > 1 else args.out,
-                setting=s,
-                split=args.split,
-                train_spacing=args.train_spacing,
-                episodes=args.episodes,
-                descriptor=args.descriptor,
-                model=args.model,
-                policies=policies,
-                max_views=args.max_views,
-                lookahead_episodes=args.lookahead_episodes,
-                ec2_episodes=args.ec2_episodes,
-                seed=args.seed,
-                cross_train=args.cross_train,
-                sweep_step=args.sweep_step,
-                figures=not args.no_figures,
-            )
+
+    def names(text: str) -> tuple[str, ...]:
+        return tuple(p.strip() for p in text.split(",") if p.strip())
+
+    return [
+        BenchmarkConfig(
+            manifest=manifest,
+            out=str(Path(args.out) / s) if len(settings) > 1 else args.out,
+            setting=s,
+            split=args.split,
+            train_spacing=args.train_spacing,
+            episodes=args.episodes,
+            replicates=args.replicates,
+            model=args.model,
+            candidates=names(args.candidates),
+            tau=args.tau,
+            n_samples=args.n_samples,
+            policies=names(args.policies),
+            max_views=args.max_views,
+            lookahead_episodes=args.lookahead_episodes,
+            ec2_episodes=args.ec2_episodes,
+            seed=args.seed,
+            cross_train=args.cross_train,
+            sweep_step=args.sweep_step,
+            figures=not args.no_figures,
+            progress=not args.no_progress,
         )
-    return out
+        for s in settings
+    ]
 
 
 def _print_summary(summary: dict[str, Any], out: str) -> None:
     hl = summary["headline"]
+    iv = summary["views_to_accuracy_intervals"]
     print(
-        f"{summary['config']['setting']} pose, {summary['config']['split']} split: "
-        f"single-view accuracy {hl['single_view_accuracy']:.3f}; descriptor "
-        f"{summary['descriptor']['chosen']}, model {summary['observation_model']['chosen']}"
+        f"{summary['config']['setting']} pose, {summary['config']['split']} split, "
+        f"{len(summary['replicates'])} replicate(s): models {', '.join(hl['chosen_models'])}; "
+        f"single-view accuracy {hl['single_view_accuracy']:.3f}"
     )
     for p, a in hl["accuracy_at"].items():
-        v = hl["views_to_accuracy"][p]
+        v = iv[p]
         print(
-            f"  {p:15s} acc@1 {a['1']:.3f}  acc@3 {a['3']:.3f}  acc@5 "
-            f"{a['5'] if a['5'] is None else round(a['5'], 3)}  views to 90%/95%: "
-            f"{v['0.9']}/{v['0.95']}"
+            f"  {p:22s} acc@1..4 "
+            + " ".join("n/a" if a[k] is None else f"{a[k]:.3f}" for k in ("1", "2", "3", "4"))
+            + f"  views to 90%/95%: {v['0.9']['views']}/{v['0.95']['views']}"
         )
-    print(f"  wrote {out}/summary.json, report.md ({summary['timings_s']['total']:.0f} s)")
+    orc = hl["oracle_accuracy_at"]
+    print("  hindsight oracle       acc@1..4 " + " ".join(f"{orc[k]:.3f}" for k in sorted(orc)))
+    for p in summary["paired_differences"]:
+        if p["policy"] in ("ig-adaptive", "ig-first-then-random") and 2 <= p["n_views"] <= 4:
+            print(
+                f"  {p['policy']} - random at {p['n_views']} views: {p['difference']:+.3f} "
+                f"(s.e. {p['se']:.3f}, {p['n_clusters']} sequences)"
+            )
+    for p, why in summary["skipped_policies"].items():
+        print(f"  skipped {p}: {why}")
+    print(f"  wrote {out}/summary.json, report.md ({summary['timings']['total_s']:.0f} s)")
 
 
-def _run_configs(configs: list[Any]) -> int:
+def _run_configs(configs: list[Any], manifest: Any = None) -> int:
     from activeclass.experiments.multiview.benchmark import run_benchmark
 
     for cfg in configs:
-        summary = run_benchmark(cfg)
+        summary = run_benchmark(cfg, manifest=manifest)
         _print_summary(summary, cfg.out)
     return 0
 
@@ -187,12 +231,11 @@ def _turntable_dir(data: str) -> Path:
 
 
 def _run_turntable(args: argparse.Namespace) -> int:
-    from activeclass.experiments.multiview.datasets import scan_turntable, write_manifest
+    from activeclass.experiments.multiview.datasets import scan_turntable
 
     root = _turntable_dir(args.data)
-    out = Path(args.out)
-    manifest = write_manifest(scan_turntable(root), out / "manifest.csv")
-    return _run_configs(_configs(args, str(manifest)))
+    manifest = scan_turntable(root)  # written to OUT/manifest.csv with the results
+    return _run_configs(_configs(args, str(Path(args.out) / "manifest.csv")), manifest)
 
 
 def _run_manifest(args: argparse.Namespace) -> int:

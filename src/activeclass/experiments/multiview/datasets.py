@@ -63,6 +63,7 @@ from activeclass.errors import InvalidProblem
 __all__ = [
     "MANIFEST_COLUMNS",
     "MAX_IMAGE_PIXELS",
+    "check_files",
     "SPLIT_KINDS",
     "Manifest",
     "ReplayInstances",
@@ -344,6 +345,24 @@ def _scan_coil_mat(path: Path) -> Manifest:
 
 
 # -- images ---------------------------------------------------------------------------------
+
+
+def check_files(manifest: Manifest) -> None:
+    """Every image file of the manifest exists (no decoding); else the first missing row.
+
+    Raises
+    ------
+    InvalidProblem
+        ``manifest row R: image '...': no such file``.
+    """
+    seen: set[str] = set()
+    for i, p in enumerate(manifest.table["path"].tolist()):
+        file_part, _ = _split_fragment(p)
+        if file_part in seen:
+            continue
+        if not os.path.isfile(file_part):
+            raise InvalidProblem(f"manifest row {i}: image {file_part!r}: no such file")
+        seen.add(file_part)
 
 
 def load_image(path: str) -> NDArray[np.float64]:
