@@ -216,3 +216,22 @@ def test_cluster_se_against_a_hand_computation() -> None:
     assert cluster_se(x, np.zeros(6)) == 0.0
     with pytest.raises(InvalidArgument, match="clusters: expected shape"):
         cluster_se(x, g[:3])
+
+
+def test_pruning_a_sharp_belief_changes_the_gain_by_at_most_its_mass() -> None:
+    rng = np.random.default_rng(7)
+    n = 12
+    table = rng.dirichlet(np.ones(K), size=(M, n))
+    counts = np.stack([rng.multinomial(20, table[m, c]) for m in range(M) for c in range(n)])
+    table = (counts / 20.0).reshape(M, n, K)
+    samples = np.zeros((M, n, 20, K))
+    for m in range(M):
+        for c in range(n):
+            samples[m, c, np.arange(20), np.repeat(np.arange(K), counts[m * n + c])] = 1.0
+    model = SoftScoreModel(OneHot(table), samples)
+    exact = ac.TabularModel(table.transpose(0, 2, 1))
+    b = np.full(n, 1e-7)
+    b[:3] = [0.5, 0.3, 0.2]
+    b /= b.sum()  # 9 hypotheses of 1e-7: pruned
+    got, ref = model.information_gain(b), exact.information_gain(b)
+    assert np.all(np.abs(got - ref) <= 1e-5)

@@ -16,7 +16,8 @@ descriptor, isotropic is the natural choice). The temperature ``T`` is fitted by
 every training image ``x_{q,k}`` is predicted from the midpoint of its neighbours
 ``(x_{q,k-1} + x_{q,k+1}) / 2`` (a held-out view midway between the references, at twice the
 test gap; for the held-out log-likelihood at other views, the image's own sequence's
-midpoints that contain it are left out). The same held-out residuals ``x_{q,k} - (x_{q,k-1} + x_{q,k+1}) / 2`` give the
+midpoints that contain it are left out). :func:`gap_shrink` then carries ``T`` from that gap
+to the test gap, using the residuals at one and two spacings. The same held-out residuals ``x_{q,k} - (x_{q,k-1} + x_{q,k+1}) / 2`` give the
 outcome samples of :class:`~activeclass.models.softscore.SoftScoreModel`: template plus a
 residual of that class measured at the neighbouring views (a residual bootstrap).
 
@@ -36,7 +37,7 @@ from scipy.special import log_softmax, logsumexp
 from activeclass._validation import as_float_array
 from activeclass.errors import InvalidArgument, InvalidProblem
 
-__all__ = ["PoseTemplates", "TemplateFit", "fit_templates", "sequence_grid"]
+__all__ = ["PoseTemplates", "TemplateFit", "fit_templates", "gap_shrink", "sequence_grid"]
 
 
 def sequence_grid(
@@ -182,6 +183,30 @@ class TemplateFit:
     cv_group: NDArray[np.str_]
 
 
+def gap_shrink(grid: NDArray[np.float64]) -> float:
+    """How much smaller the interpolation residual is at the test gap than in cross-validation.
+
+    With ``R(g)`` the mean squared residual of an image against the midpoint of references
+    ``g`` half-spacings away on either side, the cross-validation measures ``R(2)`` (neighbours
+    at one spacing) and ``R(4)`` (two spacings). Linear interpolation of a smooth appearance
+    curve errs by ``O(g^2)``, so with independent frame noise ``R(g) = n + a g^4``, and the test
+    gap's ``R(1) = n + a`` follows from the two. Returns
+    ``R(1) / R(2)`` in ``(0, 1]`` (1 when ``R(4) <= R(2)`` or fewer than 5 views).
+    """
+    m = grid.shape[1]
+    if m < 5:
+        return 1.0
+
+    def r(step: int) -> float:
+        mid = 0.5 * (np.roll(grid, step, axis=1) + np.roll(grid, -step, axis=1))
+        return float(((grid - mid) ** 2).sum(axis=2).mean())
+
+    r2, r4 = r(1), r(2)
+    a = max((r4 - r2) / 240.0, 0.0)
+    noise = max(r2 - 16.0 * a, 0.0)
+    return float(min(1.0, max((noise + a) / r2, 1e-3))) if r2 > 0 else 1.0
+
+
 def fit_templates(
     grid: NDArray[np.float64],
     grid_class: NDArray[np.intp],
@@ -191,6 +216,7 @@ def fit_templates(
     n_samples: int = 16,
     rng: np.random.Generator,
     names: tuple[str, ...] | None = None,
+    gap_correction: bool = True,
 ) -> TemplateFit:
     """Fit the temperature by leave-one-view-out interpolation and draw outcome samples.
 
@@ -206,6 +232,12 @@ def fit_templates(
         Samples per (view, class).
     rng : numpy.random.Generator
         Draws the residual bootstrap.
+    names : tuple of str, optional
+        Sequence names (the groups of ``cv_group``).
+    gap_correction : bool, default True
+        Carry the temperature and the residuals from the cross-validation's gap (references
+        one spacing either side) to the test gap (half a spacing either side) by
+        :func:`gap_shrink`; ``cv_log_lik`` stays at the cross-validation's temperature.
     """
     from scipy.optimize import minimize_scalar
 
@@ -245,7 +277,10 @@ def fit_templates(
         )
 
     res = minimize_scalar(nll, bounds=(np.log(1e-4), np.log(1e3)), method="bounded")
-    temp = scale * float(np.exp(res.x))
+    temp_cv = scale * float(np.exp(res.x))
+    shrink = gap_shrink(grid) if gap_correction else 1.0
+    temp = temp_cv * shrink
+    resid = resid * np.sqrt(shrink)
     tpl = PoseTemplates.from_grid(
         grid, grid_class, n_classes=n_classes, temperature=temp, offset=offset
     )
@@ -263,7 +298,7 @@ def fit_templates(
     return TemplateFit(
         tpl,
         samples,
-        class_ll(temp, d2_all),
+        class_ll(temp_cv, d2_all),
         label.astype(np.intp),
         np.tile(np.arange(m), q_n).astype(np.intp),
         np.repeat(seq_names, m),

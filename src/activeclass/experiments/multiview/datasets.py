@@ -63,11 +63,11 @@ from activeclass.errors import InvalidProblem
 __all__ = [
     "MANIFEST_COLUMNS",
     "MAX_IMAGE_PIXELS",
-    "check_files",
     "SPLIT_KINDS",
     "Manifest",
     "ReplayInstances",
     "Split",
+    "check_files",
     "group_instances",
     "load_image",
     "load_images",
