@@ -21,6 +21,7 @@ existing ``benchmark`` / ``dataset`` sub-parser group; :func:`main` runs them st
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
@@ -234,8 +235,12 @@ def _run_turntable(args: argparse.Namespace) -> int:
     from activeclass.experiments.multiview.datasets import scan_turntable
 
     root = _turntable_dir(args.data)
-    manifest = scan_turntable(root)  # written to OUT/manifest.csv with the results
-    return _run_configs(_configs(args, str(Path(args.out) / "manifest.csv")), manifest)
+    manifest = scan_turntable(root)  # written to each output folder with the results
+    configs = [
+        dataclasses.replace(c, manifest=str(Path(c.out) / "manifest.csv"))
+        for c in _configs(args, "")
+    ]
+    return _run_configs(configs, manifest)
 
 
 def _run_manifest(args: argparse.Namespace) -> int:
