@@ -402,6 +402,6 @@ def test_turntable_subset_end_to_end(tmp_path: Path) -> None:
     # Known facts of this data: one sequence per (class, pose, crop), 12 sparse views each.
     assert summary["dataset"]["n_test_instances"] == 4 + 2 + 4 + 2
     assert summary["headline"]["single_view_accuracy"] > 0.5  # 4 classes: chance is 0.25
-    for f in ("accuracy.png", "ig_vs_accuracy.png"):
+    for f in ("accuracy.png", "ig_vs_accuracy.png", "reliability.png"):
         assert (tmp_path / "out" / f).stat().st_size > 1000
     assert (tmp_path / "out" / "manifest.csv").is_file()

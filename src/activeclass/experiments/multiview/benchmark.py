@@ -498,6 +498,8 @@ def _run_replicate(
     fitted: dict[str, mvc.Candidate] = {}
     n_samples = cfg.n_samples or (16 if cfg.setting == "known" else 8)
     for name in cfg.candidates:
+        bar.set_postfix_str(f"fit {name}")
+        bar.update(1)
         desc = name.split("-", 1)[1] if "-" in name else "pixels"
         if desc not in data.train_x:
             continue
@@ -715,9 +717,9 @@ def run_benchmark(cfg: BenchmarkConfig, *, manifest: Manifest | None = None) -> 
         notes.append(f"split {cfg.split!r} has no yaw grid to shift: one replicate")
     reps: list[_Replicate] = []
     with tqdm(
-        total=n_rep * len(cfg.policies),
+        total=n_rep * (len(cfg.candidates) + len(cfg.policies)),
         desc=f"multiview {cfg.setting}",
-        unit="policy",
+        unit="stage",
         disable=not cfg.progress,
         leave=False,
     ) as bar:

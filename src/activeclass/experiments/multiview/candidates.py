@@ -307,8 +307,8 @@ def score_candidate(
 ) -> dict[str, Any]:
     """Calibration and the Spearman check of one candidate (CV: training only; test: reported).
 
-    Returns a dict with ``cv_logloss``, ``cv_ece``, ``cv_accuracy`` (single view, ``pose``),
-    the same on the test images, ``ig_from_prior_per_view`` (known pose, uniform prior),
+    Returns a dict with ``cv_logloss``, ``cv_ece``, ``cv_accuracy``, ``cv_reliability`` (a
+    10-bin reliability diagram; single view, ``pose``), the same on the test images, ``ig_from_prior_per_view`` (known pose, uniform prior),
     ``test_accuracy_per_view`` and ``spearman_ig_vs_test_accuracy``.
     """
     from scipy.stats import spearmanr
@@ -323,6 +323,11 @@ def score_candidate(
         out[f"{part}_logloss"] = float(-np.mean(lp[np.arange(len(lab)), lab]))
         out[f"{part}_ece"] = rel.ece
         out[f"{part}_accuracy"] = acc
+        out[f"{part}_reliability"] = {
+            "confidence": rel.confidence.tolist(),
+            "accuracy": rel.accuracy.tolist(),
+            "count": rel.count.tolist(),
+        }
     c_n = cand.test_ll.shape[2]
     ig = np.asarray(cand.model.information_gain(np.full(c_n, 1.0 / c_n)))
     lp_known = class_log_posterior(cand.test_ll, test_view, "known")

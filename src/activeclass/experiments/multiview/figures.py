@@ -17,7 +17,9 @@ def write_figures(out: Path, summary: dict[str, Any]) -> list[str]:
       replicates) per policy, with the hindsight oracle and the single-view accuracy;
     * ``rotation_cost.png``: cumulative rotation (degrees) vs views;
     * ``ig_vs_accuracy.png``: per view, the chosen model's training-only information gain from
-      the prior against the measured test accuracy there (first replicate).
+      the prior against the measured test accuracy there (first replicate);
+    * ``reliability.png``: reliability diagrams of every candidate, training cross-validation
+      and test (first replicate).
     """
     import matplotlib
 
@@ -81,4 +83,22 @@ def write_figures(out: Path, summary: dict[str, Any]) -> list[str]:
     fig.savefig(out / "ig_vs_accuracy.png", dpi=120)
     plt.close(fig)
     names.append("ig_vs_accuracy.png")
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4.2), sharey=True)
+    for ax, part in zip(axes, ("cv", "test"), strict=True):
+        ax.plot([0, 1], [0, 1], color="k", lw=0.8, ls=":")
+        for k, sc in rep["models"].items():
+            rel = sc[f"{part}_reliability"]
+            ok = np.asarray(rel["count"]) > 0
+            conf = np.asarray(rel["confidence"], dtype=float)[ok]
+            acc = np.asarray(rel["accuracy"], dtype=float)[ok]
+            ax.plot(conf, acc, marker="o", ms=3, label=f"{k} (ECE {sc[f'{part}_ece']:.2f})")
+        ax.set_xlabel("single-view posterior confidence")
+        ax.set_title("training CV" if part == "cv" else "test (reported only)", fontsize=9)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("fraction correct")
+    fig.tight_layout()
+    fig.savefig(out / "reliability.png", dpi=120)
+    plt.close(fig)
+    names.append("reliability.png")
     return names
