@@ -218,3 +218,16 @@ def test_stopped_episodes_keep_their_last_decision() -> None:
     assert (last["decision"] == two["decision"]).all() and (last["cost"] == two["cost"]).all()
     assert full["stopped"].tolist() == [False, False, True, True] * 2
     assert (full.loc[full["stopped"], "view"] == -1).all()
+
+
+def test_ig_first_then_random_takes_the_best_view_first_then_random_ones() -> None:
+    from activeclass.experiments.multiview.policies import IGFirstThenRandom
+
+    weak = np.array([[0.55, 0.45], [0.45, 0.55]])
+    strong = np.array([[0.95, 0.05], [0.05, 0.95]])
+    tab = np.stack([weak, weak, strong, weak, weak])  # view 2 is the informative one
+    df = ac.evaluate(ac.Problem(tab), [IGFirstThenRandom()], n_views=3, n_episodes=40, seed=0)
+    first = df[df["step"] == 1]["view"]
+    assert (first == 2).all()
+    second = df[df["step"] == 2]["view"]
+    assert second.nunique() > 1 and (second != 2).all()
