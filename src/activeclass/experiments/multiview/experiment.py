@@ -172,10 +172,12 @@ class MultiviewExperiment(Experiment):
                 + f"; views to 90%: ig-adaptive {v_ig or 'never'}, random {v_rnd or 'never'}; "
                 f"oracle at 2 views {r['oracle_accuracy_at'].get('2', float('nan')):.3f}"
             )
+            # a gain of 2 s.e. at every k and 90% in fewer views; any 2-s.e. gain is partial;
+            # fewer views to 90% alone (within its interval) is not evidence
             verdict = (
                 "reproduced"
                 if len(sig) == len(ks) and fewer
-                else ("partly" if sig or fewer else "not reproduced")
+                else ("partly" if sig else "not reproduced")
             )
             rows.append(ClaimRow(claim.key, claim.paper, ours, verdict))
         return rows
