@@ -235,3 +235,20 @@ def test_pruning_a_sharp_belief_changes_the_gain_by_at_most_its_mass() -> None:
     b /= b.sum()  # 9 hypotheses of 1e-7: pruned
     got, ref = model.information_gain(b), exact.information_gain(b)
     assert np.all(np.abs(got - ref) <= 1e-5)
+
+
+def test_sample_log_lik_replaces_the_likelihood_of_the_samples() -> None:
+    table, samples = _discrete(6)
+    lik = OneHot(table)
+    base = SoftScoreModel(lik, samples)
+    flat = samples.reshape(-1, K)
+    given = lik.log_likelihood_all(flat).reshape(M, C, 10, M, C)
+    same = SoftScoreModel(lik, samples, sample_log_lik=given)
+    b = np.array([0.2, 0.5, 0.3])
+    np.testing.assert_array_equal(same.information_gain(b), base.information_gain(b))
+    # held-out rows that are uninformative make every view worthless
+    flat_rows = SoftScoreModel(lik, samples, sample_log_lik=np.zeros_like(given))
+    np.testing.assert_allclose(flat_rows.information_gain(b), 0.0, atol=1e-12)
+    assert flat_rows.with_pose("unknown").n_hypotheses == C * M
+    with pytest.raises(InvalidProblem, match="sample_log_lik: expected shape"):
+        SoftScoreModel(lik, samples, sample_log_lik=given[:, :, :5])

@@ -303,6 +303,11 @@ class SoftScoreModel:
         ``known``: hypotheses are the ``C`` classes and views absolute. ``unknown``:
         hypotheses are ``h = c * M + s`` (class ``c`` first seen at view ``s``) and view ``r``
         is a rotation by ``r`` bins from the first look, showing view ``(s + r) mod M``.
+    sample_log_lik : array-like of shape (n_views, n_classes, S, n_views, n_classes), optional
+        ``log p(sample (m, c, s) | view, class)`` (untempered) when the samples' likelihoods
+        should not come from ``likelihood`` itself: the held-out log-likelihoods of
+        cross-validation, where a sample was scored by a model that never saw it. Default:
+        ``likelihood.log_likelihood_all(samples)``.
 
     Notes
     -----
@@ -317,6 +322,7 @@ class SoftScoreModel:
         *,
         tau: float = 1.0,
         pose: str = "known",
+        sample_log_lik: ArrayLike | None = None,
     ) -> None:
         if not isinstance(likelihood, ScoreLikelihood):
             raise InvalidArgument(
@@ -340,10 +346,24 @@ class SoftScoreModel:
         self._m, self._c = m, c
         self._n = c * m if pose == "unknown" else c
         s = smp.shape[2]
-        flat = smp.reshape(m * c * s, -1)
-        all_ll = self._tau * np.concatenate(
-            [self._lik.log_likelihood_all(flat[i : i + 4096]) for i in range(0, len(flat), 4096)]
-        ).reshape(m, c, s, m, c)  # [view of sample, class of sample, s, view, class]
+        if sample_log_lik is None:
+            flat = smp.reshape(m * c * s, -1)
+            raw = np.concatenate(
+                [
+                    self._lik.log_likelihood_all(flat[i : i + 4096])
+                    for i in range(0, len(flat), 4096)
+                ]
+            ).reshape(m, c, s, m, c)
+        else:
+            raw = as_float_array("sample_log_lik", sample_log_lik, ndim=5)
+            if raw.shape != (m, c, s, m, c):
+                raise InvalidProblem(
+                    f"sample_log_lik: expected shape {(m, c, s, m, c)}, got {raw.shape}"
+                )
+            if np.isnan(raw).any():
+                raise InvalidProblem("sample_log_lik: contains NaN")
+        self._sample_ll = raw
+        all_ll = self._tau * raw  # [view of sample, class of sample, s, view, class]
         jj = np.arange(s)[None, None, None, None, None, :]
         if pose == "known":
             v = np.arange(m)[:, None, None, None]
@@ -399,7 +419,15 @@ class SoftScoreModel:
 
     def with_tau(self, tau: float) -> SoftScoreModel:
         """The same model with another tempering exponent."""
-        return SoftScoreModel(self._lik, self._samples, tau=tau, pose=self._pose)
+        return SoftScoreModel(
+            self._lik, self._samples, tau=tau, pose=self._pose, sample_log_lik=self._sample_ll
+        )
+
+    def with_pose(self, pose: str) -> SoftScoreModel:
+        """The same model for the other pose setting."""
+        return SoftScoreModel(
+            self._lik, self._samples, tau=self._tau, pose=pose, sample_log_lik=self._sample_ll
+        )
 
     def class_of(self, hypotheses: ArrayLike) -> NDArray[np.intp]:
         """Class index of each hypothesis."""

@@ -17,9 +17,10 @@ every training image ``x_{q,k}`` is predicted from the midpoint of its neighbour
 ``(x_{q,k-1} + x_{q,k+1}) / 2`` (a held-out view midway between the references, at twice the
 test gap; for the held-out log-likelihood at other views, the image's own sequence's
 midpoints that contain it are left out). :func:`gap_shrink` then carries ``T`` from that gap
-to the test gap, using the residuals at one and two spacings. The same held-out residuals ``x_{q,k} - (x_{q,k-1} + x_{q,k+1}) / 2`` give the
-outcome samples of :class:`~activeclass.models.softscore.SoftScoreModel`: template plus a
-residual of that class measured at the neighbouring views (a residual bootstrap).
+to the test gap, using the residuals at one and two spacings. The held-out images and their
+held-out log-likelihoods are the outcome samples of
+:class:`~activeclass.models.softscore.SoftScoreModel` (``sample_log_lik``): the information
+of a view is what the held-out images of each class near that view showed.
 
 Because the likelihood depends on the view, the same object serves the unknown-pose problem
 (``SoftScoreModel(..., pose="unknown")``: hypotheses class x first-seen view, views relative
@@ -166,7 +167,10 @@ class TemplateFit:
     ----------
     templates : PoseTemplates
     samples : ndarray of shape (M, C, S, D)
-        Outcome samples (template plus held-out residual).
+        Outcome samples: held-out training images of each class at the training views on
+        either side of each planning view.
+    sample_log_lik : ndarray of shape (M, C, S, M, C)
+        Their held-out log-likelihoods (``SoftScoreModel(..., sample_log_lik=...)``).
     cv_log_lik : ndarray of shape (n_heldout, M, C)
         Held-out log-likelihoods of every training image at every view and class (fitted
         ``T``); its own view is ``cv_view``.
@@ -177,6 +181,7 @@ class TemplateFit:
 
     templates: PoseTemplates
     samples: NDArray[np.float64]
+    sample_log_lik: NDArray[np.float64]
     cv_log_lik: NDArray[np.float64]
     cv_label: NDArray[np.intp]
     cv_view: NDArray[np.intp]
@@ -231,13 +236,13 @@ def fit_templates(
     n_samples : int, default 16
         Samples per (view, class).
     rng : numpy.random.Generator
-        Draws the residual bootstrap.
+        Draws the outcome samples among the held-out images.
     names : tuple of str, optional
         Sequence names (the groups of ``cv_group``).
     gap_correction : bool, default True
-        Carry the temperature and the residuals from the cross-validation's gap (references
-        one spacing either side) to the test gap (half a spacing either side) by
-        :func:`gap_shrink`; ``cv_log_lik`` stays at the cross-validation's temperature.
+        Carry the temperature from the cross-validation's gap (references one spacing either
+        side) to the test gap (half a spacing either side) by :func:`gap_shrink`;
+        ``cv_log_lik`` and ``sample_log_lik`` stay at the cross-validation's temperature.
     """
     from scipy.optimize import minimize_scalar
 
@@ -245,7 +250,6 @@ def fit_templates(
     if m < 3:
         raise InvalidProblem(f"templates: need at least 3 training views per turn, got {m}")
     mid = 0.5 * (np.roll(grid, 1, axis=1) + np.roll(grid, -1, axis=1))  # (Q, M, D)
-    resid = grid - mid
     # held-out image (q, k) against every sequence's midpoint template at every view k'
     flat_x = grid.reshape(q_n * m, -1)
     flat_t = mid.reshape(q_n * m, -1)
@@ -280,25 +284,33 @@ def fit_templates(
     temp_cv = scale * float(np.exp(res.x))
     shrink = gap_shrink(grid) if gap_correction else 1.0
     temp = temp_cv * shrink
-    resid = resid * np.sqrt(shrink)
     tpl = PoseTemplates.from_grid(
         grid, grid_class, n_classes=n_classes, temperature=temp, offset=offset
     )
-    # samples at (m, c): template of a sequence of class c at m plus a residual of class c
-    # measured at the training views on either side of m (m and m + 1)
+    cv_all = class_ll(temp_cv, d2_all)  # (Q*M, M, C): held-out rows at every view
+    # samples at (v, c): the held-out images of class c at the training views on either side of
+    # v (v and v + 1; a planning view sits between them), with their held-out log-likelihoods:
+    # under a hypothesis showing view v' the image is scored at its own view shifted by v' - v
     samples = np.empty((m, n_classes, n_samples, grid.shape[2]))
+    sample_ll = np.empty((m, n_classes, n_samples, m, n_classes))
+    flat_idx = np.arange(q_n * m).reshape(q_n, m)
+    shift = np.arange(m)
     for c in range(n_classes):
         qs = np.flatnonzero(grid_class == c)
         for v in range(m):
-            pool = resid[qs][:, [v, (v + 1) % m]].reshape(-1, grid.shape[2])
-            qi = rng.choice(qs, size=n_samples)
-            ri = rng.integers(len(pool), size=n_samples)
-            samples[v, c] = tpl.templates[qi, v] + pool[ri]
+            side = [v, (v + 1) % m] if offset > 0 else [v]
+            pool = flat_idx[qs][:, side].ravel()
+            pick = pool[rng.integers(len(pool), size=n_samples)]
+            own_k = pick % m
+            samples[v, c] = flat_x[pick]
+            cols = (own_k[:, None] + shift[None, :] - v) % m  # (S, M): view v' -> CV view
+            sample_ll[v, c] = cv_all[pick[:, None], cols, :]
     seq_names = np.asarray(names if names is not None else [str(i) for i in range(q_n)])
     return TemplateFit(
         tpl,
         samples,
-        class_ll(temp_cv, d2_all),
+        sample_ll,
+        cv_all,
         label.astype(np.intp),
         np.tile(np.arange(m), q_n).astype(np.intp),
         np.repeat(seq_names, m),

@@ -112,7 +112,7 @@ class Candidate:
     def soft(self, pose: str) -> SoftScoreModel:
         """The soft model for ``pose`` (``known`` or ``unknown``)."""
         m: SoftScoreModel = self.model
-        return m if pose == "known" else SoftScoreModel(m._lik, m._samples, tau=m.tau, pose=pose)
+        return m if pose == "known" else m.with_pose(pose)
 
 
 #: Inverse regularization strengths of the logistic regression, chosen per run by training CV.
@@ -233,7 +233,7 @@ def fit_candidate(
         )
         own = tf.cv_log_lik[np.arange(len(tf.cv_label)), tf.cv_view]
         t = _tau(tau, own, tf.cv_label, tf.cv_group, rng)
-        model = SoftScoreModel(tf.templates, tf.samples, tau=t)
+        model = SoftScoreModel(tf.templates, tf.samples, tau=t, sample_log_lik=tf.sample_log_lik)
         xt = data.test_x[desc]
         return Candidate(
             name,
