@@ -531,7 +531,11 @@ def _run_replicate(
     m = split.n_views
     n_views = m if n_views_cfg is None else min(n_views_cfg, m)
     problems = _problems(cand, cfg.setting, classes, split.view_deg)
-    df = _replay(cfg, problems, obs_known, hyp_known, n_views, rng, timings, notes, skipped, bar)
+    # the episode plan has its own stream: the same episodes whatever the models consumed
+    plan_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, r, 1]))
+    df = _replay(
+        cfg, problems, obs_known, hyp_known, n_views, plan_rng, timings, notes, skipped, bar
+    )
     seqs = inst.sequence[keep]
     df["replicate"] = r
     df["sequence"] = seqs[df["instance"].to_numpy()]
