@@ -295,8 +295,13 @@ _TABLE_ROW = re.compile(r"^\|(.*)\|\s*$")
 
 
 def _md_inline(text: str) -> str:
-    # Markdown code spans and bold to reST; escape stray reST markup characters.
+    # Markdown code spans and bold to reST; outside code spans a "|" would open a reST
+    # substitution reference (``|z|``), so it is escaped.
     text = text.replace("\\|", "|")
+    parts = re.split(r"(`[^`]+`)", text)
+    for i in range(0, len(parts), 2):
+        parts[i] = parts[i].replace("|", "\\|")
+    text = "".join(parts)
     text = re.sub(r"\*\*(.+?)\*\*", r"**\1**", text)
     return re.sub(r"`([^`]+)`", r"``\1``", text)
 

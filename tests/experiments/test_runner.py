@@ -354,7 +354,7 @@ def test_multiview_skipped_without_data(tmp_path: Path, monkeypatch: pytest.Monk
     exps = {"multiview": MultiviewExperiment()}
     res = runner.run_all(tmp_path / "o", experiments=exps, command="x", progress=False)
     rec = res.records[0]
-    assert rec.status == "skipped" and "turntable data not found" in rec.reason
+    assert rec.status == "skipped" and "real multi-view data not found" in rec.reason
     assert res.ok
     with pytest.raises(InvalidArgument, match=r"data_dir = .*not a directory"):
         runner.run_all(tmp_path / "o", data_dir=tmp_path / "nope", experiments=exps)

@@ -9,6 +9,10 @@
   continuous locations (Nadaraya-Watson, Gaussian-process regression).
 - :mod:`~activeclass.models.dependence`: the conditional-independence assumption, a detector of
   dependent features and a merge remedy.
+- :mod:`~activeclass.models.softscore`: :class:`SoftScoreModel`, outcomes are a classifier's score
+  vectors (likelihood from held-out scores, temperature and tempering exponent, Monte Carlo gain).
+- :mod:`~activeclass.models.templates`: :class:`PoseTemplates`, pose-aware likelihood of a
+  descriptor by interpolating between training yaws (known and unknown pose).
 
 scikit-learn is optional: it is imported inside the functions that use it.
 """
@@ -50,6 +54,21 @@ if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use 
         fit_features,
         fit_visibility,
     )
+    from activeclass.models.softscore import (
+        PosteriorRatio,
+        ScoreLikelihood,
+        SoftScoreModel,
+        classifier_scores,
+        cluster_se,
+        fit_tau,
+        fit_temperature,
+    )
+    from activeclass.models.templates import (
+        PoseTemplates,
+        TemplateFit,
+        fit_templates,
+        sequence_grid,
+    )
 
 __all__ = [
     "EXACT_LIMIT",
@@ -65,19 +84,41 @@ __all__ = [
     "MonteCarloEstimate",
     "MonteCarloGain",
     "NadarayaWatson",
+    "PoseTemplates",
+    "PosteriorRatio",
+    "ScoreLikelihood",
+    "SoftScoreModel",
+    "TemplateFit",
     "calibration",
+    "classifier_scores",
+    "cluster_se",
     "conditional_mutual_information",
     "find_dependent_features",
     "fit_feature_model",
     "fit_features",
+    "fit_tau",
+    "fit_temperature",
+    "fit_templates",
     "fit_visibility",
     "interpolate_visibility",
     "merge_features",
     "predict_information_gain",
+    "sequence_grid",
 ]
 
 # Public name -> the module that defines it (nothing heavy loads before a name is used).
 _LAZY: dict[str, str] = {
+    "PosteriorRatio": "activeclass.models.softscore",
+    "ScoreLikelihood": "activeclass.models.softscore",
+    "SoftScoreModel": "activeclass.models.softscore",
+    "classifier_scores": "activeclass.models.softscore",
+    "cluster_se": "activeclass.models.softscore",
+    "fit_tau": "activeclass.models.softscore",
+    "fit_temperature": "activeclass.models.softscore",
+    "PoseTemplates": "activeclass.models.templates",
+    "TemplateFit": "activeclass.models.templates",
+    "fit_templates": "activeclass.models.templates",
+    "sequence_grid": "activeclass.models.templates",
     "MonteCarloGain": "activeclass.models.feature",
     "DependentFeatures": "activeclass.models.dependence",
     "Merged": "activeclass.models.dependence",

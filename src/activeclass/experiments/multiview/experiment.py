@@ -1,14 +1,24 @@
-"""The real-data benchmark as an Experiment: ``activeclass reproduce multiview``.
+"""The real-data experiment ``multiview``: does choosing views pay on real multi-view images?
 
-A minimal adapter (the issue-15 work replaces it with the benchmark's own quick mode): it finds
-the marine-debris turntable images below the shared data folder, writes a manifest and runs
-:func:`activeclass.experiments.multiview.benchmark.run_benchmark` per pose setting, into
-``DIR/multiview/<setting>/``. The episode counts are the ones ``reproduce all`` always used.
+One experiment, one name everywhere (stage, output directory, ``activeclass reproduce
+multiview``). It runs :func:`~activeclass.experiments.multiview.benchmark.run_benchmark` on every
+real data set it finds under the shared data folder, with known and unknown pose:
+
+``turntable``
+    The marine-debris forward-looking-sonar turntable (``marine-debris-fls/turntable-cropped``),
+    training views every 30 degrees (the ``benchmark turntable`` preset).
+``coil20``
+    COIL-20 (``coil20/COIL20.mat``) with training views every 60 degrees (at 30 degrees random
+    views reach 0.99 at two views, so no policy can show anything) -- the ``benchmark
+    multiview`` preset on its manifest.
+
+Everything else (models, tempering, replicate splits) is the benchmark's default, chosen by
+training-only cross-validation; nothing is set per data set but the training spacing.
 """
 
 from __future__ import annotations
 
-import json
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,11 +30,49 @@ from activeclass.experiments.protocol import (
     Experiment,
     ExperimentSkipped,
     RunContext,
-    get_in,
 )
-from activeclass.report import fmt
 
-__all__ = ["MultiviewConfig", "MultiviewExperiment", "find_turntable"]
+__all__ = ["DATASETS", "MultiviewConfig", "MultiviewExperiment", "find_datasets", "find_turntable"]
+
+#: Data set name -> (path under the shared data folder, training spacing in degrees).
+DATASETS: dict[str, tuple[str, float]] = {
+    "turntable": ("marine-debris-fls/turntable-cropped", 30.0),
+    "coil20": ("coil20/COIL20.mat", 60.0),
+}
+
+
+@dataclass(frozen=True)
+class MultiviewConfig:
+    """Settings of the ``multiview`` experiment.
+
+    Attributes
+    ----------
+    datasets : tuple of str
+        Names from :data:`DATASETS` (absent ones are skipped with a note).
+    settings : tuple of str
+        ``known`` and/or ``unknown`` pose.
+    episodes : int
+        Episodes per policy and replicate.
+    replicates : int
+        Replicate splits (shifted yaw grids).
+    policies : tuple of str or None
+        ``None``: the benchmark's defaults.
+    figures : bool
+    """
+
+    datasets: tuple[str, ...] = tuple(DATASETS)
+    settings: tuple[str, ...] = ("known", "unknown")
+    episodes: int = 300
+    replicates: int = 3
+    policies: tuple[str, ...] | None = None
+    figures: bool = True
+
+    @classmethod
+    def quick(cls) -> MultiviewConfig:
+        """One replicate, 60 episodes, the three policies of the headline."""
+        return cls(
+            episodes=60, replicates=1, policies=("random", "ig-first-then-random", "ig-adaptive")
+        )
 
 
 def find_turntable(path: Path) -> Path | None:
@@ -43,95 +91,143 @@ def find_turntable(path: Path) -> Path | None:
     return None
 
 
-@dataclass(frozen=True)
-class MultiviewConfig:
-    """Settings of the turntable run (per pose setting: episodes and the lookahead cap)."""
+def find_datasets(data_dir: Path | None) -> dict[str, Path]:
+    """The data sets of :data:`DATASETS` present under ``data_dir``.
 
-    settings: tuple[str, ...] = ("known", "unknown")
-    episodes: int = 600
-    lookahead_episodes_known: int = 300
-    lookahead_episodes_unknown: int = 100
+    The turntable is also found when ``data_dir`` is ``marine-debris-fls/`` or
+    ``turntable-cropped/`` itself (:func:`find_turntable`).
+    """
+    if data_dir is None:
+        return {}
+    found = {}
+    turntable = find_turntable(Path(data_dir))
+    if turntable is not None:
+        found["turntable"] = turntable
+    for name, (rel, _) in DATASETS.items():
+        p = Path(data_dir) / rel
+        if name != "turntable" and p.exists():
+            found[name] = p
+    return found
 
-    @classmethod
-    def quick(cls) -> MultiviewConfig:
-        """Known pose only, 150 episodes per policy (40 for lookahead)."""
-        return cls(settings=("known",), episodes=150, lookahead_episodes_known=40)
+
+def _manifest(name: str, path: Path) -> Any:
+    from activeclass.experiments.multiview.datasets import scan_coil, scan_turntable
+
+    return scan_turntable(path) if name == "turntable" else scan_coil(path)
 
 
 class MultiviewExperiment(Experiment):
-    """The marine-debris sonar turntable benchmark (beyond the paper)."""
+    """Real multi-view images replayed under the library's policies (see the module docstring)."""
 
     name: ClassVar[str] = "multiview"
-    title: ClassVar[str] = "Real sonar turntable benchmark (beyond the paper)"
+    title: ClassVar[str] = (
+        "Real multi-view images: does choosing views pay? (sonar turntable, COIL-20)"
+    )
     config_type: ClassVar[type] = MultiviewConfig
     data_help: ClassVar[str | None] = (
-        "the shared data folder, marine-debris-fls/ or turntable-cropped/ (default: "
-        "$ACTIVECLASS_SHARED_DATA, else <repo>/../shared/data)"
+        "the shared data folder holding marine-debris-fls/turntable-cropped and/or "
+        "coil20/COIL20.mat (default: $ACTIVECLASS_SHARED_DATA, else <repo>/../shared/data)"
     )
     claims_checked: ClassVar[tuple[Claim, ...]] = (
         Claim(
-            "informative-beats-random",
-            "Not in the paper: real forward-looking sonar frames of 17 debris objects on a "
-            "turntable (Valdenegro-Toro et al., arXiv:2503.22880); the paper's general claim is "
-            "that informative views beat random ones.",
+            "views-pay-on-real-data",
+            "Choosing the next view by information gain classifies with fewer views than "
+            "random views (Sections 4-5; the paper shows it on simulated and ship-hull data).",
         ),
     )
 
     def run(self, ctx: RunContext, config: Any) -> Mapping[str, Any]:
-        root = None if ctx.data_dir is None else find_turntable(ctx.data_dir)
-        if root is None:
+        from activeclass.experiments.multiview.benchmark import BenchmarkConfig, run_benchmark
+        from activeclass.report import write_summary
+
+        cfg: MultiviewConfig = config
+        found = find_datasets(ctx.data_dir)
+        todo = [d for d in cfg.datasets if d in found]
+        if not todo:
+            where = (
+                "no shared data folder" if ctx.data_dir is None else f"nothing under {ctx.data_dir}"
+            )
             raise ExperimentSkipped(
-                "turntable data not found (give --data, or set ACTIVECLASS_SHARED_DATA to the "
-                "folder holding marine-debris-fls/turntable-cropped)"
+                f"real multi-view data not found: {where} (looked for "
+                + ", ".join(DATASETS[d][0] for d in cfg.datasets)
+                + "; set ACTIVECLASS_SHARED_DATA or pass --data)"
             )
-        from activeclass.experiments.multiview import benchmark, datasets
-
-        manifest = datasets.write_manifest(datasets.scan_turntable(root), ctx.out / "manifest.csv")
-        done: dict[str, Any] = {}
-        for setting in config.settings:
-            known = setting == "known"
-            cfg = benchmark.BenchmarkConfig(
-                manifest=str(manifest),
-                out=str(ctx.out / setting),
-                setting=setting,
-                episodes=config.episodes,
-                lookahead_episodes=(
-                    config.lookahead_episodes_known if known else config.lookahead_episodes_unknown
-                ),
-                seed=ctx.seed,
-            )
-            benchmark.run_benchmark(cfg)
-            done[setting] = json.loads((ctx.out / setting / "summary.json").read_text())
-        return {"data": str(root), "settings": done}
-
-    def describe(self, summary: Mapping[str, Any]) -> list[str]:
-        return [f"{r.what}: {r.ours}" for s in summary.get("settings", {}).values()
-                for r in self.claims(s)]  # fmt: skip
+        curves: list[dict[str, Any]] = []
+        runs: dict[str, dict[str, Any]] = {}
+        for ds in todo:
+            man = _manifest(ds, found[ds])
+            for setting in cfg.settings:
+                extra: dict[str, Any] = {} if cfg.policies is None else {"policies": cfg.policies}
+                bc = BenchmarkConfig(
+                    manifest=str(ctx.out / ds / setting / "manifest.csv"),
+                    out=str(ctx.out / ds / setting),
+                    setting=setting,
+                    train_spacing=DATASETS[ds][1],
+                    episodes=cfg.episodes,
+                    replicates=cfg.replicates,
+                    seed=ctx.seed,
+                    figures=cfg.figures,
+                    progress=ctx.progress,
+                    **extra,
+                )
+                s = run_benchmark(bc, manifest=man)
+                key = f"{ds}-{setting}"
+                curves += [{**c, "experiment": f"multiview-{key}"} for c in s["curves"]]
+                runs[key] = _digest(s)
+        skipped = [d for d in cfg.datasets if d not in found]
+        headline = {"runs": runs, "datasets_absent": skipped}
+        write_summary(
+            ctx.out / "summary.json",
+            curves,
+            headline,
+            seed=ctx.seed,
+            config=dataclasses.asdict(cfg),
+        )
+        return {"curves": curves, "headline": headline}
 
     def claims(self, summary: Mapping[str, Any]) -> list[ClaimRow]:
-        head = summary.get("headline", {})
-        acc = get_in(head, "accuracy_at") or {}
-        vta = get_in(head, "views_to_accuracy") or {}
-        setting = get_in(summary, "config", "setting") or "?"
-        key = "informative-beats-random"
+        claim = self.claim("views-pay-on-real-data")
         rows = []
-        sv = get_in(head, "single_view_accuracy")
-        if sv is not None:
-            rows.append(
-                ClaimRow(key, "single-view classifier accuracy", "not in the paper", fmt(sv))
-            )
-        for pol, a in acc.items():
-            views = get_in(vta, pol, "0.9")
-            reached = (
-                "90% not reached" if views is None else f"90% reached after {fmt(views)} views"
-            )
-            rows.append(
-                ClaimRow(
-                    key,
-                    f"accuracy, {pol} ({setting} pose)",
-                    "not in the paper",
-                    f"{fmt(get_in(a, '1'))} / {fmt(get_in(a, '3'))} / {fmt(get_in(a, '5'))} after "
-                    f"1 / 3 / 5 views; {reached}",
+        for key, r in summary.get("headline", {}).get("runs", {}).items():
+            gains = r["ig_adaptive_minus_random"]
+            ks = ("2", "3", "4") if key.endswith("-unknown") else ("2", "3")
+            sig = [k for k in ks if k in gains and gains[k]["difference"] >= 2 * gains[k]["se"] > 0]
+            v_ig, v_rnd = r["views_to_90"].get("ig-adaptive"), r["views_to_90"].get("random")
+            fewer = v_ig is not None and (v_rnd is None or v_ig < v_rnd)
+            ours = (
+                f"{key}: ig-adaptive - random "
+                + ", ".join(
+                    f"{gains[k]['difference']:+.3f} (s.e. {gains[k]['se']:.3f}) at {k}"
+                    for k in ks
+                    if k in gains
                 )
+                + f"; views to 90%: ig-adaptive {v_ig or 'never'}, random {v_rnd or 'never'}; "
+                f"oracle at 2 views {r['oracle_accuracy_at'].get('2', float('nan')):.3f}"
             )
+            # a gain of 2 s.e. at every k and 90% in fewer views; any 2-s.e. gain is partial;
+            # fewer views to 90% alone (within its interval) is not evidence
+            verdict = (
+                "reproduced"
+                if len(sig) == len(ks) and fewer
+                else ("partly" if sig else "not reproduced")
+            )
+            what = f"{key}: ig-adaptive minus random at {', '.join(ks)} views; views to 90%"
+            rows.append(ClaimRow(claim.key, what, claim.paper, ours, verdict))
         return rows
+
+
+def _digest(s: Mapping[str, Any]) -> dict[str, Any]:
+    """The few numbers of one benchmark run that the experiment's headline keeps."""
+    hl = s["headline"]
+    iv = s["views_to_accuracy_intervals"]
+    return {
+        "chosen_models": hl["chosen_models"],
+        "single_view_accuracy": hl["single_view_accuracy"],
+        "accuracy_at": hl["accuracy_at"],
+        "ig_adaptive_minus_random": hl["ig_adaptive_minus_random"],
+        "oracle_accuracy_at": hl["oracle_accuracy_at"],
+        "views_to_90": {p: v["0.9"]["views"] for p, v in iv.items()},
+        "views_to_90_interval": {p: v["0.9"]["interval"] for p, v in iv.items()},
+        "skipped_policies": s["skipped_policies"],
+        "seconds": s["timings"]["total_s"],
+    }

@@ -339,7 +339,8 @@ def _reliability_of_rows(
     rows: NDArray[np.float64], label: NDArray[np.intp], *, n_bins: int = 10
 ) -> tuple[Reliability, float, float]:
     """:func:`reliability` from the likelihood rows ``P(outcome_i | c)``, shape (n, C)."""
-    loglik = float(np.mean(np.log(rows[np.arange(len(label)), label])))
+    with np.errstate(divide="ignore"):  # a true label given probability 0 is log-lik -inf
+        loglik = float(np.mean(np.log(rows[np.arange(len(label)), label])))
     post = rows / rows.sum(axis=1, keepdims=True)
     conf = post.max(axis=1)
     correct = np.argmax(post, axis=1) == label
