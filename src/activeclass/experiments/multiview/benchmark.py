@@ -679,7 +679,8 @@ def _views_intervals(
             point = views_to_reach({"n_views": steps, "mean": sums.sum(0) / counts.sum()}, tgt)
             draws = [views_to_reach({"n_views": steps, "mean": b}, tgt) for b in boot]
             vals = np.array([np.inf if v is None else v for v in draws], dtype=float)
-            lo, hi = np.percentile(vals, [2.5, 97.5])
+            with np.errstate(invalid="ignore"):  # inf - inf between two "never" draws: NaN
+                lo, hi = np.percentile(vals, [2.5, 97.5])  # either way "never" below
             res[str(tgt)] = {
                 "views": point,
                 "interval": [
