@@ -76,7 +76,20 @@ df = ac.evaluate(
 )  # fmt: skip
 acc = df.groupby(["policy", "step"]).correct.mean().unstack("step").round(3)
 print(acc)
+taken = df[(df.policy == "ig-adaptive") & (df.step > 0)].groupby("episode").view.apply(tuple)
+print("ig-adaptive's most frequent view sequences:", taken.value_counts().head(3).to_dict())
 
 fig, ax = plt.subplots(figsize=(5, 3.2))
 performance(df, "correct", ax=ax, error="sem")
 ax.set(ylabel="accuracy on the test objects")
+
+# %%
+# What this shows: here ig-adaptive does *not* beat random views; on this set it does worse
+# (the table above). The objects are mirror-symmetric, so yaws ``k`` and ``k + 180°`` (and
+# ``k`` and ``-k``) show the same image up to pixel noise, and an object whose size fools the
+# classifier at one yaw fools it at its mirror yaw too. The model assumes views independent
+# given the class, so the greedy choice takes looks that repeat earlier ones (the sequences
+# printed above pair 270° with 90° and 0° with 180°), while random views spread out. The per-view gains also come from only ``n_train = 8``
+# held-out samples per (view, class), so the best-looking view is partly noise.
+# ``tau < 1`` (:func:`~activeclass.models.fit_tau`) discounts repeated evidence in the belief
+# but does not tell the planner which views repeat each other.
