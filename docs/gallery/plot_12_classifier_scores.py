@@ -82,6 +82,7 @@ print("ig-adaptive's most frequent view sequences:", taken.value_counts().head(3
 fig, ax = plt.subplots(figsize=(5, 3.2))
 performance(df, "correct", ax=ax, error="sem")
 ax.set(ylabel="accuracy on the test objects")
+fig.tight_layout()
 
 # %%
 # What this shows: here ig-adaptive does *not* beat random views; on this set it does worse

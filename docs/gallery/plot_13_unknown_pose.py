@@ -93,6 +93,7 @@ print(df.groupby(["policy", "step"]).correct.sem().unstack("step").round(3))
 fig, ax = plt.subplots(figsize=(5, 3.2))
 performance(df, "correct", ax=ax, error="sem")
 ax.set(ylabel="accuracy of the class decision")
+fig.tight_layout()
 
 # %%
 # What this shows: ``ac.evaluate`` scores the class decision (``correct`` is judged by
