@@ -201,7 +201,12 @@ def test_bad_run_settings_get_clear_errors():
 
 
 def _registered_policies(m: int) -> list[ac.policies.Policy]:
-    names = [("lookahead-2" if n == "lookahead-<depth>" else n) for n in ac.policies.available()]
+    # the patterns' placeholders stand for one concrete name each
+    concrete = {
+        "lookahead-<depth>": "lookahead-2",
+        "lookahead-<depth>-s<samples>": "lookahead-2-s8",
+    }
+    names = [concrete.get(n, n) for n in ac.policies.available()]
     key = {"sorted": {"key": np.linspace(0.0, 1.0, m)}}
     return [ac.policies.make(n, **key.get(n, {})) for n in names]
 

@@ -83,7 +83,13 @@ BREACHES = {
 
 
 def _registered() -> list[str]:
-    return [("lookahead-2" if n == "lookahead-<depth>" else n) for n in policies.available()]
+    # the patterns' placeholders stand for one concrete name each
+    concrete = {
+        "lookahead-<depth>": "lookahead-2",
+        "lookahead-<depth>-s<samples>": "lookahead-2-s8",
+    }
+    names = [concrete.get(n, n) for n in policies.available()]
+    return names
 
 
 def _make(name: str, problem: ac.Problem) -> Policy:

@@ -177,6 +177,19 @@ class SampledLookahead(Policy):
         Merge identical draws (and, enumerated, proportional outcomes).
     seed : int, default 0
         Seed of the continuous-outcome draws.
+    max_samples : int or None, default None
+        Adaptive sampling (racing, tabular models, first level): after the first
+        ``n_samples`` draws, the views whose interval ``Q +- z * se`` overlaps the leader's are
+        drawn again with twice as many stratified samples, until they separate, reach
+        ``max_samples`` draws, or have no more outcomes than draws (then they are enumerated and
+        exact). Views out of the race keep their last estimate. Deterministic given the belief
+        (stratified draws, no generator), so batched equals row by row. ``None``: one round.
+    z : float, default 3.0
+        Width of the racing intervals in standard errors (the per-draw spread of the sampled
+        term over the square root of the number of draws).
+
+    Registry names: ``lookahead-<depth>-s<samples>`` and, adaptive,
+    ``lookahead-<depth>-s<samples>-max<max_samples>`` (``objective`` and the rest as keywords).
     """
 
     def __init__(
@@ -187,11 +200,19 @@ class SampledLookahead(Policy):
         *,
         aggregate: bool = True,
         seed: int = 0,
+        max_samples: int | None = None,
+        z: float = 3.0,
         name: str | None = None,
     ) -> None:
         check_int("depth", depth, minimum=1)
         if n_samples is not None:
             check_int("n_samples", n_samples, minimum=1)
+        if max_samples is not None:
+            if n_samples is None:
+                raise InvalidProblem("max_samples: adaptive sampling needs n_samples, got None")
+            check_int("max_samples", max_samples, minimum=int(n_samples))
+        if not (isinstance(z, (int, float)) and np.isfinite(z) and z >= 0):
+            raise InvalidProblem(f"z = {z!r}: expected a finite number >= 0")
         if objective not in ("loss", "ig"):
             raise InvalidProblem(f"objective = {objective!r}: expected 'loss' or 'ig'")
         self.depth = int(depth)
@@ -199,7 +220,11 @@ class SampledLookahead(Policy):
         self.objective = objective
         self.aggregate = bool(aggregate)
         self.seed = int(seed)
+        self.max_samples = None if max_samples is None else int(max_samples)
+        self.z = float(z)
         tag = "exact" if n_samples is None else f"s{n_samples}"
+        if max_samples is not None:
+            tag += f"-max{max_samples}"
         self.name = name or f"lookahead-{self.depth}-{tag}"
         self._merged: tuple[int, NDArray[np.float64], NDArray[np.intp]] | None = None
 
@@ -232,19 +257,24 @@ class SampledLookahead(Policy):
         return self._merged[1]
 
     def _children(
-        self, problem: Problem, post: NDArray[np.float64], avail: NDArray[np.bool_]
+        self,
+        problem: Problem,
+        post: NDArray[np.float64],
+        avail: NDArray[np.bool_],
+        n_samples: int | None = None,
     ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
-        """Children ``(k, j, weight, posterior)`` of every (row, available view)."""
+        """Children ``(k, j, weight, posterior)`` of every (row, view) where ``avail``."""
         lik = self._tabular(problem)
         k_rows = post.shape[0]
         m, o, n = lik.shape
         pred = (post @ lik.reshape(m * o, n).T).reshape(k_rows, m, o)  # (K, M, O)
-        if self.n_samples is None or self.n_samples >= o:
+        c_draws = self.n_samples if n_samples is None else n_samples
+        if c_draws is None or c_draws >= o:
             # no more outcomes than draws: enumerating them is exact and no more work
             kk, jj, oo = np.nonzero((pred > 0) & avail[:, :, None])
             weight = pred[kk, jj, oo]
         else:
-            c = self.n_samples
+            c = c_draws
             u = (np.arange(c) + 0.5) / c  # stratified, common to every view and row
             cdf = np.cumsum(pred, axis=-1)
             cdf /= np.where(cdf[..., -1:] > 0, cdf[..., -1:], 1.0)
@@ -299,11 +329,20 @@ class SampledLookahead(Policy):
         avail: NDArray[np.bool_],
         depth: int,
         rng: np.random.Generator | None,
+        *,
+        first: NDArray[np.bool_] | None = None,
+        n_samples: int | None = None,
+        se: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
+        """Q-values ``(K, M)``; ``first`` restricts the first views valued (tabular only),
+        ``n_samples`` overrides the first level's draws, and ``se`` (K, M), if given, receives
+        the standard error of the sampled term (0 where enumerated)."""
         if depth == 1:
             return self._last(problem, post, avail)
         if rng is None:
-            kk, jj, weight, child = self._children(problem, post, avail)
+            kk, jj, weight, child = self._children(
+                problem, post, avail if first is None else first, n_samples
+            )
         else:
             kk, jj, weight, child = self._children_model(problem, post, avail, rng)
         child_avail = avail[kk].copy()
@@ -320,7 +359,45 @@ class SampledLookahead(Policy):
             extra[has] = best - self._leaf(problem, sub)
         q = np.where(avail, base, 0.0)
         np.add.at(q, (kk, jj), weight * extra)
+        if se is not None:
+            # spread of the sampled term per (row, view), over sqrt(draws); enumerated: exact
+            mean = np.zeros(q.shape)
+            np.add.at(mean, (kk, jj), weight * extra)
+            var = np.zeros(q.shape)
+            np.add.at(var, (kk, jj), weight * (extra - mean[kk, jj]) ** 2)
+            c = self.n_samples if n_samples is None else n_samples
+            o = problem.tabular().likelihood.shape[1] if rng is None else np.inf
+            se[...] = 0.0 if c is None or c >= o else np.sqrt(np.maximum(var, 0.0) / c)
         return np.where(avail, q, -np.inf)
+
+    def _q_racing(
+        self, problem: Problem, post: NDArray[np.float64], avail: NDArray[np.bool_]
+    ) -> NDArray[np.float64]:
+        """Top-level Q-values with adaptive draws (successive elimination), ``(K, M)``."""
+        o = problem.tabular().likelihood.shape[1]
+        c = int(self.n_samples or 1)
+        cap = int(self.max_samples or c)
+        race = avail.copy()
+        q = np.full(avail.shape, -np.inf)
+        se = np.zeros(avail.shape)
+        while True:
+            se_c = np.zeros(avail.shape)
+            q_c = self._q(problem, post, avail, self.depth, None, first=race, n_samples=c, se=se_c)
+            q[race] = q_c[race]
+            se[race] = se_c[race]
+            if c >= cap or c >= o:
+                return np.where(avail, q, -np.inf)
+            lead = q.argmax(axis=1)
+            rows = np.arange(q.shape[0])
+            low = (q[rows, lead] - self.z * se[rows, lead])[:, None]
+            overlap = avail & (q + self.z * se >= low)
+            overlap[rows, lead] = False
+            contested = overlap.any(axis=1)
+            overlap[rows, lead] = contested  # the leader races while anyone overlaps it
+            race = overlap & (se > 0)  # exact values need no more draws
+            if not race.any():
+                return np.where(avail, q, -np.inf)
+            c = min(2 * c, cap)
 
     def select_batch(self, problem: Problem, belief: Belief, ctx: StepContext) -> NDArray[np.intp]:
         probs = belief.probs
@@ -328,7 +405,8 @@ class SampledLookahead(Policy):
         tabular = problem.is_tabular
         if tabular:
             m, o, n = problem.tabular().likelihood.shape
-            per_row = m * (o if self.n_samples is None else min(o, self.n_samples))
+            draws = self.n_samples if self.max_samples is None else self.max_samples
+            per_row = m * (o if draws is None else min(o, draws))
             per_row = per_row ** (self.depth - 1) * m * o * n
             chunk = max(1, int(_CHUNK_LEAF_FLOATS // max(per_row, 1)))
         else:
@@ -339,7 +417,10 @@ class SampledLookahead(Policy):
             cand = avail.copy()
             for d in range(self.depth, 0, -1):
                 rng = None if tabular else np.random.default_rng([self.seed, ctx.step, d])
-                q = self._q(problem, probs[sl], avail, d, rng)
+                if tabular and d == self.depth > 1 and self.max_samples is not None:
+                    q = self._q_racing(problem, probs[sl], avail)
+                else:
+                    q = self._q(problem, probs[sl], avail, d, rng)
                 best = np.where(cand, q, -np.inf).max(axis=1, keepdims=True)
                 tol = TIE_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(best), best, 0.0)))
                 cand &= q >= best - tol

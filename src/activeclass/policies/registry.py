@@ -1,7 +1,9 @@
 """One registry of policies by name, used for every output table and figure.
 
 ``make("ig-adaptive")`` builds a policy from its name; ``lookahead-<depth>`` takes the depth from
-the name. Experiments and extensions add their own with :func:`register`. A bad name or option is
+the name, and ``lookahead-<depth>-s<samples>`` (sampled outcomes,
+:class:`~activeclass.policies.lookahead.SampledLookahead`; adaptive with a ``-max<samples>``
+suffix) the depth and the number of outcome draws. Experiments and extensions add their own with :func:`register`. A bad name or option is
 an :class:`~activeclass.InvalidArgument` (it is not a problem description).
 """
 
@@ -35,7 +37,7 @@ def _register_pattern(
 
 def available() -> list[str]:
     """Registered policy names (patterns shown with a placeholder)."""
-    return sorted({*_FACTORIES, "lookahead-<depth>"})
+    return sorted({*_FACTORIES, "lookahead-<depth>", "lookahead-<depth>-s<samples>"})
 
 
 def make(policy: str | Policy, **kwargs: Any) -> Policy:
@@ -45,6 +47,8 @@ def make(policy: str | Policy, **kwargs: Any) -> Policy:
     'ig-adaptive'
     >>> make("lookahead-2").depth
     2
+    >>> make("lookahead-2-s16-max128", objective="ig").name
+    'lookahead-2-s16-max128'
     """
     if isinstance(policy, Policy):
         if kwargs:
@@ -73,6 +77,21 @@ def _did_you_mean(name: str) -> str:
     """``" (did you mean 'ig-adaptive'?)"`` for the closest registered name, or ``""``."""
     import difflib
 
-    candidates = [n for n in available() if "<" not in n] + ["lookahead-2"]
+    candidates = [n for n in available() if "<" not in n] + ["lookahead-2", "lookahead-2-s16"]
     close = difflib.get_close_matches(name, candidates, n=1)
     return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _sampled_lookahead(match: re.Match[str], kwargs: dict[str, Any]) -> Policy:
+    from activeclass.policies.lookahead import SampledLookahead
+
+    cap = match.group(3)
+    return SampledLookahead(
+        int(match.group(1)),
+        int(match.group(2)),
+        max_samples=None if cap is None else int(cap),
+        **kwargs,
+    )
+
+
+_register_pattern(r"lookahead-(\d+)-s(\d+)(?:-max(\d+))?", _sampled_lookahead)
