@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -122,7 +124,71 @@ def test_continuous_outcomes_are_sampled_through_the_model() -> None:
     np.testing.assert_array_equal(pol.select_batch(p, bel, ctx), first)  # seeded: repeatable
 
 
+def test_racing_converges_to_exact_when_its_cap_reaches_every_outcome() -> None:
+    # o = 40 outcomes, 4 first draws, cap 64 >= o: what stays in the race ends enumerated
+    p, bel, avail = _setting(11, n=6, m=8, o=40, batch=60)
+    exact_q = Lookahead(2, "ig")._q(p, bel.probs, avail, 2)
+    exact = Lookahead(2, "ig").select_batch(p, bel, _ctx(avail))
+    # a race that eliminates nobody draws everyone up to the cap: exact values everywhere
+    wide = SampledLookahead(2, 4, "ig", max_samples=64, z=1e6)
+    np.testing.assert_allclose(wide._q_racing(p, bel.probs, avail), exact_q, atol=1e-12)
+    np.testing.assert_array_equal(wide.select_batch(p, bel, _ctx(avail)), exact)
+    # with the default intervals it agrees far more often than its first round alone
+    plain = SampledLookahead(2, 4, "ig").select_batch(p, bel, _ctx(avail))
+    racing = SampledLookahead(2, 4, "ig", max_samples=64).select_batch(p, bel, _ctx(avail))
+    assert (racing == exact).mean() >= 0.95 > (plain == exact).mean()
+
+
+def test_racing_samples_more_only_where_intervals_overlap() -> None:
+    p, bel, avail = _setting(12, n=6, m=8, o=40, batch=60)
+    pol = SampledLookahead(2, 4, "ig", max_samples=64)
+    seen: list[tuple[int, int]] = []
+    orig = pol._q
+
+    def spy(*args, **kw):  # record each round's draws and racing pairs
+        if kw.get("first") is not None:
+            seen.append((kw["n_samples"], int(kw["first"].sum())))
+        return orig(*args, **kw)
+
+    pol._q = spy  # type: ignore[method-assign]
+    pol._q_racing(p, bel.probs, avail)
+    draws = [c for c, _ in seen]
+    pairs = [k for _, k in seen]
+    assert draws == [4, 8, 16, 32, 64][: len(draws)] and len(draws) >= 2
+    assert pairs[0] == int(avail.sum()) and all(b <= a for a, b in itertools.pairwise(pairs))
+    assert pairs[-1] < pairs[0]
+
+
+def test_racing_batched_equals_row_by_row() -> None:
+    p, bel, avail = _setting(13, n=6, m=8, o=40, batch=12)
+    pol = ac.policies.make("lookahead-2-s4-max32", objective="ig")
+    ctx = _ctx(avail)
+    batch = pol.select_batch(p, bel, ctx)
+    rows = [int(pol.select_batch(p, bel[i : i + 1], ctx.row(i))[0]) for i in range(12)]
+    assert batch.tolist() == rows
+    np.testing.assert_array_equal(pol.select_batch(p, bel, ctx), batch)  # deterministic
+
+
+def test_registry_names_build_sampled_and_racing_policies() -> None:
+    pol = ac.policies.make("lookahead-3-s8", objective="ig")
+    assert isinstance(pol, SampledLookahead) and (pol.depth, pol.n_samples) == (3, 8)
+    assert pol.max_samples is None and pol.name == "lookahead-3-s8"
+    racing = ac.policies.make("lookahead-2-s16-max128")
+    assert (racing.max_samples, racing.name) == (128, "lookahead-2-s16-max128")
+    assert "lookahead-<depth>-s<samples>" in ac.policies.available()
+    with pytest.raises(ac.InvalidArgument, match="did you mean 'lookahead-2-s16'"):
+        ac.policies.make("lookahead-2-s16x")
+    with pytest.raises(ac.InvalidArgument, match="lookahead-2-s16-max8"):
+        ac.policies.make("lookahead-2-s16-max8", foo=1)
+
+
 def test_bad_arguments() -> None:
+    with pytest.raises(ac.InvalidProblem, match="max_samples"):
+        SampledLookahead(2, 16, max_samples=8)
+    with pytest.raises(ac.InvalidProblem, match="max_samples"):
+        SampledLookahead(2, None, max_samples=8)
+    with pytest.raises(ac.InvalidProblem, match="z = -1"):
+        SampledLookahead(2, 4, z=-1.0)
     with pytest.raises(ac.InvalidProblem, match="n_samples"):
         SampledLookahead(2, 0)
     with pytest.raises(ac.InvalidProblem, match="objective"):

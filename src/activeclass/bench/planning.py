@@ -156,7 +156,7 @@ def _ctx(avail: np.ndarray) -> Any:
 def row_lookahead_sampled(quick: bool) -> dict[str, Any]:
     """Rows ``lookahead_sampled_*``: sampled lookahead-2 time over one greedy step at N = 100, M = 12, O = 100, and its agreement with exact lookahead-2."""
     from activeclass.bench.core import random_problem
-    from activeclass.policies.lookahead import Lookahead, SampledLookahead
+    from activeclass.policies.lookahead import SampledLookahead
 
     rng = np.random.default_rng(100)
     big = random_problem(100, 12, 100, rng=rng)
@@ -181,22 +181,80 @@ def row_lookahead_sampled(quick: bool) -> dict[str, Any]:
         out[f"lookahead_sampled_s{c}_vs_greedy"] = t_s / t_g
     out["greedy_step_s"] = t_g
     out["lookahead_sampled_vs_greedy"] = out["lookahead_sampled_s16_vs_greedy"]
-    # agreement with exact lookahead-2 where it runs: N = 10, M = 12, O = 100 (more outcomes
-    # than draws, so the first level is really sampled), random beliefs
-    agree: dict[int, list[float]] = {16: [], 64: []}
+    # the adaptive (racing) variant at the same size, timed against the same greedy step
+    racing = SampledLookahead(2, 16, "ig", max_samples=_RACING_CAP)
+    t_r, t_g2 = paired_times(
+        lambda: racing.select_batch(big, b, ctx),
+        lambda: greedy.select_batch(big, b, ctx),
+        repeats=reps,
+        rounds=min(reps, 3),
+    )
+    out["lookahead_racing_s"] = t_r
+    out["lookahead_racing_vs_greedy"] = t_r / t_g2
+    out.update(_agreement(quick))
+    return out
+
+
+#: Largest number of first-level draws of the racing policy in the bench rows.
+_RACING_CAP = 128
+#: Relative regret (of the exact values' spread) below which a choice counts as a near-tie.
+_TIE_SHARE = 0.05
+
+
+def _agreement(quick: bool) -> dict[str, Any]:
+    """Agreement of sampled lookahead-2 with exact lookahead-2 (N = 10, M = 12, O = 100).
+
+    More outcomes than draws, so the first level is really sampled; random Dirichlet beliefs.
+    Per policy: plain agreement (the same argmax), agreement up to near-ties (the sampled
+    choice's exact Q within ``_TIE_SHARE`` of the spread of the 12 exact values from the best),
+    the mean exact regret relative to that spread, and plain agreement on the separable beliefs
+    (exact best-minus-second gap at least ``_TIE_SHARE`` of the spread).
+    """
+    from activeclass.bench.core import random_problem
+    from activeclass.policies.lookahead import Lookahead, SampledLookahead
+
+    pols = {
+        "s16": SampledLookahead(2, 16, "ig"),
+        "s64": SampledLookahead(2, 64, "ig"),
+        "racing_max64": SampledLookahead(2, 16, "ig", max_samples=64),
+        "racing": SampledLookahead(2, 16, "ig", max_samples=_RACING_CAP),
+    }
+    stats: dict[str, dict[str, list[float]]] = {k: {} for k in pols}
+    separable_share = []
     for seed in range(2 if quick else 4):
         r = np.random.default_rng(seed)
         p = random_problem(10, 12, 100, rng=r)
         probs = r.dirichlet(np.ones(10), size=50)
         bel = ac.Belief.from_probs(probs)
-        c2 = _ctx(np.ones((probs.shape[0], 12), dtype=bool))
-        exact = Lookahead(2, "ig").select_batch(p, bel, c2)
-        for c, got in agree.items():
-            ours = SampledLookahead(2, c, "ig").select_batch(p, bel, c2)
-            got.append(float((exact == ours).mean()))
-    for c, got in agree.items():
-        out[f"lookahead_sampled_s{c}_agreement"] = float(np.mean(got))
-    out["lookahead_sampled_agreement"] = out["lookahead_sampled_s16_agreement"]
+        avail = np.ones((probs.shape[0], 12), dtype=bool)
+        c2 = _ctx(avail)
+        exact = Lookahead(2, "ig")
+        q = exact._q(p, probs, avail, 2)
+        chosen_exact = exact.select_batch(p, bel, c2)
+        best = q.max(axis=1)
+        spread = best - q.min(axis=1)
+        top2 = np.sort(q, axis=1)[:, -2:]
+        separable = top2[:, 1] - top2[:, 0] >= _TIE_SHARE * spread
+        separable_share.append(float(separable.mean()))
+        rows = np.arange(probs.shape[0])
+        for key, pol in pols.items():
+            ours = pol.select_batch(p, bel, c2)
+            regret = (best - q[rows, ours]) / np.where(spread > 0, spread, 1.0)
+            st = stats[key]
+            st.setdefault("agreement", []).append(float((ours == chosen_exact).mean()))
+            st.setdefault("near_tie_agreement", []).append(float((regret <= _TIE_SHARE).mean()))
+            st.setdefault("rel_regret", []).append(float(regret.mean()))
+            st.setdefault("separable_agreement", []).append(
+                float((ours == chosen_exact)[separable].mean()) if separable.any() else 1.0
+            )
+    out: dict[str, Any] = {"lookahead_separable_share": float(np.mean(separable_share))}
+    for key, st in stats.items():
+        for measure, vals in st.items():
+            out[f"lookahead_{key}_{measure}"] = float(np.mean(vals))
+    # the names the issue and the README use: plain agreement of 16 draws, kept as it is
+    out["lookahead_sampled_s16_agreement"] = out["lookahead_s16_agreement"]
+    out["lookahead_sampled_s64_agreement"] = out["lookahead_s64_agreement"]
+    out["lookahead_sampled_agreement"] = out["lookahead_s16_agreement"]
     return out
 
 

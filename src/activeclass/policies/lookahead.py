@@ -182,7 +182,7 @@ class SampledLookahead(Policy):
         ``n_samples`` draws, the views whose interval ``Q +- z * se`` overlaps the leader's are
         drawn again with twice as many stratified samples, until they separate, reach
         ``max_samples`` draws, or have no more outcomes than draws (then they are enumerated and
-        exact). Views out of the race keep their last estimate. Deterministic given the belief
+        exact). A view out of the race stays out and keeps its last estimate. Deterministic given the belief
         (stratified draws, no generator), so batched equals row by row. ``None``: one round.
     z : float, default 3.0
         Width of the racing intervals in standard errors (the per-draw spread of the sampled
@@ -394,7 +394,9 @@ class SampledLookahead(Policy):
             overlap[rows, lead] = False
             contested = overlap.any(axis=1)
             overlap[rows, lead] = contested  # the leader races while anyone overlaps it
-            race = overlap & (se > 0)  # exact values need no more draws
+            # successive elimination: a view out of the race stays out; exact values (se = 0,
+            # enumerated) need no more draws
+            race &= overlap & (se > 0)
             if not race.any():
                 return np.where(avail, q, -np.inf)
             c = min(2 * c, cap)
