@@ -389,7 +389,7 @@ class SampledLookahead(Policy):
                 return np.where(avail, q, -np.inf)
             lead = q.argmax(axis=1)
             rows = np.arange(q.shape[0])
-            low = (q[rows, lead] - self.z * se[rows, lead])[:, None]
+            low = np.reshape(q[rows, lead] - self.z * se[rows, lead], (-1, 1))
             overlap = avail & (q + self.z * se >= low)
             overlap[rows, lead] = False
             contested = overlap.any(axis=1)
