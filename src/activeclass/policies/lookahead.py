@@ -388,7 +388,7 @@ class SampledLookahead(Policy):
             if c >= cap or c >= o:
                 return np.where(avail, q, -np.inf)
             lead = q.argmax(axis=1)
-            rows = np.arange(q.shape[0])
+            rows = np.arange(post.shape[0])
             low = np.reshape(q[rows, lead] - self.z * se[rows, lead], (-1, 1))
             overlap = avail & (q + self.z * se >= low)
             overlap[rows, lead] = False
