@@ -64,7 +64,10 @@ def information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np
     p = as_probs(problem, belief)
     ig = problem.model.information_gain(p)
     h = neg_xlogx(p).sum(axis=-1)
-    return np.clip(ig, 0.0, h[..., None] if p.ndim == 2 else h)
+    # np.clip's wrapper costs more than these two ufuncs at small sizes (same values); the
+    # model's array is never written (a model may hand out a cached one)
+    out = np.maximum(ig, 0.0)
+    return np.minimum(out, h[..., None] if p.ndim == 2 else h, out=out)
 
 
 def bayes_risks(problem: Problem, probs: NDArray[np.float64]) -> NDArray[np.float64]:

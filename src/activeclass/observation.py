@@ -265,16 +265,24 @@ class TabularModel:
         # and sum_h b(h)
         r = probs @ self._ig_block.T
         kept = r[..., :k]
-        terms = neg_xlogx(kept)
         # The left-out outcome's probability, and the sum of each view's O - 1 kept terms, by
         # O - 1 strided adds: a reduction over a short last axis (reshape(..., M, O-1).sum(-1))
-        # was 4x slower than the entropy itself at B = 1024.
-        p_left = np.repeat(r[..., -1:], m, axis=-1)
-        h_o = np.zeros_like(p_left)
-        for j in range(o - 1):
+        # was 4x slower than the entropy itself at B = 1024. The first subtraction and the
+        # first term start the sums (the same floating-point operations in the same order as
+        # starting from r[..., -1] and from zeros), and one -x log x covers the kept and the
+        # left-out probabilities: fewer numpy calls, which dominate at small sizes (~1 us each).
+        if o == 1:  # one outcome: nothing to learn, H(O_m | b) = -1 log 1 = 0
+            return neg_xlogx(np.repeat(r[..., -1:], m, axis=-1)) - r[..., k : k + m]
+        p_left = r[..., -1:] - kept[..., 0 :: o - 1]
+        for j in range(1, o - 1):
             p_left -= kept[..., j :: o - 1]
+        # a negative rounding residue of p_left counts as 0
+        all_terms = neg_xlogx(np.concatenate((kept, p_left), axis=-1))
+        terms = all_terms[..., :k]
+        h_o = terms[..., 0 :: o - 1] if o == 2 else terms[..., 0 :: o - 1].copy()
+        for j in range(1, o - 1):
             h_o += terms[..., j :: o - 1]
-        h_o += neg_xlogx(p_left)  # a negative rounding residue counts as 0
+        h_o += all_terms[..., k:]
         h_o -= r[..., k : k + m]
         return h_o
 

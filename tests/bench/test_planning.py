@@ -20,6 +20,26 @@ def test_call_overhead_row_checks_its_bare_reference() -> None:
     assert res["small_bare_numpy_ig_s"] > 0
 
 
+@pytest.mark.parametrize("o", [1, 2, 3, 6])
+def test_information_gain_equals_its_pre_overhead_cut_reference_bit_for_bit(o: int) -> None:
+    import activeclass as ac
+    from activeclass.belief import as_probs
+    from activeclass.bench.core import random_problem
+
+    rng = np.random.default_rng(o)
+    p = random_problem(7, 9, o, rng=rng)
+    probs = rng.dirichlet(np.full(7, 0.5), size=33)
+    probs[0] = np.eye(7)[2]  # a certain belief: zero terms and clipping
+    for b in (probs, probs[0], probs[5]):
+        checked = as_probs(p, b)  # the public call checks and renormalizes, then computes
+        np.testing.assert_array_equal(
+            ac.information_gain(p, b), planning.reference_information_gain(p, checked)
+        )
+        got = ac.information_gain(p, ac.Belief.from_probs(b))
+        ref = planning.reference_information_gain(p, ac.Belief.from_probs(b).probs)
+        np.testing.assert_array_equal(got, ref)
+
+
 def test_timing_split_sums_recorded_timings(tmp_path) -> None:
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "summary.json").write_text(

@@ -35,6 +35,7 @@ from activeclass.bench.timing import median_time, paired_times
 
 __all__ = [
     "polyhedra_problems",
+    "reference_information_gain",
     "row_bounds",
     "row_call_overhead",
     "row_lookahead_sampled",
@@ -258,6 +259,32 @@ def _agreement(quick: bool) -> dict[str, Any]:
     return out
 
 
+def reference_information_gain(problem: ac.Problem, probs: np.ndarray) -> np.ndarray:
+    """``information_gain`` as it was before its per-call overhead was cut (the row's "before").
+
+    Same block and operations, with the left-out probability started from zeros by
+    ``np.repeat``, three separate ``-x log x`` calls and ``np.clip``: the library's values must
+    equal these bit for bit (tests/bench/test_planning.py).
+    """
+    from activeclass.observation import neg_xlogx
+
+    model = problem.tabular()
+    m, o, _ = model.likelihood.shape
+    k = m * (o - 1)
+    r = probs @ model._ig_block.T
+    kept = r[..., :k]
+    terms = neg_xlogx(kept)
+    p_left = np.repeat(r[..., -1:], m, axis=-1)
+    h_o = np.zeros_like(p_left)
+    for j in range(o - 1):
+        p_left -= kept[..., j :: o - 1]
+        h_o += terms[..., j :: o - 1]
+    h_o += neg_xlogx(p_left)
+    h_o -= r[..., k : k + m]
+    h = neg_xlogx(probs).sum(axis=-1)
+    return np.clip(h_o, 0.0, h[..., None] if probs.ndim == 2 else h)
+
+
 def row_call_overhead(quick: bool) -> dict[str, Any]:
     """Row ``small_ig_vs_matvec``: one ``information_gain`` call at N = 5, M = 24, O = 2 over a bare matrix-vector product on the same block."""
     from activeclass.bench.core import random_problem
@@ -271,6 +298,13 @@ def row_call_overhead(quick: bool) -> dict[str, Any]:
         lambda: ac.information_gain(p, belief), lambda: flat @ probs, repeats=reps
     )
     t_probs = median_time(lambda: ac.information_gain(p, probs), repeats=reps)
+    # before/after the overhead cut, interleaved in this run (the "before" also converts the
+    # Belief, as the public call does)
+    t_new, t_old = paired_times(
+        lambda: ac.information_gain(p, belief),
+        lambda: reference_information_gain(p, belief.probs),
+        repeats=reps,
+    )
     cond = p.tabular().conditional_entropy  # (M, N), what the library precomputes too
 
     def bare() -> np.ndarray:  # the fewest numpy calls that compute IG: the dispatch floor
@@ -286,6 +320,10 @@ def row_call_overhead(quick: bool) -> dict[str, Any]:
         "small_ig_probs_call_s": t_probs,
         "small_matvec_s": t_mv,
         "small_ig_vs_matvec": t_ig / t_mv,
+        "small_ig_vs_bare_numpy": t_ig / t_bare,
+        "small_ig_before_s": t_old,
+        "small_ig_after_s": t_new,
+        "small_ig_before_vs_after": t_old / t_new,
     }
 
 
