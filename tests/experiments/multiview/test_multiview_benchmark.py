@@ -366,7 +366,9 @@ def test_experiment_runs_on_a_shared_data_layout(tmp_path: Path) -> None:
     rows = exp.claims(on_disk)
     assert len(rows) == 1 and rows[0].claim == "views-pay-on-real-data"
     assert rows[0].verdict in ("reproduced", "partly", "not reproduced")
-    with pytest.raises(protocol.ExperimentSkipped, match="real multi-view data not found: nothing under"):
+    with pytest.raises(
+        protocol.ExperimentSkipped, match="real multi-view data not found: nothing under"
+    ):
         exp.run(protocol.RunContext(out=tmp_path / "o2", data_dir=tmp_path / "nothing"), cfg)
     assert MultiviewConfig.quick().replicates == 1
 
