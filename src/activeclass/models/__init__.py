@@ -56,10 +56,13 @@ if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use 
     )
     from activeclass.models.softscore import (
         PosteriorRatio,
+        ScoreKDE,
+        ScoreKDEFit,
         ScoreLikelihood,
         SoftScoreModel,
         classifier_scores,
         cluster_se,
+        fit_score_kde,
         fit_tau,
         fit_temperature,
     )
@@ -86,6 +89,8 @@ __all__ = [
     "NadarayaWatson",
     "PoseTemplates",
     "PosteriorRatio",
+    "ScoreKDE",
+    "ScoreKDEFit",
     "ScoreLikelihood",
     "SoftScoreModel",
     "TemplateFit",
@@ -96,6 +101,7 @@ __all__ = [
     "find_dependent_features",
     "fit_feature_model",
     "fit_features",
+    "fit_score_kde",
     "fit_tau",
     "fit_temperature",
     "fit_templates",
@@ -109,7 +115,10 @@ __all__ = [
 # Public name -> the module that defines it (nothing heavy loads before a name is used).
 _LAZY: dict[str, str] = {
     "PosteriorRatio": "activeclass.models.softscore",
+    "ScoreKDE": "activeclass.models.softscore",
+    "ScoreKDEFit": "activeclass.models.softscore",
     "ScoreLikelihood": "activeclass.models.softscore",
+    "fit_score_kde": "activeclass.models.softscore",
     "SoftScoreModel": "activeclass.models.softscore",
     "classifier_scores": "activeclass.models.softscore",
     "cluster_se": "activeclass.models.softscore",

@@ -60,10 +60,13 @@ from activeclass.models.feature import MonteCarloEstimate
 
 __all__ = [
     "PosteriorRatio",
+    "ScoreKDE",
+    "ScoreKDEFit",
     "ScoreLikelihood",
     "SoftScoreModel",
     "classifier_scores",
     "cluster_se",
+    "fit_score_kde",
     "fit_tau",
     "fit_temperature",
 ]
@@ -293,6 +296,224 @@ class PosteriorRatio:
         """``(B, M, C)``: ``log_softmax(o / T) - log pi``, the same at every view."""
         ll = log_softmax(outcomes / self.temperature, axis=-1) - self.log_prior
         return np.broadcast_to(ll[:, None, :], (len(ll), self.n_views, self.n_classes))
+
+
+@dataclass(frozen=True, eq=False)
+class ScoreKDE:
+    """A kernel density of held-out score vectors per (class, view): the view-specific estimator.
+
+    ``log p(o | c, m) = log[(1 - floor) K_{c,m}(o) + floor K_c(o)] + const(o)``, with
+
+    .. math:: K_{c,m}(o) = \\frac{1}{|S_{c,m}|}\\sum_{i \\in S_{c,m}}
+              \\exp\\!\\big(-\\lVert e(o) - e(z_i)\\rVert^2 / 2h^2\\big),
+              \\qquad e(o) = \\sqrt{\\mathrm{softmax}(o / T)},
+
+    ``S_{c,m}`` the held-out score vectors ``z_i`` of class ``c`` at the training views
+    ``m + k`` for ``k`` in ``window`` (a test view midway between training views ``m`` and
+    ``m + 1`` pools both), ``K_c`` the same over all views of the class.
+
+    Why this estimator: :class:`PosteriorRatio` trusts the classifier's posterior at every view
+    alike, so a view where the classifier is *confidently wrong* for a class (a mirror image of
+    another class) looks informative: its scores are sharp. Here the likelihood is what the
+    classifier actually reported for that class at that view on images it never saw, so a
+    confusable view gives overlapping densities (little information) and a view where two
+    classes separate gives disjoint ones. The embedding ``e`` (the square root of the
+    calibrated probabilities, unit length, so ``||e - e'||^2 = 2 - 2 BC`` with ``BC`` the
+    Bhattacharyya coefficient) keeps the distance bounded and dominated by the classes that
+    carry mass, not by the tails of log-probabilities. With a handful of held-out vectors per
+    (class, view) no full-covariance density can be fitted; one isotropic bandwidth ``h`` and
+    the class-level ``floor`` (which keeps a density positive where a cell's few vectors
+    miss) are two numbers, chosen by leave-one-out log-loss on the training split
+    (:func:`fit_score_kde`). The normalizing constant ``(2 pi h^2)^{-D/2}`` is the same for
+    every (class, view) and cancels.
+
+    Attributes
+    ----------
+    points : ndarray of shape (n, D)
+        Held-out score vectors (raw, before the temperature).
+    label, view : ndarray of int, shape (n,)
+        Class and training view of each point.
+    n_classes, n_views : int
+    temperature : float
+    bandwidth : float
+        ``h``, in the embedding's units (distances lie in ``[0, 2]``).
+    floor : float
+        Weight of the class-level density, in ``(0, 1]``.
+    window : tuple of int
+        View offsets pooled into the cell of view ``m``.
+    """
+
+    points: NDArray[np.float64]
+    label: NDArray[np.intp]
+    view: NDArray[np.intp]
+    n_classes: int
+    n_views: int
+    temperature: float = 1.0
+    bandwidth: float = 0.2
+    floor: float = 0.1
+    window: tuple[int, ...] = (0, 1)
+
+    def __post_init__(self) -> None:
+        pts = _check_scores("points", self.points)
+        lab = np.asarray(self.label, dtype=np.intp)
+        view = np.asarray(self.view, dtype=np.intp)
+        if lab.shape != (len(pts),) or view.shape != (len(pts),):
+            raise InvalidArgument(
+                f"label, view: expected shape ({len(pts)},), got {lab.shape} and {view.shape}"
+            )
+        if (lab < 0).any() or (lab >= self.n_classes).any():
+            raise InvalidArgument(f"label: class indices must be in [0, {self.n_classes})")
+        if (view < 0).any() or (view >= self.n_views).any():
+            raise InvalidArgument(f"view: view indices must be in [0, {self.n_views})")
+        missing = np.setdiff1d(np.arange(self.n_classes), lab)
+        if missing.size:
+            raise InvalidProblem(f"points: classes {missing.tolist()} have no held-out scores")
+        for name, v in (("temperature", self.temperature), ("bandwidth", self.bandwidth)):
+            if not np.isfinite(v) or v <= 0:
+                raise InvalidArgument(f"{name}: must be > 0, got {v!r}")
+        if not 0 < self.floor <= 1:
+            raise InvalidArgument(f"floor: must be in (0, 1], got {self.floor!r}")
+        if not self.window:
+            raise InvalidArgument("window: needs at least one view offset")
+        emb = self._embed(pts)
+        # cell[i, m]: point i belongs to the cell of view m (its view is m + k for a k in window)
+        cell = np.zeros((len(pts), self.n_views), dtype=bool)
+        for k in self.window:
+            cell[np.arange(len(pts)), (view - k) % self.n_views] = True
+        for name, value in (("points", pts), ("label", lab), ("view", view), ("_emb", emb)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "_cell", cell)
+
+    @property
+    def n_dims(self) -> int:
+        """Length ``D`` of one score vector."""
+        return int(self.points.shape[1])
+
+    def _embed(self, scores: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(np.exp(0.5 * log_softmax(scores / self.temperature, axis=-1)))
+
+    def _density(self, log_k: NDArray[np.float64], self_rows: NDArray[np.intp] | None) -> Any:
+        """``(B, M, C)`` log-density from log-kernels ``(B, n)`` (``-inf`` for left-out points);
+        ``self_rows[b]`` is the point left out of row ``b`` (its cells count one fewer)."""
+        b_n = len(log_k)
+        out = np.empty((b_n, self.n_views, self.n_classes))
+        cell: NDArray[np.bool_] = self._cell  # type: ignore[attr-defined]
+        for c in range(self.n_classes):
+            idx = np.flatnonzero(self.label == c)
+            lk = log_k[:, idx]
+            top = lk.max(axis=1, keepdims=True)
+            top = np.where(np.isfinite(top), top, 0.0)
+            k = np.exp(lk - top)  # (B, n_c)
+            w = cell[idx].astype(np.float64)  # (n_c, M)
+            cnt_cell = np.broadcast_to(w.sum(axis=0), (b_n, self.n_views)).copy()
+            cnt_all = np.full(b_n, float(len(idx)))
+            if self_rows is not None:
+                mine = np.flatnonzero(self.label[self_rows] == c)
+                pos = np.searchsorted(idx, self_rows[mine])
+                cnt_cell[mine] -= w[pos]
+                cnt_all[mine] -= 1.0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dens_cell = np.where(cnt_cell > 0, (k @ w) / cnt_cell, 0.0)
+                dens_all = np.where(cnt_all > 0, k.sum(axis=1) / cnt_all, 0.0)
+                mix = (1.0 - self.floor) * dens_cell + self.floor * dens_all[:, None]
+                out[:, :, c] = np.log(np.maximum(mix, 1e-300)) + top
+        return out
+
+    def _log_kernel(self, emb: NDArray[np.float64]) -> NDArray[np.float64]:
+        d2 = np.maximum(2.0 - 2.0 * emb @ self._emb.T, 0.0)  # type: ignore[attr-defined]
+        return np.asarray(-d2 / (2.0 * self.bandwidth**2))
+
+    def log_likelihood_all(self, outcomes: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(B, M, C)`` log-density of each outcome under every (view, class)."""
+        o = np.asarray(outcomes, dtype=np.float64)
+        out = [
+            self._density(self._log_kernel(self._embed(o[i : i + 2048])), None)
+            for i in range(0, len(o), 2048)
+        ]
+        return np.concatenate(out) if out else np.empty((0, self.n_views, self.n_classes))
+
+    def log_likelihood_points(self) -> NDArray[np.float64]:
+        """``(n, M, C)`` leave-one-out log-density of every stored point (its own kernel left
+        out): what a model that never saw the point would say, for outcome samples."""
+        out = []
+        for i in range(0, len(self.points), 2048):
+            rows = np.arange(i, min(i + 2048, len(self.points)))
+            lk = self._log_kernel(self._emb[rows])  # type: ignore[attr-defined]
+            lk[np.arange(len(rows)), rows] = -np.inf
+            out.append(self._density(lk, rows))
+        return np.concatenate(out)
+
+
+@dataclass(frozen=True, eq=False)
+class ScoreKDEFit:
+    """What :func:`fit_score_kde` chose and the held-out evidence it chose by.
+
+    Attributes
+    ----------
+    kde : ScoreKDE
+        The model with the chosen ``bandwidth`` and ``floor`` (cells pooled over ``window``).
+    cv_log_lik : ndarray of shape (n, M, C)
+        Held-out log-density of every point at every view, in the cross-validation geometry
+        (see :func:`fit_score_kde`); untempered.
+    cv_logloss : float
+        Mean single-view log-loss at each point's own view (uniform prior) of the chosen pair.
+    grid : dict of (float, float) to float
+        The log-loss of every ``(bandwidth, floor)`` tried.
+    """
+
+    kde: ScoreKDE
+    cv_log_lik: NDArray[np.float64]
+    cv_logloss: float
+    grid: dict[tuple[float, float], float]
+
+
+def fit_score_kde(
+    scores: ArrayLike,
+    label: ArrayLike,
+    view: ArrayLike,
+    *,
+    n_classes: int,
+    n_views: int,
+    temperature: float,
+    window: tuple[int, ...] = (0, 1),
+    bandwidths: tuple[float, ...] = (0.05, 0.1, 0.2, 0.3, 0.5),
+    floors: tuple[float, ...] = (0.02, 0.1, 0.3, 1.0),
+) -> ScoreKDEFit:
+    """A :class:`ScoreKDE` with ``bandwidth`` and ``floor`` chosen by held-out log-loss.
+
+    The held-out geometry reproduces the test geometry: with ``window = (0, 1)`` (test views
+    midway between training views ``m`` and ``m + 1``) each held-out point at training view
+    ``v`` is scored by the cell of its two neighbours ``v - 1`` and ``v + 1`` -- a view midway
+    between two references, at twice the test gap -- so that the view-specific cells are judged
+    as they are used; with any other window, by the cells that hold it with the point itself
+    left out. The class-level density always leaves the point out. Scored under a uniform
+    class prior at the point's own view; the pair with the lowest mean log-loss wins
+    (``floor = 1`` is the view-independent class density, so the cells are used only where
+    they help on the training split).
+
+    Returns
+    -------
+    ScoreKDEFit
+    """
+    s = _check_scores("scores", scores)
+    lab = np.asarray(label, dtype=np.intp)
+    v = np.asarray(view, dtype=np.intp)
+    cv_window = (-1, 1) if tuple(window) == (0, 1) else tuple(window)
+    rows = np.arange(len(s))
+    grid: dict[tuple[float, float], float] = {}
+    best: tuple[float, ScoreKDE, NDArray[np.float64]] | None = None
+    for h in bandwidths:
+        for fl in floors:
+            held = ScoreKDE(s, lab, v, n_classes, n_views, temperature, h, fl, cv_window)
+            ll = held.log_likelihood_points()
+            loss = -float(np.mean(log_softmax(ll[rows, v], axis=1)[rows, lab]))
+            grid[(float(h), float(fl))] = loss
+            if best is None or loss < best[0]:
+                kde = ScoreKDE(s, lab, v, n_classes, n_views, temperature, h, fl, tuple(window))
+                best = (loss, kde, ll)
+    assert best is not None
+    return ScoreKDEFit(best[1], best[2], best[0], grid)
 
 
 class SoftScoreModel:

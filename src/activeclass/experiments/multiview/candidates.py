@@ -36,6 +36,7 @@ from activeclass.models.softscore import (
     PosteriorRatio,
     SoftScoreModel,
     classifier_scores,
+    fit_score_kde,
     fit_tau,
     fit_temperature,
 )
@@ -45,7 +46,15 @@ from activeclass.observation import TabularModel
 __all__ = ["CANDIDATES", "Candidate", "TrainData", "choose", "fit_candidate", "score_candidate"]
 
 #: Candidate names, in the order they are fitted and reported.
-CANDIDATES = ("templates-wpixels", "logreg-pixels", "logreg-hog", "confusion", "kernel")
+CANDIDATES = (
+    "templates-wpixels",
+    "kde-pixels",
+    "kde-hog",
+    "logreg-pixels",
+    "logreg-hog",
+    "confusion",
+    "kernel",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,22 +184,11 @@ def fit_candidate(
     rng : numpy.random.Generator
     """
     c_n, m_n = data.n_classes, data.n_views
-    if name.startswith("logreg-"):
-        desc = name.split("-", 1)[1]
-        x, xt = data.train_x[desc], data.test_x[desc]
-        fold = mvm._folds(data.sequence, data.yaw)
-        best: tuple[float, float, float, NDArray[np.float64]] | None = None
-        for reg in _C_GRID:  # the regularization, chosen by held-out log-loss after T
-            cv = np.empty((len(x), c_n))
-            for f in (0, 1):
-                tr, te = fold != f, fold == f
-                cv[te] = _full_scores(_clf_fit(x[tr], data.label[tr], reg), x[te], c_n)
-            temp = fit_temperature(cv, data.label)
-            loss = -float(np.mean(log_softmax(cv / temp, axis=1)[np.arange(len(x)), data.label]))
-            if best is None or loss < best[0]:
-                best = (loss, reg, temp, cv)
-        assert best is not None
-        _, reg, temp, cv = best
+    if name.startswith(("logreg-", "kde-")):
+        family, desc = name.split("-", 1)
+        reg, temp, cv, test_obs = _logreg_scores(data, desc)
+        if family == "kde":
+            return _kde_candidate(name, data, reg, temp, cv, test_obs, n_samples, tau, rng)
         prior = np.bincount(data.label, minlength=c_n) / len(data.label)
         lik = PosteriorRatio(temp, np.log(np.maximum(prior, 1e-12)), m_n)
         cv_ll1 = lik.log_likelihood_all(cv)[:, 0, :]
@@ -199,7 +197,6 @@ def fit_candidate(
             cv, data.label, data.view, c_n, m_n, n_samples, data.offset, rng
         )
         model = SoftScoreModel(lik, samples, tau=t)
-        test_obs = _full_scores(_clf_fit(x, data.label, reg), xt, c_n)
         return Candidate(
             name,
             t,
@@ -276,6 +273,81 @@ def fit_candidate(
             dict(fit.params),
         )
     raise InvalidProblem(f"model: expected one of {list(CANDIDATES)}, got {name!r}")
+
+
+def _logreg_scores(
+    data: TrainData, desc: str
+) -> tuple[float, float, NDArray[np.float64], NDArray[np.float64]]:
+    """Regularization and temperature chosen by held-out log-loss, the held-out scores of the
+    training images (alternate-yaw folds) and the full fit's scores of the test images."""
+    c_n = data.n_classes
+    x, xt = data.train_x[desc], data.test_x[desc]
+    fold = mvm._folds(data.sequence, data.yaw)
+    best: tuple[float, float, float, NDArray[np.float64]] | None = None
+    for reg in _C_GRID:
+        cv = np.empty((len(x), c_n))
+        for f in (0, 1):
+            tr, te = fold != f, fold == f
+            cv[te] = _full_scores(_clf_fit(x[tr], data.label[tr], reg), x[te], c_n)
+        temp = fit_temperature(cv, data.label)
+        loss = -float(np.mean(log_softmax(cv / temp, axis=1)[np.arange(len(x)), data.label]))
+        if best is None or loss < best[0]:
+            best = (loss, reg, temp, cv)
+    assert best is not None
+    _, reg, temp, cv = best
+    return reg, temp, cv, _full_scores(_clf_fit(x, data.label, reg), xt, c_n)
+
+
+def _kde_candidate(
+    name: str,
+    data: TrainData,
+    reg: float,
+    temp: float,
+    cv: NDArray[np.float64],
+    test_obs: NDArray[np.float64],
+    n_samples: int,
+    tau: float | None,
+    rng: np.random.Generator,
+) -> Candidate:
+    """The view-specific density of held-out scores (:class:`ScoreKDE`); its outcome samples
+    are the held-out points of each cell, used in turn (no resampling noise), scored by the
+    density of the other points."""
+    c_n, m_n = data.n_classes, data.n_views
+    window = (0, 1) if data.offset > 0 else (0,)
+    fit = fit_score_kde(
+        cv, data.label, data.view, n_classes=c_n, n_views=m_n, temperature=temp, window=window
+    )
+    kde = fit.kde
+    loo = kde.log_likelihood_points()  # (n, M, C)
+    pick = np.empty((m_n, c_n, n_samples), dtype=np.intp)
+    for c in range(c_n):
+        mine = data.label == c
+        for m in range(m_n):
+            pool = np.flatnonzero(mine & np.isin(data.view, [(m + k) % m_n for k in window]))
+            if pool.size == 0:
+                pool = np.flatnonzero(mine)
+            pick[m, c] = pool[np.arange(n_samples) % pool.size]
+    own_ll = fit.cv_log_lik[np.arange(len(cv)), data.view]
+    t = _tau(tau, own_ll, data.label, data.sequence, rng)
+    model = SoftScoreModel(kde, cv[pick], tau=t, sample_log_lik=loo[pick])
+    return Candidate(
+        name,
+        t,
+        t * fit.cv_log_lik,
+        data.label,
+        data.view,
+        test_obs,
+        t * kde.log_likelihood_all(test_obs),
+        model,
+        None,
+        {
+            "C": reg,
+            "temperature": temp,
+            "bandwidth": kde.bandwidth,
+            "floor": kde.floor,
+            "tau": t,
+        },
+    )
 
 
 def _tau(
