@@ -110,3 +110,37 @@ def test_cost_aware_moves_when_repeated_looks_are_free():
 def test_cost_aware_rejects_an_epsilon_that_is_not_a_number():
     with pytest.raises(ac.InvalidProblem, match="number"):
         ac.policies.CostAware("x")
+
+
+def test_offline_plan_is_reused_only_where_it_would_be_recomputed_equal(monkeypatch):
+    """Problems differing only in start costs share the plan; another prior, model or seed
+    recomputes it; a reused plan equals a fresh one (Monte Carlo regime: continuous outcomes)."""
+    from activeclass import setfunctions
+    from activeclass.models import FeatureModel, Gaussian
+
+    rng = np.random.default_rng(0)
+    model = FeatureModel(
+        [Gaussian(mean=rng.normal(size=3) * 2, std=np.ones(3)) for _ in range(4)],
+        visibility=np.eye(4),
+    )
+    calls = []
+    real = setfunctions.greedy_order
+    monkeypatch.setattr(
+        setfunctions, "greedy_order", lambda *a, **k: calls.append(1) or real(*a, **k)
+    )
+    pol = ac.policies.make("ig-nonadaptive", n_samples=64)
+    a = ac.Problem(model, start_costs=[0.0, 1.0, 2.0, 3.0])
+    b = ac.Problem(model, start_costs=[3.0, 2.0, 1.0, 0.0])
+    pol.reset(a, rng=np.random.default_rng(1))
+    first = pol.order.copy()
+    pol.reset(b, rng=np.random.default_rng(1))
+    assert len(calls) == 1 and (pol.order == first).all()
+    fresh = ac.policies.make("ig-nonadaptive", n_samples=64)
+    fresh.reset(b, rng=np.random.default_rng(1))
+    assert (fresh.order == first).all()
+    pol.reset(b, rng=np.random.default_rng(2))  # another seed
+    pol.reset(ac.Problem(model, prior=[0.7, 0.2, 0.1]), rng=np.random.default_rng(2))
+    pol.reset(
+        ac.Problem(FeatureModel(model.features, visibility=np.eye(4))), rng=np.random.default_rng(2)
+    )
+    assert len(calls) == 5  # a, the fresh policy, the new seed, prior and model

@@ -57,9 +57,25 @@ class GreedyInformationGain(Policy):
         from activeclass.setfunctions import greedy_order
 
         k = self.horizon if problem.allow_revisit and self.horizon else problem.n_views
-        res = greedy_order(
-            problem, k, lazy=True, max_tuples=self.max_tuples, n_samples=self.n_samples, rng=rng
+        # The ordering depends on the model, the prior, revisits, k and the generator's state
+        # only (not on travel or start costs): problems that share them -- one per start view
+        # in a benchmark -- reuse the last plan, which is what computing it afresh would give.
+        key = (
+            problem.prior.tobytes(),
+            problem.allow_revisit,
+            k,
+            self.max_tuples,
+            self.n_samples,
+            repr(rng.bit_generator.state),
         )
+        cached = getattr(self, "_plan", None)
+        if cached is not None and cached[0] is problem.model and cached[1] == key:
+            res = cached[2]
+        else:
+            res = greedy_order(
+                problem, k, lazy=True, max_tuples=self.max_tuples, n_samples=self.n_samples, rng=rng
+            )
+            self._plan = (problem.model, key, res)
         OrderedPolicy._set_order(self, problem, np.array(res.order, dtype=np.intp))  # type: ignore[arg-type]
         self.result = res
 

@@ -22,6 +22,7 @@ with the best held-out single-view log-loss under the run's pose setting.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -279,7 +280,24 @@ def _logreg_scores(
     data: TrainData, desc: str
 ) -> tuple[float, float, NDArray[np.float64], NDArray[np.float64]]:
     """Regularization and temperature chosen by held-out log-loss, the held-out scores of the
-    training images (alternate-yaw folds) and the full fit's scores of the test images."""
+    training images (alternate-yaw folds) and the full fit's scores of the test images.
+
+    Computed once per (data, descriptor): the ``logreg-`` and ``kde-`` candidates share them."""
+    memo = _SCORES.setdefault(data, {})
+    if desc not in memo:
+        memo[desc] = _logreg_scores_uncached(data, desc)
+    return memo[desc]
+
+
+#: Per-split memo of :func:`_logreg_scores` (dropped with the split's data).
+_SCORES: weakref.WeakKeyDictionary[
+    TrainData, dict[str, tuple[float, float, NDArray[np.float64], NDArray[np.float64]]]
+] = weakref.WeakKeyDictionary()
+
+
+def _logreg_scores_uncached(
+    data: TrainData, desc: str
+) -> tuple[float, float, NDArray[np.float64], NDArray[np.float64]]:
     c_n = data.n_classes
     x, xt = data.train_x[desc], data.test_x[desc]
     fold = mvm._folds(data.sequence, data.yaw)
