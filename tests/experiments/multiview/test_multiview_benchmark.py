@@ -61,11 +61,17 @@ def test_benchmark_on_synthetic_tree(tmp_path: Path, turntable_tree: Path, setti
         episodes=12,
         replicates=2,
         policies=FAST,
-        candidates=("templates-wpixels", "logreg-pixels", "confusion"),
+        candidates=("templates-wpixels", "kde-pixels", "logreg-pixels", "confusion"),
         figures=False,
     )
     summary = run_benchmark(cfg)
     _check_outputs(tmp_path / "out", summary, policies=FAST, n_views=6)
+    for rep in summary["replicates"]:
+        for name, m in rep["models"].items():
+            rho = m["spearman_cells_vs_test_accuracy"]
+            assert rho is None or -1.0 <= rho <= 1.0, name
+        kde = rep["models"]["kde-pixels"]["params"]
+        assert kde["bandwidth"] > 0 and 0 < kde["floor"] <= 1
     assert summary["dataset"]["n_hypotheses"] == (3 * 6 if setting == "unknown" else 3)
     assert len(summary["replicates"]) == 2
     offsets = [r["offset_deg"] for r in summary["replicates"]]
@@ -407,3 +413,14 @@ def test_turntable_subset_end_to_end(tmp_path: Path) -> None:
     for f in ("accuracy.png", "ig_vs_accuracy.png", "reliability.png"):
         assert (tmp_path / "out" / f).stat().st_size > 1000
     assert (tmp_path / "out" / "manifest.csv").is_file()
+
+
+def test_cell_confidence_of_a_table_is_the_expected_posterior_of_the_truth() -> None:
+    from activeclass.experiments.multiview.candidates import Candidate, cell_confidence
+
+    lik = np.array([[[0.8, 0.3], [0.2, 0.7]], [[0.5, 0.5], [0.5, 0.5]]])  # (M, O, C)
+    cand = Candidate("t", 1.0, *(np.zeros(1),) * 6, table=lik, params={})  # type: ignore[arg-type]
+    got = cell_confidence(cand)
+    # view 0, class 0: 0.8 * 0.8/1.1 + 0.2 * 0.2/0.9; uninformative view 1: 1/2
+    want00 = 0.8 * 0.8 / 1.1 + 0.2 * 0.2 / 0.9
+    np.testing.assert_allclose(got, [[want00, 0.3 * 0.3 / 1.1 + 0.7 * 0.7 / 0.9], [0.5, 0.5]])

@@ -924,8 +924,8 @@ def _report(summary: dict[str, Any]) -> str:
         "## Observation models (training-only choice; test columns reported, never used)",
         "",
         "| replicate | model | params | CV log-loss | CV ECE | CV acc | test log-loss | test ECE "
-        "| test acc | Spearman(IG, test acc per view) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| test acc | Spearman(IG, test acc per view) | Spearman per (class, view) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for rp in summary["replicates"]:
         for k, s in rp["models"].items():
@@ -935,7 +935,8 @@ def _report(summary: dict[str, Any]) -> str:
                 f"| {rp['index']} | {k}{mark} | {params} | {s['cv_logloss']:.3f} | "
                 f"{s['cv_ece']:.3f} | {s['cv_accuracy']:.3f} | {s['test_logloss']:.3f} | "
                 f"{s['test_ece']:.3f} | {s['test_accuracy']:.3f} | "
-                f"{_fmt(s['spearman_ig_vs_test_accuracy'], 2)} |"
+                f"{_fmt(s['spearman_ig_vs_test_accuracy'], 2)} | "
+                f"{_fmt(s.get('spearman_cells_vs_test_accuracy'), 2)} |"
             )
     if summary["skipped_policies"]:
         lines += ["", "## Skipped policies", ""]

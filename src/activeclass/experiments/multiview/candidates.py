@@ -44,7 +44,15 @@ from activeclass.models.softscore import (
 from activeclass.models.templates import fit_templates, sequence_grid
 from activeclass.observation import TabularModel
 
-__all__ = ["CANDIDATES", "Candidate", "TrainData", "choose", "fit_candidate", "score_candidate"]
+__all__ = [
+    "CANDIDATES",
+    "Candidate",
+    "TrainData",
+    "cell_confidence",
+    "choose",
+    "fit_candidate",
+    "score_candidate",
+]
 
 #: Candidate names, in the order they are fitted and reported.
 CANDIDATES = (
@@ -399,7 +407,10 @@ def score_candidate(
 
     Returns a dict with ``cv_logloss``, ``cv_ece``, ``cv_accuracy``, ``cv_reliability`` (a
     10-bin reliability diagram; single view, ``pose``), the same on the test images, ``ig_from_prior_per_view`` (known pose, uniform prior),
-    ``test_accuracy_per_view`` and ``spearman_ig_vs_test_accuracy``.
+    ``test_accuracy_per_view`` and ``spearman_ig_vs_test_accuracy``, and the same check per
+    (class, view) cell, ``spearman_cells_vs_test_accuracy`` (:func:`cell_confidence` against
+    the test accuracy of the cell), beside ``test_accuracy_sd_across_views`` (how much room the
+    per-view check has: when views differ little on average, its correlation is noise).
     """
     from scipy.stats import spearmanr
 
@@ -428,7 +439,35 @@ def score_candidate(
     out["ig_from_prior_per_view"] = ig.tolist()
     out["test_accuracy_per_view"] = acc_v.tolist()
     out["spearman_ig_vs_test_accuracy"] = float(rho)
+    # the same check per (class, view): does the model know where each class is recognized?
+    conf = cell_confidence(cand).ravel()  # (M * C,) training only
+    acc_cell = np.full((m_n, c_n), np.nan)
+    for m in range(m_n):
+        for c in range(c_n):
+            sel = (test_view == m) & (test_label == c)
+            if sel.any():
+                acc_cell[m, c] = right[sel].mean()
+    ok = np.isfinite(acc_cell.ravel())
+    a = acc_cell.ravel()[ok]
+    rho_c = spearmanr(conf[ok], a).statistic if a.std() > 0 and conf[ok].std() > 0 else np.nan
+    out["spearman_cells_vs_test_accuracy"] = float(rho_c)
+    out["test_accuracy_sd_across_views"] = float(acc_v.std())
     return out
+
+
+def cell_confidence(cand: Candidate) -> NDArray[np.float64]:
+    """``(M, C)``, training only: the expected single-view posterior of class ``c`` at view
+    ``m`` under a uniform prior, over the model's outcomes of ``(c, m)`` (its held-out samples
+    for the soft models, the table's outcome distribution for the hard ones)."""
+    if cand.table is not None:
+        lik = cand.table  # (M, O, C)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            post = np.nan_to_num(lik / lik.sum(axis=2, keepdims=True))
+        return np.asarray((lik * post).sum(axis=1))
+    table = cand.soft("known").mc_table  # (M, N', N, S): log p(o_{m,h,s} | h', m)
+    post = np.exp(log_softmax(table, axis=1))
+    h = np.arange(table.shape[1])
+    return np.asarray(post[:, h, h, :].mean(axis=-1))
 
 
 def choose(scores: dict[str, dict[str, Any]], candidates: Sequence[str]) -> str:
