@@ -96,7 +96,8 @@ class BenchmarkConfig:
     model : str
         ``"auto"`` (the candidate with the best training-CV log-loss) or a candidate name.
     candidates : tuple of str
-        Candidates fitted and reported (:data:`~.candidates.CANDIDATES`).
+        Candidates fitted and reported (default :data:`~.candidates.DEFAULT_CANDIDATES`; any
+        of :data:`~.candidates.CANDIDATES`).
     tau : float or None
         Tempering exponent of soft models; ``None`` fits it on training folds.
     n_samples : int or None
@@ -123,7 +124,7 @@ class BenchmarkConfig:
     episodes: int = 300
     replicates: int = 3
     model: str = "auto"
-    candidates: tuple[str, ...] = mvc.CANDIDATES
+    candidates: tuple[str, ...] = mvc.DEFAULT_CANDIDATES
     tau: float | None = None
     n_samples: int | None = None
     policies: tuple[str, ...] = DEFAULT_POLICIES

@@ -35,7 +35,7 @@ __all__ = ["add_benchmark_parsers", "add_dataset_parsers", "build_parser", "main
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    from activeclass.experiments.multiview.candidates import CANDIDATES
+    from activeclass.experiments.multiview.candidates import CANDIDATES, DEFAULT_CANDIDATES
     from activeclass.experiments.multiview.policies import DEFAULT_POLICIES
 
     p.add_argument(
@@ -71,7 +71,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--candidates",
-        default=",".join(CANDIDATES),
+        default=",".join(DEFAULT_CANDIDATES),
         help="comma-separated candidate models fitted and reported",
     )
     p.add_argument(
