@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass.belief import Belief, as_probs
-from activeclass.observation import TabularModel, _chunks, neg_xlogx
+from activeclass.belief import BELIEF_TOL, Belief, as_probs
+from activeclass.observation import TabularModel, _chunks, _kernels, neg_xlogx
 from activeclass.problem import Problem
 
 __all__ = [
@@ -22,6 +22,17 @@ __all__ = [
     "information_gain",
     "version_space",
 ]
+
+# From this many hypotheses on, a Belief's probabilities for the kernel come from numpy's exp
+# (vectorized) rather than the kernel's own libm loop: equal at N = 128, numpy 1.2x faster at
+# N = 256 (M = 24, O = 2, one belief). The switch depends on N only, so every row of a batch
+# still gets exactly the values it gets alone.
+_NUMPY_EXP_MIN_N = 128
+# A batch goes to the kernel while B * N * (M * O + 1) (its multiply-adds) is at most this;
+# above it numpy's matrix product (BLAS) wins: at M = 24, O = 2 the kernel measured 1.3-10x
+# faster up to about 2**18 (N = 5 up to B = 1024, N = 100 up to B = 16), 0.6-0.8x at N = 1000,
+# B >= 16. Batches on either side agree with single beliefs within TIE_TOL, as they must.
+_KERNEL_BATCH_WORK = 1 << 18
 
 
 def entropy(belief: Belief | ArrayLike) -> NDArray[np.float64] | float:
@@ -47,6 +58,14 @@ def information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np
     over the likelihood), then clipped to ``[0, H(b)]`` so rounding never reports an
     uninformative view as ``-1e-17``.
 
+    For a plain :class:`~activeclass.TabularModel` the whole call runs in a small compiled
+    kernel (``activeclass._kernels``, built at install when a C compiler is present) when given
+    a :class:`~activeclass.Belief` or a float64 array; it agrees with the numpy path (the model's
+    :meth:`~activeclass.TabularModel.information_gain`, clipped) to a few ulps, and every row
+    of a batch gets exactly the values it gets alone. Any other model or input, and every
+    environment with ``ACTIVECLASS_NO_KERNEL=1`` set before import, takes the numpy path;
+    errors are the same on both.
+
     Returns
     -------
     ndarray of shape (M,) or (B, M)
@@ -61,6 +80,31 @@ def information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np
     >>> ac.information_gain(p, p.initial_belief()).round(6)
     array([0.368064, 0.      ])
     """
+    args = problem._ig_kernel
+    if args is not None and _kernels is not None:
+        # The kernel checks shapes, and a raw array's values, itself; on False (a shape or value
+        # the numpy path must judge) that path runs and raises the documented error.
+        given = None
+        if type(belief) is Belief:
+            x, mode = belief.log_probs, 1  # normalized on construction
+            if x.shape[-1] >= _NUMPY_EXP_MIN_N:
+                given = belief.probs  # numpy's vectorized exp beats the C loop's libm calls
+        elif type(belief) is np.ndarray and belief.dtype == np.float64:
+            x, mode = belief, 2  # finite, >= 0, sums to 1 within BELIEF_TOL: checked in C
+        else:
+            x = None
+        block_t, n_outcomes, n_views = args
+        if x is not None and (
+            x.ndim == 1 or (x.ndim == 2 and x.size * block_t.shape[1] <= _KERNEL_BATCH_WORK)
+        ):
+            out = np.empty(n_views) if x.ndim == 1 else np.empty((x.shape[0], n_views))
+            if _kernels.information_gain(block_t, x, out, n_outcomes, mode, BELIEF_TOL, given):
+                return out
+    return _numpy_information_gain(problem, belief)
+
+
+def _numpy_information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np.float64]:
+    """:func:`information_gain` by the model's numpy method: the reference and the fallback."""
     p = as_probs(problem, belief)
     ig = problem.model.information_gain(p)
     h = neg_xlogx(p).sum(axis=-1)

@@ -20,10 +20,18 @@ left-out outcome is the one with the largest mean likelihood over hypotheses, ne
 (zero) outcome. The subtraction leaves an absolute rounding error of a few ulps in that
 probability, so the gain can differ from the outcome-by-outcome sum by a few 1e-15 nats (at
 most about 2e-15 measured on random problems against the enumerated reference of the tests).
+
+The same computation also exists in C (``activeclass._kernels``, built at install when a compiler
+is present; see :func:`activeclass.information_gain`), which the public
+:func:`~activeclass.information_gain` uses for a plain :class:`TabularModel`; this numpy code is
+the reference and the fallback. Set the environment variable ``ACTIVECLASS_NO_KERNEL=1`` before
+importing activeclass to use numpy everywhere.
 """
 
 from __future__ import annotations
 
+import importlib
+import os
 from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
@@ -43,6 +51,19 @@ __all__ = ["LIKELIHOOD_TOL", "ObservationModel", "TabularModel", "neg_xlogx"]
 
 #: Tolerance on ``sum_o likelihood[m, o, h] == 1``.
 LIKELIHOOD_TOL = 1e-9
+
+
+def _load_kernels() -> Any:
+    """The compiled ``activeclass._kernels``, or None if it was not built or is switched off."""
+    if os.environ.get("ACTIVECLASS_NO_KERNEL", "") not in ("", "0"):
+        return None
+    try:  # import_module: typed Any, whether or not the extension exists when mypy runs
+        return importlib.import_module("activeclass._kernels")
+    except ImportError:  # no compiler at install time: the numpy path serves
+        return None
+
+
+_kernels = _load_kernels()
 
 # Chunk the (B, M*O, D) temporaries of the general expected-loss path to about this many floats.
 _CHUNK_FLOATS = 1 << 23
@@ -144,7 +165,14 @@ class TabularModel:
     0.275396
     """
 
-    __slots__ = ("_cond_entropy", "_flat", "_ig_block", "_likelihood", "_log_likelihood")
+    __slots__ = (
+        "_cond_entropy",
+        "_flat",
+        "_ig_block",
+        "_ig_block_t",
+        "_likelihood",
+        "_log_likelihood",
+    )
 
     def __init__(self, likelihood: ArrayLike | Sequence[ArrayLike]) -> None:
         arr = _pad_likelihood(likelihood)
@@ -184,6 +212,7 @@ class TabularModel:
         block[-1] = 1.0
         block.setflags(write=False)
         self._ig_block = block
+        self._ig_block_t: NDArray[np.float64] | None = None  # the kernel's layout, made on demand
         self._cond_entropy = block[k : k + m]
         with np.errstate(divide="ignore"):
             log_l = np.log(self._likelihood)
@@ -309,6 +338,22 @@ class TabularModel:
                 risk = np.matmul(self._flat[None], weighted)  # (b, M*O, D)
                 out[s] = risk.min(-1).reshape(-1, m, o).sum(-1)
         return out[0] if single else out
+
+
+def _ig_kernel_args(model: object) -> tuple[NDArray[np.float64], int, int] | None:
+    """``(block.T, n_outcomes, n_views)`` for the compiled information gain, or None.
+
+    Only a plain :class:`TabularModel` qualifies: a subclass may override
+    :meth:`~TabularModel.information_gain`, which the kernel would silently bypass. The
+    transposed block (the kernel's layout, see ``_kernels.c``) is made once per model.
+    """
+    if _kernels is None or type(model) is not TabularModel:
+        return None
+    if model._ig_block_t is None:
+        block_t = np.ascontiguousarray(model._ig_block.T)
+        block_t.setflags(write=False)
+        model._ig_block_t = block_t
+    return model._ig_block_t, model.n_outcomes, model.n_views
 
 
 def neg_xlogx(x: NDArray[np.float64]) -> NDArray[np.float64]:

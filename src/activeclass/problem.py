@@ -25,7 +25,7 @@ from activeclass._validation import (
 )
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem, LimitExceeded
-from activeclass.observation import ObservationModel, TabularModel
+from activeclass.observation import ObservationModel, TabularModel, _ig_kernel_args
 
 __all__ = ["MAX_DENSE_LOSS_ELEMENTS", "PRIOR_TOL", "Problem"]
 
@@ -120,6 +120,7 @@ class Problem:
         "_decisions",
         "_dense_loss",
         "_hypotheses",
+        "_ig_kernel",
         "_is_01",
         "_log_prior",
         "_loss",
@@ -153,6 +154,8 @@ class Problem:
             model = TabularModel(likelihood)
         self._model = model
         self._table: TabularModel | None = model if isinstance(model, TabularModel) else None
+        # what activeclass.information_gain hands the compiled kernel (None: the numpy path)
+        self._ig_kernel = _ig_kernel_args(model)
         n, m = model.n_hypotheses, model.n_views
         if n < 1:
             raise InvalidProblem("likelihood: the hypothesis set is empty")

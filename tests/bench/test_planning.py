@@ -22,9 +22,11 @@ def test_call_overhead_row_checks_its_bare_reference() -> None:
 
 @pytest.mark.parametrize("o", [1, 2, 3, 6])
 def test_information_gain_equals_its_pre_overhead_cut_reference_bit_for_bit(o: int) -> None:
+    """The numpy path bit for bit; the public call (the compiled kernel when built) to 1e-13."""
     import activeclass as ac
     from activeclass.belief import as_probs
     from activeclass.bench.core import random_problem
+    from activeclass.objectives import _numpy_information_gain
 
     rng = np.random.default_rng(o)
     p = random_problem(7, 9, o, rng=rng)
@@ -32,12 +34,14 @@ def test_information_gain_equals_its_pre_overhead_cut_reference_bit_for_bit(o: i
     probs[0] = np.eye(7)[2]  # a certain belief: zero terms and clipping
     for b in (probs, probs[0], probs[5]):
         checked = as_probs(p, b)  # the public call checks and renormalizes, then computes
-        np.testing.assert_array_equal(
-            ac.information_gain(p, b), planning.reference_information_gain(p, checked)
-        )
-        got = ac.information_gain(p, ac.Belief.from_probs(b))
-        ref = planning.reference_information_gain(p, ac.Belief.from_probs(b).probs)
-        np.testing.assert_array_equal(got, ref)
+        ref = planning.reference_information_gain(p, checked)
+        np.testing.assert_array_equal(_numpy_information_gain(p, b), ref)
+        # IG is a difference of O(1) entropies: a few ulps of them is the absolute floor
+        np.testing.assert_allclose(ac.information_gain(p, b), ref, rtol=1e-13, atol=1e-14)
+        belief = ac.Belief.from_probs(b)
+        ref = planning.reference_information_gain(p, belief.probs)
+        np.testing.assert_array_equal(_numpy_information_gain(p, belief), ref)
+        np.testing.assert_allclose(ac.information_gain(p, belief), ref, rtol=1e-13, atol=1e-14)
 
 
 def test_timing_split_sums_recorded_timings(tmp_path) -> None:
