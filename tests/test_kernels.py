@@ -261,3 +261,13 @@ def test_the_environment_variable_switches_the_kernel_off(value: str) -> None:
     else:
         off = str(importlib.util.find_spec("activeclass._kernels") is None)  # is it built?
         assert out[:2] == [off, off]
+
+
+def test_a_block_above_the_size_cap_stays_with_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No second copy of a large block: such a model takes the numpy path, same values."""
+    like = _problem(np.random.default_rng(7), 6, 4, 3).likelihood
+    monkeypatch.setattr(observation, "_KERNEL_MAX_BLOCK", (4 * 3 + 1) * 6 - 1)  # one below
+    p = ac.Problem(like.copy())
+    assert p._ig_kernel is None
+    b = p.initial_belief()
+    np.testing.assert_array_equal(ac.information_gain(p, b), _numpy_information_gain(p, b))

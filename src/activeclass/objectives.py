@@ -61,10 +61,11 @@ def information_gain(problem: Problem, belief: Belief | ArrayLike) -> NDArray[np
     For a plain :class:`~activeclass.TabularModel` the whole call runs in a small compiled
     kernel (``activeclass._kernels``, built at install when a C compiler is present) when given
     a :class:`~activeclass.Belief` or a float64 array; it agrees with the numpy path (the model's
-    :meth:`~activeclass.TabularModel.information_gain`, clipped) to a few ulps, and every row
-    of a batch gets exactly the values it gets alone. Any other model or input, and every
-    environment with ``ACTIVECLASS_NO_KERNEL=1`` set before import, takes the numpy path;
-    errors are the same on both.
+    :meth:`~activeclass.TabularModel.information_gain`, clipped) to a few ulps. A batch of up to
+    ``2**18`` multiply-adds (``B * N * (M * O + 1)``) runs there row by row, each row getting
+    exactly its single-belief values; larger batches, blocks of more than ``2**22`` entries,
+    any other model or input, and every process with ``ACTIVECLASS_NO_KERNEL=1`` set before
+    import take the numpy path. Errors are the same on both.
 
     Returns
     -------

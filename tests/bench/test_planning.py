@@ -15,9 +15,16 @@ def test_bounds_meet_the_exact_solver_on_the_rows_instances() -> None:
 
 
 def test_call_overhead_row_checks_its_bare_reference() -> None:
+    from activeclass.observation import _kernels
+
     res = planning.row_call_overhead(quick=True)
     assert res["small_ig_vs_matvec"] == res["small_ig_call_s"] / res["small_matvec_s"]
     assert res["small_bare_numpy_ig_s"] > 0
+    assert res["small_ig_kernel"] is (_kernels is not None)
+    assert res["small_ig_numpy_call_s"] > 0 and res["small_ig_numpy_vs_matvec"] > 0
+    for n in (100, 1000):
+        assert res[f"ig_call_s_n{n}"] > 0
+        assert res[f"ig_vs_matvec_n{n}"] > 0 and res[f"ig_numpy_vs_public_n{n}"] > 0
 
 
 @pytest.mark.parametrize("o", [1, 2, 3, 6])

@@ -14,8 +14,9 @@ Rows (keys of the JSON output; every ratio is two timings taken side by side in 
 - ``lookahead_sampled``: :class:`~activeclass.policies.lookahead.SampledLookahead` (depth 2, IG
   objective) at N = 100, M = 12, O = 100 over one greedy IG decision (target <= 50), and its
   agreement with exact ``lookahead-2`` on random beliefs of problems where exact runs (>= 0.95).
-- ``call_overhead``: one ``information_gain`` call at N = 5, M = 24, O = 2 over a bare numpy
-  matrix-vector product on the same block (target <= 2).
+- ``call_overhead``: one public ``information_gain`` call at N = 5, M = 24, O = 2 over a bare
+  numpy matrix-vector product on the same block (target <= 2); the compiled kernel when it is
+  built, with the numpy path's ratio beside it, and both at N = 100 and 1,000.
 - ``mc_gain``: :class:`~activeclass.models.MonteCarloGain` per decision at N = 1,200, M = 72,
   256 samples per view (continuous Gaussian features) over its floor, the product of the stored
   block with the belief (target <= 3).
@@ -286,8 +287,16 @@ def reference_information_gain(problem: ac.Problem, probs: np.ndarray) -> np.nda
 
 
 def row_call_overhead(quick: bool) -> dict[str, Any]:
-    """Row ``small_ig_vs_matvec``: one ``information_gain`` call at N = 5, M = 24, O = 2 over a bare matrix-vector product on the same block."""
+    """Row ``small_ig_vs_matvec``: one public ``information_gain`` call at N = 5, M = 24, O = 2 over a bare matrix-vector product on the same block.
+
+    The public call is what users get: the compiled kernel when it is built (``small_ig_kernel``
+    says whether it was), else the numpy path. ``small_ig_numpy_vs_matvec`` times the numpy path
+    on the same belief beside the same matvec. ``ig_*_n100`` and ``ig_*_n1000`` repeat both at
+    N = 100 and N = 1,000 (M = 24, O = 2) to show where the kernel stands at larger sizes.
+    """
     from activeclass.bench.core import random_problem
+    from activeclass.objectives import _numpy_information_gain
+    from activeclass.observation import _kernels
 
     p = random_problem(5, 24, 2, rng=np.random.default_rng(5))
     flat = np.ascontiguousarray(p.likelihood.reshape(48, 5))
@@ -296,6 +305,9 @@ def row_call_overhead(quick: bool) -> dict[str, Any]:
     reps = 200 if quick else 2000
     t_ig, t_mv = paired_times(
         lambda: ac.information_gain(p, belief), lambda: flat @ probs, repeats=reps
+    )
+    t_np, t_mv_np = paired_times(
+        lambda: _numpy_information_gain(p, belief), lambda: flat @ probs, repeats=reps
     )
     t_probs = median_time(lambda: ac.information_gain(p, probs), repeats=reps)
     # before/after the overhead cut, interleaved in this run (the "before" also converts the
@@ -313,7 +325,8 @@ def row_call_overhead(quick: bool) -> dict[str, Any]:
 
     np.testing.assert_allclose(bare(), ac.information_gain(p, probs), atol=1e-12)
     t_bare = median_time(bare, repeats=reps)
-    return {
+    out: dict[str, Any] = {
+        "small_ig_kernel": _kernels is not None and p._ig_kernel is not None,
         "small_bare_numpy_ig_s": t_bare,
         "small_bare_numpy_ig_vs_matvec": t_bare / t_mv,
         "small_ig_call_s": t_ig,
@@ -321,9 +334,38 @@ def row_call_overhead(quick: bool) -> dict[str, Any]:
         "small_matvec_s": t_mv,
         "small_ig_vs_matvec": t_ig / t_mv,
         "small_ig_vs_bare_numpy": t_ig / t_bare,
+        "small_ig_numpy_call_s": t_np,
+        "small_ig_numpy_vs_matvec": t_np / t_mv_np,
         "small_ig_before_s": t_old,
         "small_ig_after_s": t_new,
         "small_ig_before_vs_after": t_old / t_new,
+    }
+    for n in (100, 1000):
+        out.update(_sized_call_ratios(n, max(50, reps // 4) if n == 1000 else reps))
+    return out
+
+
+def _sized_call_ratios(n: int, reps: int) -> dict[str, float]:
+    """The public call at N = ``n``, M = 24, O = 2 over its matvec and under the numpy path."""
+    from activeclass.bench.core import random_problem
+    from activeclass.objectives import _numpy_information_gain
+
+    q = random_problem(n, 24, 2, rng=np.random.default_rng(n))
+    flat = np.ascontiguousarray(q.likelihood.reshape(48, n))
+    belief = ac.Belief.from_probs(np.random.default_rng(n + 1).dirichlet(np.ones(n)))
+    probs = belief.probs
+    t_ig, t_mv = paired_times(
+        lambda: ac.information_gain(q, belief), lambda: flat @ probs, repeats=reps
+    )
+    t_np, t_ig2 = paired_times(
+        lambda: _numpy_information_gain(q, belief),
+        lambda: ac.information_gain(q, belief),
+        repeats=reps,
+    )
+    return {
+        f"ig_call_s_n{n}": t_ig,
+        f"ig_vs_matvec_n{n}": t_ig / t_mv,
+        f"ig_numpy_vs_public_n{n}": t_np / t_ig2,
     }
 
 
