@@ -233,7 +233,7 @@ information_gain(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t 
     }
     if (!get_buffer(args[0], &bv, PyBUF_ND)) {
         if (!PyErr_Occurred()) {
-            PyErr_SetString(PyExc_TypeError, "block: expected a C-contiguous float64 array");
+            PyErr_SetString(PyExc_TypeError, "blockt: expected a C-contiguous float64 array");
         }
         return NULL;
     }
