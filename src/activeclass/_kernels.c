@@ -67,7 +67,7 @@ neg_xlogx(double x)
  * multiply-add of row h into all of r per hypothesis. Every r[j] is a plain left-to-right sum
  * over h, and the inner loop runs over independent j, so the compiler vectorizes it without
  * reassociating any sum (no -ffast-math) and no horizontal reduction is left (at N = 5 this
- * was 7x faster than row-by-row dot products; at N = 1,000 about the same). target_clones
+ * was 7x faster than row-by-row dot products, at N = 1,000 about 15% slower). target_clones
  * builds it for AVX-512 and AVX2 + FMA beside the baseline and picks one at load time (GCC on
  * x86-64 with glibc, which provides the ifunc dispatch; elsewhere the portable loop).
  * Hypotheses with zero belief are skipped: adding 0 * L changes no sum. */
