@@ -204,11 +204,28 @@ def test_only_a_plain_tabular_model_gets_the_kernel() -> None:
     assert (ac.Problem(like)._ig_kernel is None) == (KERNEL is None)
 
 
-def test_a_pickled_problem_computes_the_same_gains() -> None:
-    p = _problem(np.random.default_rng(5), 5, 24, 2)
+def test_a_pickled_problem_computes_the_same_gains_and_ships_no_kernel_cache() -> None:
+    p = _problem(np.random.default_rng(5), 100, 24, 2)
     b = p.initial_belief()
     q = pickle.loads(pickle.dumps(p))
     np.testing.assert_array_equal(ac.information_gain(q, b), ac.information_gain(p, b))
+    assert (q._ig_kernel is None) == (KERNEL is None)
+    assert pickle.loads(pickle.dumps(p.model))._ig_block_t is None
+    # beside its model a problem ships its prior, costs and names, not the transposed block
+    own = len(pickle.dumps(p)) - len(pickle.dumps(p.model))
+    assert own < p.tabular()._ig_block.nbytes / 2
+
+
+class _TaggedModel(ac.TabularModel):
+    __slots__ = ("tag",)
+
+
+def test_a_pickled_tabular_subclass_keeps_its_state() -> None:
+    model = _TaggedModel([[[0.9, 0.2], [0.1, 0.8]]])
+    model.tag = "x"
+    copy = pickle.loads(pickle.dumps(model))
+    assert copy.tag == "x"
+    np.testing.assert_array_equal(copy.likelihood, model.likelihood)
 
 
 @needs_kernel

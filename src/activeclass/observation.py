@@ -252,6 +252,12 @@ class TabularModel:
         """Read-only ``(M, N)`` entropy ``H(O_m | H = h)`` in nats."""
         return self._cond_entropy
 
+    def __getstate__(self) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+        # the kernel's transposed block is a cache: rebuilt where it is used, never shipped.
+        # object.__getstate__ gives (__dict__ or None, every slot of the MRO) for slotted classes.
+        state: tuple[dict[str, Any] | None, dict[str, Any]] = object.__getstate__(self)  # type: ignore[assignment]
+        return state[0], {**state[1], "_ig_block_t": None}
+
     def __repr__(self) -> str:
         return f"TabularModel(n_views={self.n_views}, n_outcomes={self.n_outcomes}, n_hypotheses={self.n_hypotheses})"
 

@@ -461,6 +461,21 @@ class Problem:
             allow_revisit=self._allow_revisit,
         )
 
+    def __getstate__(self) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+        # _ig_kernel refers to the model's kernel cache and to this process's kernel: rebuilt
+        # on unpickling (another process may have no kernel, or ACTIVECLASS_NO_KERNEL set).
+        # object.__getstate__ gives (__dict__ or None, every slot of the MRO) for slotted classes.
+        state: tuple[dict[str, Any] | None, dict[str, Any]] = object.__getstate__(self)  # type: ignore[assignment]
+        return state[0], {**state[1], "_ig_kernel": None}
+
+    def __setstate__(self, state: tuple[dict[str, Any] | None, dict[str, Any]]) -> None:
+        inst, slots = state
+        if inst:
+            vars(self).update(inst)
+        for name, value in slots.items():
+            object.__setattr__(self, name, value)
+        self._ig_kernel = _ig_kernel_args(self._model)
+
     def __repr__(self) -> str:
         return (
             f"Problem(n_hypotheses={self.n_hypotheses}, n_views={self.n_views}, "
