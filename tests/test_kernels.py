@@ -141,12 +141,15 @@ def test_large_batches_agree_with_single_beliefs_within_the_tie_tolerance() -> N
     np.testing.assert_allclose(batch, single, rtol=TIE_TOL, atol=TIE_TOL)
 
 
-@pytest.mark.parametrize("adaptive_problem", ["small", "large"])
-def test_greedy_ig_is_the_same_batched_and_single(adaptive_problem: str) -> None:
+@pytest.mark.parametrize("size", [(5, 8, 2), (600, 24, 2)])
+def test_greedy_ig_is_the_same_batched_and_single(size: tuple[int, int, int]) -> None:
+    """Both sides of the batch threshold: the kernel row by row, and numpy's GEMM for 12 rows."""
     from activeclass.utils import check_policy_batched_equals_single
 
-    rng = np.random.default_rng(4)
-    p = _problem(rng, 5, 8, 2) if adaptive_problem == "small" else _problem(rng, 300, 6, 3)
+    n, m, o = size
+    p = _problem(np.random.default_rng(4), n, m, o)
+    above = 12 * n * (m * o + 1) > objectives._KERNEL_BATCH_WORK
+    assert above == (n == 600)
     check_policy_batched_equals_single(ac.policies.GreedyInformationGain(), p, n_episodes=12)
 
 
