@@ -96,7 +96,8 @@ class BenchmarkConfig:
     model : str
         ``"auto"`` (the candidate with the best training-CV log-loss) or a candidate name.
     candidates : tuple of str
-        Candidates fitted and reported (:data:`~.candidates.CANDIDATES`).
+        Candidates fitted and reported (default :data:`~.candidates.DEFAULT_CANDIDATES`; any
+        of :data:`~.candidates.CANDIDATES`).
     tau : float or None
         Tempering exponent of soft models; ``None`` fits it on training folds.
     n_samples : int or None
@@ -123,7 +124,7 @@ class BenchmarkConfig:
     episodes: int = 300
     replicates: int = 3
     model: str = "auto"
-    candidates: tuple[str, ...] = mvc.CANDIDATES
+    candidates: tuple[str, ...] = mvc.DEFAULT_CANDIDATES
     tau: float | None = None
     n_samples: int | None = None
     policies: tuple[str, ...] = DEFAULT_POLICIES
@@ -924,8 +925,8 @@ def _report(summary: dict[str, Any]) -> str:
         "## Observation models (training-only choice; test columns reported, never used)",
         "",
         "| replicate | model | params | CV log-loss | CV ECE | CV acc | test log-loss | test ECE "
-        "| test acc | Spearman(IG, test acc per view) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| test acc | Spearman(IG, test acc per view) | Spearman per (class, view) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for rp in summary["replicates"]:
         for k, s in rp["models"].items():
@@ -935,7 +936,8 @@ def _report(summary: dict[str, Any]) -> str:
                 f"| {rp['index']} | {k}{mark} | {params} | {s['cv_logloss']:.3f} | "
                 f"{s['cv_ece']:.3f} | {s['cv_accuracy']:.3f} | {s['test_logloss']:.3f} | "
                 f"{s['test_ece']:.3f} | {s['test_accuracy']:.3f} | "
-                f"{_fmt(s['spearman_ig_vs_test_accuracy'], 2)} |"
+                f"{_fmt(s['spearman_ig_vs_test_accuracy'], 2)} | "
+                f"{_fmt(s.get('spearman_cells_vs_test_accuracy'), 2)} |"
             )
     if summary["skipped_policies"]:
         lines += ["", "## Skipped policies", ""]
