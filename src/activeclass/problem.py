@@ -25,7 +25,7 @@ from activeclass._validation import (
 )
 from activeclass.belief import Belief
 from activeclass.errors import InvalidProblem, LimitExceeded
-from activeclass.observation import ObservationModel, TabularModel
+from activeclass.observation import ObservationModel, TabularModel, _ig_kernel_args
 
 __all__ = ["MAX_DENSE_LOSS_ELEMENTS", "PRIOR_TOL", "Problem"]
 
@@ -120,6 +120,7 @@ class Problem:
         "_decisions",
         "_dense_loss",
         "_hypotheses",
+        "_ig_kernel",
         "_is_01",
         "_log_prior",
         "_loss",
@@ -153,6 +154,8 @@ class Problem:
             model = TabularModel(likelihood)
         self._model = model
         self._table: TabularModel | None = model if isinstance(model, TabularModel) else None
+        # what activeclass.information_gain hands the compiled kernel (None: the numpy path)
+        self._ig_kernel = _ig_kernel_args(model)
         n, m = model.n_hypotheses, model.n_views
         if n < 1:
             raise InvalidProblem("likelihood: the hypothesis set is empty")
@@ -457,6 +460,21 @@ class Problem:
             decisions=self._decisions,
             allow_revisit=self._allow_revisit,
         )
+
+    def __getstate__(self) -> tuple[dict[str, Any] | None, dict[str, Any]]:
+        # _ig_kernel refers to the model's kernel cache and to this process's kernel: rebuilt
+        # on unpickling (another process may have no kernel, or ACTIVECLASS_NO_KERNEL set).
+        # object.__getstate__ gives (__dict__ or None, every slot of the MRO) for slotted classes.
+        state: tuple[dict[str, Any] | None, dict[str, Any]] = object.__getstate__(self)  # type: ignore[assignment]
+        return state[0], {**state[1], "_ig_kernel": None}
+
+    def __setstate__(self, state: tuple[dict[str, Any] | None, dict[str, Any]]) -> None:
+        inst, slots = state
+        if inst:
+            vars(self).update(inst)
+        for name, value in slots.items():
+            object.__setattr__(self, name, value)
+        self._ig_kernel = _ig_kernel_args(self._model)
 
     def __repr__(self) -> str:
         return (
