@@ -424,3 +424,14 @@ def test_cell_confidence_of_a_table_is_the_expected_posterior_of_the_truth() -> 
     # view 0, class 0: 0.8 * 0.8/1.1 + 0.2 * 0.2/0.9; uninformative view 1: 1/2
     want00 = 0.8 * 0.8 / 1.1 + 0.2 * 0.2 / 0.9
     np.testing.assert_allclose(got, [[want00, 0.3 * 0.3 / 1.1 + 0.7 * 0.7 / 0.9], [0.5, 0.5]])
+
+
+def test_hindsight_oracle_grouped_fast_path_equals_the_general_one() -> None:
+    rng = np.random.default_rng(3)
+    ll = rng.normal(size=(40, 5, 6)) * 2
+    truth = rng.integers(3, size=40)
+    grouped = np.repeat(np.arange(3), 2)
+    perm = rng.permutation(6)  # the same hypotheses out of class order: the general path
+    a = hindsight_oracle(ll, grouped, truth, k_max=3)
+    b = hindsight_oracle(ll[:, :, perm], grouped[perm], truth, k_max=3)
+    assert a == b and len(a) == 3

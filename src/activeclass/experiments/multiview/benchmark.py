@@ -255,6 +255,39 @@ def _train_data(
     )
 
 
+#: The last splits' descriptors (manifest, key, data, notes): the known- and unknown-pose runs
+#: of one manifest (``reproduce multiview`` runs both) load and describe each split's images
+#: once, and the classifier scores memoized on the data (:mod:`.candidates`) are shared too.
+_TRAIN_CACHE: list[tuple[Manifest, tuple[Any, ...], mvc.TrainData, list[str]]] = []
+_TRAIN_CACHE_SIZE = 4
+
+
+def _cached_train_data(
+    manifest: Manifest, split: Any, classes: tuple[str, ...], names: Sequence[str], notes: list[str]
+) -> mvc.TrainData:
+    key = (
+        split.kind,
+        split.n_views,
+        np.asarray(split.train).tobytes(),
+        np.asarray(split.test).tobytes(),
+        np.asarray(split.train_view).tobytes(),
+        np.asarray(split.test_view).tobytes(),
+        classes,
+        tuple(names),
+    )
+    for i, (man, k, data, extra) in enumerate(_TRAIN_CACHE):
+        if man is manifest and k == key:
+            _TRAIN_CACHE.append(_TRAIN_CACHE.pop(i))
+            notes += extra
+            return data
+    extra = []
+    data = _train_data(manifest, split, classes, names, extra)
+    notes += extra
+    _TRAIN_CACHE.append((manifest, key, data, extra))
+    del _TRAIN_CACHE[:-_TRAIN_CACHE_SIZE]
+    return data
+
+
 def _expand_unknown(obs: NDArray[Any]) -> NDArray[Any]:
     """``(n, M, ...)`` known-pose replays -> ``(n * M, M, ...)``: row ``i*M+s`` starts at view
     ``s`` and sees ``obs[i, (s + r) % M]`` after rotation ``r``."""
@@ -449,8 +482,11 @@ def hindsight_oracle(
         Entry ``k - 1``: fraction of episodes for which some ``k``-subset of views gives the
         right decision.
     """
-    e_n, m_n, _ = log_lik.shape
+    e_n, m_n, n_h = log_lik.shape
     n_c = int(hyp_class.max()) + 1
+    grouped = n_h % n_c == 0 and bool(
+        np.array_equal(hyp_class, np.repeat(np.arange(n_c), n_h // n_c))
+    )
     out: list[float] = []
     for k in range(1, min(k_max, m_n) + 1):
         if math.comb(m_n, k) > max_subsets:
@@ -458,9 +494,12 @@ def hindsight_oracle(
         hit = np.zeros(e_n, dtype=bool)
         for combo in itertools.combinations(range(m_n), k):
             s = log_lik[:, list(combo), :].sum(axis=1)  # (E, N)
-            per_class = np.stack(
-                [logsumexp(s[:, hyp_class == c], axis=1) for c in range(n_c)], axis=1
-            )
+            if grouped:  # hypotheses in class order, equally many per class
+                per_class = logsumexp(s.reshape(e_n, n_c, -1), axis=2)
+            else:
+                per_class = np.stack(
+                    [logsumexp(s[:, hyp_class == c], axis=1) for c in range(n_c)], axis=1
+                )
             hit |= np.argmax(per_class, axis=1) == true_class
         out.append(float(hit.mean()))
     return out
@@ -495,7 +534,7 @@ def _run_replicate(
             "need at least two"
         )
     notes += [f"replicate {r}: {n}" for n in (*split.notes, *inst.notes)]
-    data = _train_data(manifest, split, classes, _descriptors(cfg.candidates), notes)
+    data = _cached_train_data(manifest, split, classes, _descriptors(cfg.candidates), notes)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, r]))
     fitted: dict[str, mvc.Candidate] = {}
     n_samples = cfg.n_samples or (16 if cfg.setting == "known" else 8)
