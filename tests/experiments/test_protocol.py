@@ -193,3 +193,73 @@ def test_output_dir_is_named_after_the_experiment(tmp_path: Path) -> None:
     exp: Any = protocol.get("multiview")
     assert protocol.output_dir(tmp_path, exp) == tmp_path / "multiview"
     assert (tmp_path / "multiview").is_dir()
+
+
+# -- StageTimer ------------------------------------------------------------------------------
+
+
+def _clock(*ticks: float) -> Any:
+    it = iter(ticks)
+    return lambda: next(it)
+
+
+def test_timer_charges_nested_blocks_exclusively_and_the_rest_to_other() -> None:
+    # made at 0; planning 1..9 with figures 2..5 inside and rendering 6..7 inside; summary at 10
+    timer = protocol.StageTimer(clock=_clock(0, 1, 2, 5, 6, 7, 9, 10))
+    with timer.timed("planning", "search"):
+        with timer.timed("figures"):
+            pass
+        with timer.timed("rendering_and_features"):
+            pass
+    s = timer.summary()
+    assert s == {
+        "total_s": 10.0,
+        "planning_s": 4.0,  # 1..2, 5..6, 7..9
+        "rendering_and_features_s": 1.0,
+        "figures_s": 3.0,
+        "other_s": 2.0,  # 0..1 and 9..10
+        "parts": {"search_s": 8.0},  # the part is the block's whole time
+    }
+    assert timer.recorded
+
+
+def test_timer_adds_outside_seconds_and_uses_the_given_wall_time() -> None:
+    timer = protocol.StageTimer(clock=_clock(0, 99))
+    assert not timer.recorded
+    timer.add("planning", 1.5, part="ig")
+    timer.add("planning", 0.5, part="ig")
+    timer.add("other", 0.25)
+    s = timer.summary(wall_s=4.0)
+    assert s["total_s"] == 4.0 and s["planning_s"] == 2.0 and s["parts"] == {"ig_s": 2.0}
+    assert s["other_s"] == 2.0  # the untimed rest (2.0) covers the 0.25 added as other
+    assert sum(s[f"{k}_s"] for k in protocol.TIMING_CATEGORIES) == s["total_s"]
+
+
+def test_timer_counts_an_open_block_up_to_now_and_a_raising_block() -> None:
+    timer = protocol.StageTimer(clock=_clock(0, 1, 3, 4, 6, 7))
+    with pytest.raises(RuntimeError), timer.timed("figures"):  # 1..3
+        raise RuntimeError
+    with timer.timed("planning"):  # 4..
+        s = timer.summary()  # at 6, the block still open
+    assert s["figures_s"] == 2.0 and s["planning_s"] == 2.0 and s["total_s"] == 6.0
+
+
+def test_timer_bad_category_and_seconds() -> None:
+    timer = protocol.StageTimer()
+    with pytest.raises(InvalidArgument, match=r"category = 'drawing': expected one of"):
+        with timer.timed("drawing"):
+            pass
+    with pytest.raises(InvalidArgument, match="category = 'planing'"):
+        timer.add("planing", 1.0)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(InvalidArgument, match="seconds = "):
+            timer.add("planning", bad)
+    assert not timer.recorded
+
+
+def test_run_context_times_into_its_own_timer() -> None:
+    a, b = protocol.RunContext(out=Path("a")), protocol.RunContext(out=Path("a"))
+    assert a == b and a.timer is not b.timer
+    with a.timed("planning"):
+        pass
+    assert a.timer.recorded and not b.timer.recorded

@@ -29,6 +29,7 @@ from activeclass.cli import main as cli_main
 from activeclass.errors import InvalidArgument
 from activeclass.experiments import page, runner
 from activeclass.experiments.protocol import (
+    TIMING_CATEGORIES,
     Claim,
     ClaimRow,
     Experiment,
@@ -315,6 +316,68 @@ def test_progress_lines(tmp_path: Path) -> None:
     assert re.fullmatch(r"\[1/2\] boom: failed in [\d.]+ s: RuntimeError: kaboom .*", lines[1])
     assert re.fullmatch(r"\[2/2\] later: ok in [\d.]+ s", lines[3])
     assert lines[-1].startswith("wrote ")
+
+
+def _timed(ctx: RunContext) -> None:
+    import time
+
+    with ctx.timed("planning", "search"):
+        time.sleep(0.2)  # a total well above the 1 ms rounding of the split
+        with ctx.timed("figures"):
+            _png(ctx.out / "fig.png")
+    ctx.timer.add("rendering_and_features", 0.0)
+    (ctx.out / "summary.json").write_text(json.dumps({"timings": ctx.timer.summary()}))
+
+
+def test_timing_split_per_stage_and_the_table(tmp_path: Path) -> None:
+    import io
+
+    log = io.StringIO()
+    exps = {"timed": Fake("timed", "Timed", _timed), **_subset("later", "boom")}
+    res = runner.run_all(tmp_path, experiments=exps, command="x", log=log)
+    timed, later, boom = res.records
+    assert later.timings is None and boom.timings is None  # they time nothing
+    t = timed.timings
+    assert t is not None and abs(t["total_s"] - timed.wall_s) <= 0.0051  # wall_s: 2 digits
+    assert set(t) == {"total_s", "parts", *(f"{k}_s" for k in TIMING_CATEGORIES)}
+    assert t["parts"]["search_s"] >= t["figures_s"] >= 0
+    lines = log.getvalue().splitlines()
+    assert re.fullmatch(
+        r"\[1/3\] timed: ok in [\d.]+ s \(planning \d+%, rendering/features 0%, "
+        r"figures \d+%, other \d+%\)",
+        lines[1],
+    )
+    table = lines[lines.index(next(x for x in lines if x.startswith("stage "))) :]
+    assert table[0].split() == ["stage", "wall", "s", "planning", "rendering/features", "figures",
+                                "other"]  # fmt: skip
+    assert [r.split()[0] for r in table[1:5]] == ["timed", "later", "boom", "all"]
+    assert "not recorded" in table[2] and "not recorded" in table[3]
+    shares = [int(c.rstrip("%")) for c in table[1].split()[2:]]
+    assert len(shares) == 4 and 98 <= sum(shares) <= 102  # rounded shares of one wall time
+    assert table[5] == "(no timings recorded by later, boom: counted as other in the all row)"
+    doc = json.loads(res.index_json.read_text())
+    assert doc["stages"][0]["record"]["timings"] == t
+    assert doc["stages"][1]["record"]["timings"] is None
+    html = res.index_html.read_text()
+    assert html.count(">not recorded</td>") == 2 and "<th>rendering/features</th>" in html
+    assert _parse(res.index_html).errors == []
+    # carried over: the earlier record keeps its split, marked, and out of the all row
+    log2 = io.StringIO()
+    res2 = runner.run_all(tmp_path, experiments=exps, only=["later"], command="x", log=log2)
+    assert res2.records[0].carried_over and res2.records[0].timings == t
+    assert "timed (earlier run)" in log2.getvalue()
+
+
+def test_page_timing_helpers_accept_anything() -> None:
+    for bad in (None, {}, {"total_s": -1}, {"total_s": "1"}, {"total_s": True}, [1, 2]):
+        assert page.timing_shares(bad) is None
+        assert page.timing_split(bad) == "not recorded"
+    assert page.timing_table([]) == []
+    zero = {"total_s": 0.0, "planning_s": 0.0}
+    assert page.timing_split(zero) == "planning 0%, rendering/features 0%, figures 0%, other 0%"
+    assert page.timing_split({"total_s": 2.0, "planning_s": 1.0, "other_s": 1.0}) == (
+        "planning 50%, rendering/features 0%, figures 0%, other 50%"
+    )
 
 
 # -- the real stages that are fast, and the CLI ----------------------------------------------

@@ -25,7 +25,7 @@ from urllib.parse import quote
 from activeclass.experiments.protocol import Experiment
 from activeclass.report import fmt
 
-__all__ = ["collect", "render_html", "write_index"]
+__all__ = ["collect", "render_html", "timing_shares", "timing_split", "timing_table", "write_index"]
 
 _INDEX_VERSION = 2
 TITLE = (
@@ -177,6 +177,112 @@ def write_index(
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
     return html_path, json_path
+
+
+# -- where the time went ----------------------------------------------------------------------
+
+#: (category of :data:`~activeclass.experiments.protocol.TIMING_CATEGORIES`, column label).
+_TIMING_COLUMNS = (
+    ("planning", "planning"),
+    ("rendering_and_features", "rendering/features"),
+    ("figures", "figures"),
+    ("other", "other"),
+)
+
+
+def timing_shares(timings: Mapping[str, Any] | None) -> dict[str, float] | None:
+    """Each category's share of ``total_s`` in a stage's ``timings`` (all 0 when the total is
+    0), or ``None`` when the stage recorded none (or its total is not a number >= 0).
+
+    >>> timing_shares({"total_s": 4.0, "planning_s": 1.0, "figures_s": 3.0})
+    {'planning': 0.25, 'rendering_and_features': 0.0, 'figures': 0.75, 'other': 0.0}
+    >>> timing_shares(None) is None
+    True
+    """
+    if not isinstance(timings, Mapping):
+        return None
+    total = timings.get("total_s")
+    if not isinstance(total, (int, float)) or isinstance(total, bool) or not total >= 0:
+        return None
+    shares = {}
+    for key, _ in _TIMING_COLUMNS:
+        value = timings.get(f"{key}_s", 0.0)
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and total > 0
+        shares[key] = float(value) / total if ok else 0.0
+    return shares
+
+
+def timing_split(timings: Mapping[str, Any] | None) -> str:
+    """``"planning 20%, rendering/features 50%, figures 25%, other 5%"`` (or ``"not
+    recorded"``)."""
+    shares = timing_shares(timings)
+    if shares is None:
+        return "not recorded"
+    return ", ".join(f"{label} {shares[key]:.0%}" for key, label in _TIMING_COLUMNS)
+
+
+def timing_table(records: Sequence[Any], wall_s: float | None = None) -> list[str]:
+    """The lines of the table ``reproduce all`` prints at the end: per stage its wall time
+    and the share of each timing category, then an ``all`` row over this run.
+
+    Parameters
+    ----------
+    records : sequence of StageRecord
+        The runner's records (stages not run are left out; carried-over ones are marked and
+        not counted in the ``all`` row).
+    wall_s : float, optional
+        The whole run's wall time (start-up excluded); default the sum of the stages' times.
+        In the ``all`` row what no stage recorded (stages that time nothing, writing the page)
+        counts as ``other``.
+
+    Returns
+    -------
+    list of str
+    """
+    head = ["stage", "wall s", *(label for _, label in _TIMING_COLUMNS)]
+    rows: list[list[str]] = []
+    sums = {k: 0.0 for k, _ in _TIMING_COLUMNS if k != "other"}  # "other": the rest
+    staged, unrecorded = 0.0, []
+    for rec in records:
+        if rec.wall_s is None:
+            continue
+        name = f"{rec.name} (earlier run)" if rec.carried_over else rec.name
+        shares = timing_shares(rec.timings)
+        cells = (
+            ["not recorded", "", "", ""]
+            if shares is None
+            else [f"{shares[k]:.0%}" for k, _ in _TIMING_COLUMNS]
+        )
+        rows.append([name, f"{rec.wall_s:.1f}", *cells])
+        if rec.carried_over:
+            continue
+        staged += rec.wall_s
+        if shares is None or rec.timings is None:
+            unrecorded.append(rec.name)
+            continue
+        for k in sums:
+            value = rec.timings.get(f"{k}_s", 0.0)
+            sums[k] += float(value) if isinstance(value, (int, float)) else 0.0
+    total = staged if wall_s is None else float(wall_s)
+    if rows and total > 0:
+        cells = [f"{sums[k] / total:.0%}" for k in sums]
+        other = max(total - sum(sums.values()), 0.0) / total
+        rows.append(["all", f"{total:.1f}", *cells, f"{other:.0%}"])
+    if not rows:
+        return []
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
+    lines = [
+        "  ".join(
+            c.ljust(w) if i == 0 else c.rjust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        ).rstrip()
+        for r in [head, *rows]
+    ]
+    if unrecorded:
+        lines.append(
+            f"(no timings recorded by {', '.join(unrecorded)}: counted as other in the all row)"
+        )
+    return lines
 
 
 # -- the page --------------------------------------------------------------------------------
@@ -331,10 +437,19 @@ def _stage_html(entry: Mapping[str, Any]) -> str:
     return "\n".join(out)
 
 
+def _shares_html(timings: Any) -> str:
+    shares = timing_shares(timings)
+    if shares is None:
+        return f'<td class="muted" colspan="{len(_TIMING_COLUMNS)}">not recorded</td>'
+    return "".join(f'<td class="num">{shares[k]:.0%}</td>' for k, _ in _TIMING_COLUMNS)
+
+
 def _stage_line(rec: Mapping[str, Any]) -> str:
     bits = []
     if rec.get("wall_s") is not None:
         bits.append(f"{rec['wall_s']:.1f} s")
+        if timing_shares(rec.get("timings")) is not None:
+            bits.append(timing_split(rec["timings"]))
     if rec.get("started_utc"):
         bits.append(f"started {rec['started_utc']}")
     if rec.get("carried_over"):
@@ -367,9 +482,11 @@ def render_html(doc: Mapping[str, Any]) -> str:
         f'<tr><td><a href="#{_e(s["name"])}">{_e(s["name"])}</a></td>'
         f"<td>{_status_html(s['record']['status'])}</td>"
         f'<td class="num">{_e(fmt(s["record"].get("wall_s")))}</td>'
+        f"{_shares_html(s['record'].get('timings'))}"
         f"<td>{_e(s['record'].get('reason') or s['record'].get('note') or '')}</td></tr>"
         for s in stages
     )
+    share_heads = "".join(f"<th>{_e(label)}</th>" for _, label in _TIMING_COLUMNS)
     info = [
         ("command", f"<code>{_e(run.get('command', ''))}</code>"),
         ("quick", _e(fmt(run.get("quick")))),
@@ -413,8 +530,11 @@ def render_html(doc: Mapping[str, Any]) -> str:
 come from its <code>summary.json</code>; the paper's claims are quoted beside them. Click a
 figure for the full-size image.</p>
 <h2 id="status">Stages</h2>
-<table><tr><th>stage</th><th>status</th><th>wall time (s)</th><th>details</th></tr>
+<table><tr><th>stage</th><th>status</th><th>wall time (s)</th>{share_heads}<th>details</th></tr>
 {status_rows}</table>
+<p class="muted">The shares of each stage's wall time its experiment recorded (planning:
+choosing views and replaying them; rendering/features: producing what the planners see);
+other is the rest.</p>
 <h2 id="glance">The paper's claims and this run</h2>
 {glance_html}
 <h2 id="run">Run</h2>

@@ -20,16 +20,27 @@ package (``pyproject.toml``)::
 It then appears in ``activeclass reproduce my-experiment`` and ``activeclass reproduce all``.
 Entry points name code in installed packages, chosen by whoever installed them; nothing in a
 data or sweep file can add one.
+
+Where the time goes
+-------------------
+Inside :meth:`Experiment.run`, wrap each phase in ``with ctx.timed(CATEGORY):`` (one of
+:data:`TIMING_CATEGORIES`; blocks may nest, the inner block's time is charged to the inner
+category only) or add seconds measured elsewhere with ``ctx.timer.add(CATEGORY, seconds)``.
+The runner prints each stage's split after it and, for ``reproduce all``, a table over the
+stages; write ``timings=ctx.timer.summary()`` into ``summary.json`` to keep the split with
+the numbers. A stage that times nothing is shown as "not recorded", never as all "other".
 """
 
 from __future__ import annotations
 
 import abc
 import argparse
+import contextlib
 import dataclasses
 import importlib
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 from typing import Any, ClassVar
@@ -39,11 +50,13 @@ from activeclass.errors import Error, InvalidArgument
 __all__ = [
     "BUILTIN",
     "ENTRY_POINT_GROUP",
+    "TIMING_CATEGORIES",
     "Claim",
     "ClaimRow",
     "Experiment",
     "ExperimentSkipped",
     "RunContext",
+    "StageTimer",
     "get",
     "get_in",
     "output_dir",
@@ -121,6 +134,147 @@ class ClaimRow:
             raise InvalidArgument(f"verdict = {self.verdict!r}: expected one of {self.VERDICTS}")
 
 
+#: What a stage's wall time is split into: choosing views (policies, exact solvers, the
+#: ``evaluate`` replays), producing the data the planners see (rendering, simulation, feature
+#: extraction and matching, model fitting), drawing figures, and everything else (the rest of
+#: the wall time is charged to ``"other"`` as well).
+TIMING_CATEGORIES: tuple[str, ...] = ("planning", "rendering_and_features", "figures", "other")
+
+
+class StageTimer:
+    """Where one stage's wall time goes: seconds per category of :data:`TIMING_CATEGORIES`.
+
+    The clock starts when the timer is made. Time inside :meth:`timed` blocks is charged to
+    their category, exclusively (a nested block's time goes to the nested category only);
+    :meth:`summary` charges the untimed rest of the wall time to ``"other"``.
+
+    Parameters
+    ----------
+    clock : callable, default time.perf_counter
+        Seconds as a float (a fake clock in tests).
+
+    Examples
+    --------
+    >>> ticks = iter([0.0, 1.0, 3.0, 4.0, 4.5, 6.0])
+    >>> timer = StageTimer(clock=lambda: next(ticks))
+    >>> with timer.timed("planning"):  # 1.0 .. 4.5, of which 3.0 .. 4.0 drawing
+    ...     with timer.timed("figures"):
+    ...         pass
+    >>> timer.add("rendering_and_features", 0.5)
+    >>> s = timer.summary()  # at 6.0
+    >>> s["total_s"], s["planning_s"], s["figures_s"], s["rendering_and_features_s"], s["other_s"]
+    (6.0, 2.5, 1.0, 0.5, 2.0)
+    """
+
+    def __init__(self, *, clock: Callable[[], float] = time.perf_counter) -> None:
+        self._clock = clock
+        self._start = clock()
+        self._mark = self._start
+        self._stack: list[str] = []
+        self._seconds = dict.fromkeys(TIMING_CATEGORIES, 0.0)
+        self._parts: dict[str, float] = {}
+        self._recorded = False
+
+    @staticmethod
+    def _check(category: str) -> None:
+        if category not in TIMING_CATEGORIES:
+            raise InvalidArgument(f"category = {category!r}: expected one of {TIMING_CATEGORIES}")
+
+    def _charge(self, now: float) -> None:
+        if self._stack:
+            self._seconds[self._stack[-1]] += now - self._mark
+        self._mark = now
+
+    @contextlib.contextmanager
+    def timed(self, category: str, part: str | None = None) -> Iterator[None]:
+        """Charge the time spent in the ``with`` block to ``category``.
+
+        Parameters
+        ----------
+        category : str
+            One of :data:`TIMING_CATEGORIES`.
+        part : str, optional
+            Also record the block's whole time (nested blocks included) under ``part`` in
+            :meth:`summary`'s ``"parts"`` (summed when a part is timed again).
+
+        Raises
+        ------
+        InvalidArgument
+            ``category`` is not one of :data:`TIMING_CATEGORIES`.
+        """
+        self._check(category)
+        t0 = self._clock()
+        self._charge(t0)
+        self._stack.append(category)
+        self._recorded = True
+        try:
+            yield
+        finally:
+            now = self._clock()
+            self._charge(now)
+            self._stack.pop()
+            if part is not None:
+                self._parts[part] = self._parts.get(part, 0.0) + (now - t0)
+
+    def add(self, category: str, seconds: float, part: str | None = None) -> None:
+        """Charge ``seconds`` measured elsewhere (outside every :meth:`timed` block) to
+        ``category`` (and to ``part``, as in :meth:`timed`).
+
+        Raises
+        ------
+        InvalidArgument
+            An unknown ``category``, or ``seconds`` negative or not finite.
+        """
+        self._check(category)
+        value = float(seconds)
+        if not 0.0 <= value < float("inf"):
+            raise InvalidArgument(f"seconds = {seconds!r}: expected a finite number >= 0")
+        self._seconds[category] += value
+        if part is not None:
+            self._parts[part] = self._parts.get(part, 0.0) + value
+        self._recorded = True
+
+    @property
+    def recorded(self) -> bool:
+        """Whether anything was timed or added."""
+        return self._recorded
+
+    def elapsed(self) -> float:
+        """Seconds since the timer was made."""
+        return self._clock() - self._start
+
+    def summary(self, wall_s: float | None = None, *, digits: int = 3) -> dict[str, Any]:
+        """The split: ``total_s``, one ``<category>_s`` per category, and ``parts`` if any.
+
+        Parameters
+        ----------
+        wall_s : float, optional
+            The stage's wall time (default :meth:`elapsed`); what no block covered is added to
+            ``other_s``, so the categories sum to it (up to rounding) unless added seconds
+            exceed it.
+        digits : int, default 3
+            Rounding of every number.
+
+        Returns
+        -------
+        dict
+            ``{"total_s", "planning_s", "rendering_and_features_s", "figures_s", "other_s"}``
+            and ``"parts": {name_s: seconds}`` when a part was named.
+        """
+        now = self._clock()
+        seconds = dict(self._seconds)
+        if self._stack:  # a block still open: charge it up to now
+            seconds[self._stack[-1]] += now - self._mark
+        total = now - self._start if wall_s is None else float(wall_s)
+        timed = sum(v for k, v in seconds.items() if k != "other")
+        seconds["other"] += max(total - timed - seconds["other"], 0.0)
+        out: dict[str, Any] = {"total_s": round(total, digits)}
+        out.update({f"{k}_s": round(v, digits) for k, v in seconds.items()})
+        if self._parts:
+            out["parts"] = {f"{k}_s": round(v, digits) for k, v in self._parts.items()}
+        return out
+
+
 @dataclass(frozen=True)
 class RunContext:
     """What the runner gives every experiment.
@@ -143,6 +297,9 @@ class RunContext:
         Whether the experiment may draw progress bars (on stderr).
     cache_dir : Path or None
         Where an experiment may cache expensive intermediate results (``None``: no cache).
+    timer : StageTimer
+        Where the stage records its time (:meth:`timed`); the runner reads it after
+        :meth:`Experiment.run` returns. A fresh timer by default.
     """
 
     out: Path
@@ -151,6 +308,14 @@ class RunContext:
     data_dir: Path | None = None
     progress: bool = True
     cache_dir: Path | None = None
+    timer: StageTimer = field(default_factory=StageTimer, compare=False, repr=False)
+
+    def timed(
+        self, category: str, part: str | None = None
+    ) -> contextlib.AbstractContextManager[None]:
+        """``with ctx.timed("planning"):`` charges the block to a category, see
+        :meth:`StageTimer.timed`."""
+        return self.timer.timed(category, part)
 
 
 class Experiment(abc.ABC):

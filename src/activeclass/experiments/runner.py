@@ -13,7 +13,10 @@ through the ``activeclass.experiments`` entry-point group), and for each one
 
 A stage that raises is recorded as ``failed`` with its traceback and the others still run;
 :class:`~activeclass.experiments.protocol.ExperimentSkipped` records ``skipped`` (data absent);
-an experiment whose module does not import is ``unavailable``. ``--stages NAME,...`` runs some
+an experiment whose module does not import is ``unavailable``. Each stage's record keeps the split
+of its wall time that the experiment recorded through ``ctx.timed``
+(:class:`~activeclass.experiments.protocol.StageTimer`), printed after the stage and, at the end,
+as one table over the stages (:func:`activeclass.experiments.page.timing_table`). ``--stages NAME,...`` runs some
 stages and carries the others' records over from ``DIR/index.json``. Every stage gets the same
 ``--seed``, so ``reproduce all --stages NAME`` with the same options reruns one stage exactly.
 
@@ -42,6 +45,7 @@ from activeclass.experiments.protocol import (
     Experiment,
     ExperimentSkipped,
     RunContext,
+    StageTimer,
     output_dir,
     registry,
 )
@@ -62,7 +66,11 @@ STATUSES = ("ok", "failed", "skipped", "unavailable", "interrupted", "pending", 
 
 @dataclass(frozen=True)
 class StageRecord:
-    """What happened to one stage (one entry of ``index.json``'s ``stages``)."""
+    """What happened to one stage (one entry of ``index.json``'s ``stages``).
+
+    ``timings`` is :meth:`~activeclass.experiments.protocol.StageTimer.summary` over the
+    stage's wall time, or ``None`` when the stage timed nothing.
+    """
 
     name: str
     title: str
@@ -78,6 +86,7 @@ class StageRecord:
     seed: int | None = None
     command: str = ""
     carried_over: bool = False
+    timings: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -144,6 +153,7 @@ def _run_stage(
         status = "failed"
         reason = f"{type(exc).__name__}: {exc}".strip()
         tb = traceback.format_exc()
+    wall = time.time() - t0
     return StageRecord(
         name=name,
         title=_title(name, exp),
@@ -152,11 +162,12 @@ def _run_stage(
         traceback=tb,
         started_utc=started,
         finished_utc=_now_utc(),
-        wall_s=round(time.time() - t0, 2),
+        wall_s=round(wall, 2),
         started_epoch=t0,
         quick=ctx.quick,
         seed=ctx.seed,
         command=command,
+        timings=ctx.timer.summary(wall) if ctx.timer.recorded else None,
     )
 
 
@@ -300,13 +311,16 @@ def run_all(
         rec = _run_stage(name, exp, ctx, None, cmd)
         records[name] = rec
         detail = f": {rec.reason}" if rec.reason else ""
-        say(f"[{i}/{len(selected)}] {name}: {rec.status} in {rec.wall_s:.1f} s{detail}")
+        split = f" ({page.timing_split(rec.timings)})" if rec.timings else ""
+        say(f"[{i}/{len(selected)}] {name}: {rec.status} in {rec.wall_s:.1f} s{split}{detail}")
         interrupted = rec.status == "interrupted"
         run_info["wall_s"] = round(time.time() - t0, 2)
         write()
     run_info["finished_utc"] = _now_utc()
     run_info["wall_s"] = round(time.time() - t0, 2)
     html_path, json_path = write()
+    for line in page.timing_table(list(records.values()), run_info["wall_s"]):
+        say(line)
     say(f"wrote {html_path} ({run_info['wall_s']:.0f} s)")
     result = Reproduction(out, html_path, json_path, tuple(records.values()))
     if interrupted:
@@ -314,8 +328,14 @@ def run_all(
     return result
 
 
-def run_one(exp: Experiment, args: argparse.Namespace) -> Mapping[str, Any]:
-    """Run one experiment from parsed ``reproduce NAME`` arguments (errors propagate)."""
+def run_one(
+    exp: Experiment, args: argparse.Namespace, *, timer: StageTimer | None = None
+) -> Mapping[str, Any]:
+    """Run one experiment from parsed ``reproduce NAME`` arguments (errors propagate).
+
+    ``timer`` (default a fresh one) is the context's
+    :class:`~activeclass.experiments.protocol.StageTimer`: read it afterwards for the split.
+    """
     root = Path(args.out)
     data = _data_dir(getattr(args, "data", None), "--data") if exp.data_help else None
     cache_dir = None if args.no_cache else Path(args.cache) if args.cache else root / ".cache"
@@ -326,6 +346,7 @@ def run_one(exp: Experiment, args: argparse.Namespace) -> Mapping[str, Any]:
         data_dir=data,
         progress=not args.no_progress,
         cache_dir=cache_dir,
+        timer=StageTimer() if timer is None else timer,
     )
     return exp.run(ctx, exp.config_from_args(args))
 
@@ -364,9 +385,13 @@ def add_experiment_parser(subparsers: Any, exp: Experiment) -> argparse.Argument
 
 def _one_from_args(exp: Experiment) -> Any:
     def run(args: argparse.Namespace) -> int:
-        summary = run_one(exp, args)
+        timer = StageTimer()
+        summary = run_one(exp, args, timer=timer)
+        wall = timer.elapsed()
         for line in exp.describe(summary):
             print(f"  {line}")
+        split = page.timing_split(timer.summary(wall)) if timer.recorded else "split not recorded"
+        print(f"{exp.name}: {wall:.1f} s ({split})")
         print(f"{exp.name}: wrote {Path(args.out) / exp.name}")
         return 0
 

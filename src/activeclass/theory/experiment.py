@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from activeclass._validation import check_int
-from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext
+from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext, StageTimer
 from activeclass.report import fmt
 
 __all__ = ["TheoryConfig", "TheoryExperiment", "write_theory"]
@@ -75,7 +75,13 @@ def _row(r: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def write_theory(
-    out: Path, config: TheoryConfig, *, seed: int, quick: bool = False, progress: bool = False
+    out: Path,
+    config: TheoryConfig,
+    *,
+    seed: int,
+    quick: bool = False,
+    progress: bool = False,
+    timer: StageTimer | None = None,
 ) -> dict[str, Any]:
     """Compute the theory stage and write ``out/summary.json``, CSV tables and figures.
 
@@ -90,6 +96,9 @@ def write_theory(
         Recorded in ``summary.json``.
     progress : bool, default False
         A tqdm bar (stderr) over the theorem sizes and gap settings.
+    timer : StageTimer, optional
+        Where the exact solving (planning) and the figures are timed (default a fresh one);
+        its summary is written as ``timings``.
 
     Returns
     -------
@@ -104,6 +113,7 @@ def write_theory(
     from activeclass.theory import checks, figures
     from activeclass.theory.instances import class_pose_instance
 
+    timer = StageTimer() if timer is None else timer
     out.mkdir(parents=True, exist_ok=True)
     settings = checks.GAP_SETTINGS
     bar = tqdm(
@@ -113,25 +123,32 @@ def write_theory(
         leave=False,
     )
     parts = []
-    for n in config.sizes:  # one N at a time, for the bar; the same table
-        parts.append(figures.theorem_table((n,)))
-        bar.update()
+    with timer.timed("planning", "theorem_instances"):
+        for n in config.sizes:  # one N at a time, for the bar; the same table
+            parts.append(figures.theorem_table((n,)))
+            bar.update()
     table = pd.concat(parts, ignore_index=True)
     table.to_csv(out / "theorem_costs.csv", index=False)
-    figs = [figures.theorem_figure(table, out / "theorem_gap.png")]
+    with timer.timed("figures"):
+        figs = [figures.theorem_figure(table, out / "theorem_gap.png")]
     rows = [_row(r) for r in table.to_dict(orient="records")]
     rng = np.random.default_rng(seed)
     studies = []
-    for name, setting in settings.items():  # one stream consumed in order: the same instances
-        studies.append(checks.gap_study(config.n_instances, settings={name: setting}, rng=rng))
-        bar.update()
+    with timer.timed("planning", "gap_study"):
+        for name, setting in settings.items():  # one stream consumed in order: same instances
+            studies.append(checks.gap_study(config.n_instances, settings={name: setting}, rng=rng))
+            bar.update()
     study = pd.concat(studies, ignore_index=True)
     study.to_csv(out / "gap_study.csv", index=False)
     gap = checks.gap_summary(study)
     gap.to_csv(out / "gap_summary.csv")
-    figs.append(figures.gap_figure(study, out / "gap_study.png"))
-    ec2_path, ec2_curves = figures.ec2_figure(class_pose_instance(), out / "ec2_vs_ig.png")
-    figs.append(ec2_path)
+    with timer.timed("figures"):
+        figs.append(figures.gap_figure(study, out / "gap_study.png"))
+    class_pose = class_pose_instance()
+    with timer.timed("planning", "ec2_vs_ig"):
+        ec2_curves = figures.ec2_curves(class_pose)
+    with timer.timed("figures"):
+        figs.append(figures.ec2_figure(class_pose, out / "ec2_vs_ig.png", ec2_curves)[0])
     bar.update()
     bar.close()
     headline = {
@@ -152,6 +169,7 @@ def write_theory(
         experiment="theory",
         quick=quick,
         figures=[Path(f).name for f in figs],
+        timings=timer.summary(),
         notes=[
             "Exact optima (activeclass.theory.optimal, tau = 0) on binary_search_instance(N): "
             "the adaptive policy tree, the best fixed set of views taken in full, and the best "
@@ -185,7 +203,9 @@ class TheoryExperiment(Experiment):
         )
 
     def run(self, ctx: RunContext, config: Any) -> Mapping[str, Any]:
-        return write_theory(ctx.out, config, seed=ctx.seed, quick=ctx.quick, progress=ctx.progress)
+        return write_theory(
+            ctx.out, config, seed=ctx.seed, quick=ctx.quick, progress=ctx.progress, timer=ctx.timer
+        )
 
     def describe(self, summary: Mapping[str, Any]) -> list[str]:
         return [f"{r.what}: {r.ours}" for r in self.claims(summary)]

@@ -19,7 +19,14 @@ from activeclass.plot import policy_style
 from activeclass.problem import Problem
 from activeclass.theory.tree import PolicyNode
 
-__all__ = ["ec2_figure", "gap_figure", "loss_by_step", "theorem_figure", "theorem_table"]
+__all__ = [
+    "ec2_curves",
+    "ec2_figure",
+    "gap_figure",
+    "loss_by_step",
+    "theorem_figure",
+    "theorem_table",
+]
 
 
 def _plt() -> Any:
@@ -121,8 +128,9 @@ def loss_by_step(tree: PolicyNode, n_steps: int) -> np.ndarray:
     return out
 
 
-def ec2_figure(problem: Problem, out: Path) -> tuple[Path, dict[str, list[float]]]:
-    """Exact expected risk vs views for greedy IG and EC2 (each runs until its own stop)."""
+def ec2_curves(problem: Problem) -> dict[str, list[float]]:
+    """Exact expected Bayes risk after ``0..M`` views for greedy IG and EC2 (each runs until
+    its own stop): ``{"ig-adaptive": [...], "ec2": [...]}``, each of length ``M + 1``."""
     from activeclass.policies.ec2 import EC2
     from activeclass.theory.tree import evaluate_exactly
 
@@ -131,6 +139,16 @@ def ec2_figure(problem: Problem, out: Path) -> tuple[Path, dict[str, list[float]
     for name, pol in (("ig-adaptive", "ig-adaptive"), ("ec2", EC2())):
         ev = evaluate_exactly(problem, pol, tau=None)
         curves[name] = loss_by_step(ev.tree, m).tolist()
+    return curves
+
+
+def ec2_figure(
+    problem: Problem, out: Path, curves: dict[str, list[float]] | None = None
+) -> tuple[Path, dict[str, list[float]]]:
+    """Draw :func:`ec2_curves` of ``problem`` (or the ``curves`` already computed for it) to
+    ``out``; returns the path written and the curves."""
+    m = problem.n_views
+    curves = ec2_curves(problem) if curves is None else curves
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for name, y in curves.items():

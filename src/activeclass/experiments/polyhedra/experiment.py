@@ -35,7 +35,14 @@ from activeclass.experiments.polyhedra import headline as hl
 from activeclass.experiments.polyhedra.config import TWO_CLASSES, PolyhedraConfig
 from activeclass.experiments.polyhedra.correspondence import fit_observation_model
 from activeclass.experiments.polyhedra.features import resolve_detector
-from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext, get_in
+from activeclass.experiments.protocol import (
+    Claim,
+    ClaimRow,
+    Experiment,
+    RunContext,
+    StageTimer,
+    get_in,
+)
 from activeclass.report import fmt, write_summary
 
 __all__ = ["PolyhedraConfig", "PolyhedraExperiment", "Summary", "run"]
@@ -74,6 +81,7 @@ def run(
     use_cache: bool = True,
     progress: bool = True,
     config: PolyhedraConfig | None = None,
+    timer: StageTimer | None = None,
 ) -> Summary:
     """Run experiments 4a and 4b end to end and write ``<out_dir>/polyhedra/``.
 
@@ -92,6 +100,9 @@ def run(
         tqdm progress bars on the long stages.
     config : PolyhedraConfig, optional
         Full control over every setting.
+    timer : StageTimer, optional
+        Where rendering and matching, planning and figures are timed (default a fresh one);
+        its summary is written to ``summary.json`` as ``timings``.
 
     Returns
     -------
@@ -105,7 +116,15 @@ def run(
     )
     root = Path(out_dir)
     cache = None if not use_cache else Path(cache_dir) if cache_dir else root / ".cache"
-    return _run(root / "polyhedra", cfg, quick=quick, seed=seed, cache_dir=cache, progress=progress)
+    return _run(
+        root / "polyhedra",
+        cfg,
+        quick=quick,
+        seed=seed,
+        cache_dir=cache,
+        progress=progress,
+        timer=StageTimer() if timer is None else timer,
+    )
 
 
 def _run(
@@ -116,83 +135,82 @@ def _run(
     seed: int,
     cache_dir: Path | None,
     progress: bool,
+    timer: StageTimer,
 ) -> Summary:
     t_start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     cache = stages.Cache(cache_dir)
     detector = resolve_detector(cfg.detector)
     train_ss, test_ss, eval_ss, fig_ss = np.random.SeedSequence(seed).spawn(4)
-    timings: dict[str, float] = {}
 
-    t = time.perf_counter()
-    clean = stages.clean_depths(cfg, cache)
-    templates = stages.templates(cfg, clean, detector, cache)
-    timings["render_and_templates_s"] = time.perf_counter() - t
-    t = time.perf_counter()
+    with timer.timed("rendering_and_features", "render_and_templates"):
+        clean = stages.clean_depths(cfg, cache)
+        templates = stages.templates(cfg, clean, detector, cache)
     table = stages.correspondence_table
-    train = table(cfg, "train", clean, templates, detector, cfg.n_train, train_ss, cache, progress)
-    test = table(cfg, "test", clean, templates, detector, cfg.n_test, test_ss, cache, progress)
-    timings["noisy_renders_and_matching_s"] = time.perf_counter() - t
-
-    fits = {
-        "4a": fit_observation_model(train.subset(TWO_CLASSES), alpha=cfg.alpha),
-        "4b": fit_observation_model(train, alpha=cfg.alpha),
-    }
+    with timer.timed("rendering_and_features", "noisy_renders_and_matching"):
+        train = table(
+            cfg, "train", clean, templates, detector, cfg.n_train, train_ss, cache, progress
+        )
+        test = table(cfg, "test", clean, templates, detector, cfg.n_test, test_ss, cache, progress)
+    with timer.timed("rendering_and_features", "observation_model"):
+        fits = {
+            "4a": fit_observation_model(train.subset(TWO_CLASSES), alpha=cfg.alpha),
+            "4b": fit_observation_model(train, alpha=cfg.alpha),
+        }
     tests = {"4a": test.subset(TWO_CLASSES), "4b": test}
     seeds = eval_ss.generate_state(2 * len(cfg.test_objects))
     curves: list[dict[str, Any]] = []
     skipped: list[str] = []  # "name: reason", once per name
-    t = time.perf_counter()
     from tqdm.auto import tqdm
 
     jobs = [
         (exp, obj) for exp in ("4a", "4b") for obj in cfg.test_objects if obj in fits[exp].classes
     ]
-    for i, (exp, obj) in enumerate(
-        tqdm(jobs, desc="polyhedra planning", disable=not progress, leave=False)
-    ):
-        fit = fits[exp]
-        c, sk, _ = evaluation.evaluate_object(
-            fit, tests[exp], fit.classes.index(obj), cfg, exp, int(seeds[i])
-        )
-        curves += c
-        skipped += [s for s in sk if s.split(":")[0] not in {x.split(":")[0] for x in skipped}]
-    timings["planning_s"] = time.perf_counter() - t
+    with timer.timed("planning"):
+        for i, (exp, obj) in enumerate(
+            tqdm(jobs, desc="polyhedra planning", disable=not progress, leave=False)
+        ):
+            fit = fits[exp]
+            c, sk, _ = evaluation.evaluate_object(
+                fit, tests[exp], fit.classes.index(obj), cfg, exp, int(seeds[i])
+            )
+            curves += c
+            seen = {x.split(":")[0] for x in skipped}
+            skipped += [x for x in sk if x.split(":")[0] not in seen]
 
-    t = time.perf_counter()
-    figs = [
-        figures.plot_curves(
-            curves,
-            "4a",
-            "correct_correspondences",
-            "Cube vs tetrahedron: correct feature correspondences (mean ± 1 sd)",
-            out / "fig_4a_correspondences.png",
-        ),
-        figures.plot_curves(
-            curves,
-            "4a",
-            "accuracy",
-            "Cube vs tetrahedron: accuracy (mean ± 1 sd)",
-            out / "fig_4a_accuracy.png",
-        ),
-        figures.plot_curves(
-            curves,
-            "4b",
-            "accuracy",
-            "Five platonic solids: accuracy (mean ± 1 sd)",
-            out / "fig_4b_accuracy.png",
-        ),
-    ]
-    ex_path, examples = figures.plot_examples(
-        cfg,
-        clean,
-        templates,
-        detector,
-        np.random.default_rng(fig_ss),
-        out / "examples_features.png",
-    )
-    figs.append(ex_path)
-    timings["figures_s"] = time.perf_counter() - t
+    with timer.timed("figures"):
+        figs = [
+            figures.plot_curves(
+                curves,
+                "4a",
+                "correct_correspondences",
+                "Cube vs tetrahedron: correct feature correspondences (mean ± 1 sd)",
+                out / "fig_4a_correspondences.png",
+            ),
+            figures.plot_curves(
+                curves,
+                "4a",
+                "accuracy",
+                "Cube vs tetrahedron: accuracy (mean ± 1 sd)",
+                out / "fig_4a_accuracy.png",
+            ),
+            figures.plot_curves(
+                curves,
+                "4b",
+                "accuracy",
+                "Five platonic solids: accuracy (mean ± 1 sd)",
+                out / "fig_4b_accuracy.png",
+            ),
+        ]
+        ex_path, examples = figures.plot_examples(
+            cfg,
+            clean,
+            templates,
+            detector,
+            np.random.default_rng(fig_ss),
+            out / "examples_features.png",
+        )
+        figs.append(ex_path)
 
     head = hl.headline(curves, cfg, detector)
     model = {
@@ -216,7 +234,7 @@ def _run(
         "model": model,
         "examples": examples,
         "skipped_policies": skipped,
-        "timings": timings,
+        "timings": timer.summary(),
         "cached_stages": cache.hits,
         "wall_time_s": wall,
         "figures": [str(f.name) for f in figs],
@@ -306,6 +324,7 @@ class PolyhedraExperiment(Experiment):
             seed=ctx.seed,
             cache_dir=ctx.cache_dir,
             progress=ctx.progress,
+            timer=ctx.timer,
         )
         doc: dict[str, Any] = json.loads((ctx.out / "summary.json").read_text(encoding="utf-8"))
         return doc

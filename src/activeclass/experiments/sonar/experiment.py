@@ -27,7 +27,14 @@ import pandas as pd
 
 import activeclass as ac
 from activeclass.errors import InvalidProblem
-from activeclass.experiments.protocol import Claim, ClaimRow, Experiment, RunContext, get_in
+from activeclass.experiments.protocol import (
+    Claim,
+    ClaimRow,
+    Experiment,
+    RunContext,
+    StageTimer,
+    get_in,
+)
 from activeclass.experiments.sonar.data import (
     SonarDataset,
     SonarExperimentData,
@@ -175,11 +182,13 @@ def across_seeds(
     seeds: list[int],
     *,
     known: dict[int, OrderingResult] | None = None,
+    timer: StageTimer | None = None,
 ) -> dict[str, Any]:
     """The ordering headline for several simulation seeds (train and test passes only).
 
     Seed ``s`` gives the same numbers as ``run(..., seed=s)``; ``known`` holds results
-    already computed (by seed), which are reused.
+    already computed (by seed), which are reused; ``timer`` times the simulations and
+    :func:`run_orderings`.
 
     Returns
     -------
@@ -192,8 +201,10 @@ def across_seeds(
         if known is not None and sd in known:
             per.append(known[sd])
             continue
-        data = simulate_data(settings, rng=_data_rng(sd), detection=False)
-        res, _ = run_orderings(data, settings, seed=sd)
+        timer = StageTimer() if timer is None else timer
+        with timer.timed("rendering_and_features", "simulation"):
+            data = simulate_data(settings, rng=_data_rng(sd), detection=False)
+        res, _ = run_orderings(data, settings, seed=sd, timer=timer)
         per.append(res)
     vt: dict[str, dict[str, list[float | None]]] = {}
     red: dict[str, list[float | None]] = {}
@@ -369,31 +380,42 @@ def _ordering_policies(
 
 
 def run_orderings(
-    data: SonarExperimentData, settings: SonarSettings, *, seed: int
+    data: SonarExperimentData,
+    settings: SonarSettings,
+    *,
+    seed: int,
+    timer: StageTimer | None = None,
 ) -> tuple[OrderingResult, ac.Problem]:
-    """Part 1: threshold, prediction and the orderings through :func:`activeclass.evaluate`."""
+    """Part 1: threshold, prediction and the orderings through :func:`activeclass.evaluate`.
+
+    ``timer`` (optional) charges the threshold, the pose regression and the detection
+    problem's likelihoods to ``rendering_and_features`` and the orderings to ``planning``.
+    """
     if data.train.masks is None or data.test.masks is None:
         raise InvalidProblem("the ordering experiment needs masks on train and test frames")
-    thr = learn_threshold(data.train.images, data.train.masks)
-    values = _train_counts(data.train, thr.threshold, settings.count)
-    reg = PoseKernelRegressor.fit(data.train.poses, values)
-    predicted = reg.predict(data.test.poses)
-    correct = correct_target_pixels(data.test.images, data.test.masks, thr.threshold)
-    labelled = data.test.masks.sum(axis=(1, 2))
-    target = _target_position(data)
-    problem = build_detection_problem(data, thr.threshold, reg, settings)
-    m = data.test.n_frames
-    obs = outcome_bins(data.test.images, thr.threshold, settings.outcome_edges)[None, :]
-    df = ac.evaluate(
-        problem,
-        _ordering_policies(predicted, data.test.poses, target),
-        n_views=m,
-        seed=seed,
-        hypotheses=[1],
-        observations=obs,
-        metrics={"correct_pixels": correct[None, :].astype(float)},
-        random_orderings=settings.n_random,
-    )
+    timer = StageTimer() if timer is None else timer
+    with timer.timed("rendering_and_features", "threshold_and_pose_kernel"):
+        thr = learn_threshold(data.train.images, data.train.masks)
+        values = _train_counts(data.train, thr.threshold, settings.count)
+        reg = PoseKernelRegressor.fit(data.train.poses, values)
+        predicted = reg.predict(data.test.poses)
+        correct = correct_target_pixels(data.test.images, data.test.masks, thr.threshold)
+        labelled = data.test.masks.sum(axis=(1, 2))
+        target = _target_position(data)
+        problem = build_detection_problem(data, thr.threshold, reg, settings)
+        m = data.test.n_frames
+        obs = outcome_bins(data.test.images, thr.threshold, settings.outcome_edges)[None, :]
+    with timer.timed("planning", "orderings"):
+        df = ac.evaluate(
+            problem,
+            _ordering_policies(predicted, data.test.poses, target),
+            n_views=m,
+            seed=seed,
+            hypotheses=[1],
+            observations=obs,
+            metrics={"correct_pixels": correct[None, :].astype(float)},
+            random_orderings=settings.n_random,
+        )
     curve_list = curves_from_frame(
         df,
         "correct_pixels",
@@ -592,6 +614,48 @@ def _reduction(vt: dict[str, float | None]) -> float | None:
     return 1.0 - p / r
 
 
+def _ordering_figures(
+    out: Path, data: SonarExperimentData, res: OrderingResult, *, real: bool
+) -> None:
+    """``performance.png``, ``strip.png`` and (with training masks) ``examples.png``."""
+    from activeclass.experiments.sonar import figures
+
+    order_names = [c["policy"] for c in res.curves]
+    figures.performance_figure(
+        [
+            next(c for c in res.curves if c["policy"] == p)
+            for p in ORDERING_POLICIES
+            if p in order_names
+        ],
+        out / "performance.png",
+        targets=res.targets,
+        title=f"Ship-hull inspection ({'real logs' if real else 'simulated sonar'}): "
+        "target pixels vs views",
+    )
+    cfg = data.config
+    figures.strip_figure(
+        data.test.images, data.test.masks, res.predicted, res.correct, cfg, out / "strip.png"
+    )
+    if data.train.masks is None:
+        return
+    lab = data.train.masks.sum(axis=(1, 2))
+    cor = correct_target_pixels(data.train.images, data.train.masks, res.threshold.threshold)
+    seen = np.flatnonzero(lab > 0)
+    picks: list[int] = []
+    if seen.size:
+        picks = [int(seen[np.argmax(cor[seen])]), int(seen[np.argmin(cor[seen])])]
+        picks.append(int(seen[np.argmax(lab[seen])]))
+    empty = np.flatnonzero(lab == 0)
+    if empty.size:
+        picks.append(int(empty[0]))
+    picks = list(dict.fromkeys(picks))
+    titles = [f"train frame {k}: {lab[k]} labelled, {cor[k]} correct" for k in picks]
+    if picks:
+        figures.examples_figure(
+            data.train.images, data.train.masks, picks, titles, cfg, out / "examples.png"
+        )
+
+
 def run(
     out_dir: str | Path,
     *,
@@ -601,6 +665,7 @@ def run(
     settings: SonarSettings | None = None,
     repeats: int = 1,
     progress: bool = False,
+    timer: StageTimer | None = None,
 ) -> dict[str, Any]:
     """Run the sonar experiment end to end and write ``<out_dir>/sonar/``.
 
@@ -626,6 +691,9 @@ def run(
         the headline to ``summary.json`` under ``across_seeds``.
     progress : bool, default False
         A progress bar over the simulated passes (stderr).
+    timer : StageTimer, optional
+        Where simulation, planning and figures are timed (default a fresh one); its summary
+        is written to ``summary.json`` as ``timings``.
 
     Returns
     -------
@@ -639,58 +707,33 @@ def run(
     from activeclass.report import write_summary
 
     t0 = time.perf_counter()
+    timer = StageTimer() if timer is None else timer
     settings = settings or (SonarSettings.quick() if quick else SonarSettings())
     out = Path(out_dir) / "sonar"
     out.mkdir(parents=True, exist_ok=True)
-    if data_dir is not None:
-        data = read_log_dir(data_dir)
-    else:
-        data = simulate_data(settings, rng=_data_rng(seed), progress=progress)
+    with timer.timed("rendering_and_features", "simulation"):
+        if data_dir is not None:
+            data = read_log_dir(data_dir)
+        else:
+            data = simulate_data(settings, rng=_data_rng(seed), progress=progress)
     t_data = time.perf_counter() - t0
-    res, problem = run_orderings(data, settings, seed=seed)
+    res, problem = run_orderings(data, settings, seed=seed, timer=timer)
     res.table.to_csv(out / "orderings.csv", index=False)
 
-    order_names = [c["policy"] for c in res.curves]
-    figures.performance_figure(
-        [
-            next(c for c in res.curves if c["policy"] == p)
-            for p in ORDERING_POLICIES
-            if p in order_names
-        ],
-        out / "performance.png",
-        targets=res.targets,
-        title=f"Ship-hull inspection ({'real logs' if data_dir else 'simulated sonar'}): "
-        "target pixels vs views",
-    )
-
-    cfg = data.config
-    figures.strip_figure(
-        data.test.images, data.test.masks, res.predicted, res.correct, cfg, out / "strip.png"
-    )
-    if data.train.masks is not None:
-        lab = data.train.masks.sum(axis=(1, 2))
-        cor = correct_target_pixels(data.train.images, data.train.masks, res.threshold.threshold)
-        seen = np.flatnonzero(lab > 0)
-        picks: list[int] = []
-        if seen.size:
-            picks = [int(seen[np.argmax(cor[seen])]), int(seen[np.argmin(cor[seen])])]
-            picks.append(int(seen[np.argmax(lab[seen])]))
-        empty = np.flatnonzero(lab == 0)
-        if empty.size:
-            picks.append(int(empty[0]))
-        picks = list(dict.fromkeys(picks))
-        titles = [f"train frame {k}: {lab[k]} labelled, {cor[k]} correct" for k in picks]
-        if picks:
-            figures.examples_figure(
-                data.train.images, data.train.masks, picks, titles, cfg, out / "examples.png"
-            )
+    with timer.timed("figures"):
+        _ordering_figures(out, data, res, real=data_dir is not None)
 
     det: DetectionResult | None = None
     if data.clean_test:
-        det = run_detection(data, problem, res, settings, seed=seed)
+        with timer.timed("planning", "detection"):
+            det = run_detection(data, problem, res, settings, seed=seed)
         det.table.to_csv(out / "detection.csv", index=False)
-        figures.detection_figure(det.summary, out / "detection.png")
+        with timer.timed("figures"):
+            figures.detection_figure(det.summary, out / "detection.png")
 
+    with timer.timed("rendering_and_features", "alternative_predictors"):
+        alternative_count = _alternative_count(data, res, settings)
+        alternative_predictor = _models_predictor(data, res, settings)
     vt = res.views_to_target
     headline: dict[str, Any] = {
         "views_to_target": vt,
@@ -710,8 +753,8 @@ def run(
             "loo_rmse": float(np.sqrt(res.regressor.cv_error)),
         },
         "spearman_predicted_vs_correct": _spearman(res.predicted, res.correct),
-        "alternative_count": _alternative_count(data, res, settings),
-        "alternative_predictor": _models_predictor(data, res, settings),
+        "alternative_count": alternative_count,
+        "alternative_predictor": alternative_predictor,
         "source": data.source,
     }
     if det is not None:
@@ -724,8 +767,9 @@ def run(
         }
     if repeats > 1 and data_dir is None:
         headline["across_seeds"] = across_seeds(
-            settings, list(range(seed, seed + repeats)), known={seed: res}
+            settings, list(range(seed, seed + repeats)), known={seed: res}, timer=timer
         )
+    cfg = data.config
     n_frames = (
         data.train.n_frames + data.test.n_frames + len(data.test_repeats) * data.test.n_frames
     )
@@ -748,6 +792,7 @@ def run(
             "quick": quick,
             "sonar": None if cfg is None else asdict(cfg),
         },
+        timings=timer.summary(),
     )
     return headline
 
@@ -845,6 +890,7 @@ class SonarExperiment(Experiment):
             settings=config.settings,
             repeats=config.repeats,
             progress=ctx.progress,
+            timer=ctx.timer,
         )
         doc: dict[str, Any] = json.loads((ctx.out / "summary.json").read_text(encoding="utf-8"))
         return doc
