@@ -124,3 +124,18 @@ def test_cli_quick_flag_with_tiny_overrides(tmp_path: Path, capsys: pytest.Captu
 def test_cli_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert main(["--out", str(tmp_path), "--n-train", "0", "--no-progress"]) == 2
     assert "n_train must be a positive integer, got 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"n_train": 0}, "n_train must be a positive integer"),
+        ({"n_random": 1.5}, "n_random must be a positive integer"),
+        ({"test_objects": ("sphere",)}, r"test_objects\[0\] = 'sphere'"),
+        ({"distance": 0.5}, "distance must exceed 1 m"),
+    ],
+)
+def test_bad_settings_are_invalid_arguments_not_problems(change, match) -> None:
+    with pytest.raises(ac.InvalidArgument, match=match) as info:
+        PolyhedraConfig.quick(**change)
+    assert not isinstance(info.value, ac.InvalidProblem)  # settings, not the model

@@ -160,3 +160,21 @@ def test_across_seeds_reproduces_the_single_run() -> None:
     assert acr["total_correct_target_pixels"][0] == int(res.correct.sum())
     assert acr["seeds"] == [0, 1]
     assert len(acr["reduction_vs_random"]["50_percent"]) == 2
+
+
+def test_bad_options_are_invalid_arguments_not_problems() -> None:
+    import argparse
+
+    from activeclass.errors import InvalidArgument, InvalidProblem
+    from activeclass.experiments.sonar.experiment import SonarExperiment, SonarRun
+
+    exp = SonarExperiment()
+    args = argparse.Namespace(quick=True, n_random=0, repeats=None, log_dir=None)
+    for make, match in (
+        (lambda: SonarRun(repeats=0), "--repeats must be >= 1, got 0"),
+        (lambda: exp.config_from_args(args), "--n-random must be >= 1, got 0"),
+        (lambda: SonarSettings(count="pixels"), "count must be 'labelled' or 'correct'"),
+    ):
+        with pytest.raises(InvalidArgument, match=match) as info:
+            make()
+        assert not isinstance(info.value, InvalidProblem)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidArgument
 from activeclass.experiments.polyhedra.geometry import SOLID_NAMES, Camera, Viewpoints
 
 __all__ = ["TWO_CLASSES", "PolyhedraConfig"]
@@ -69,12 +69,12 @@ class PolyhedraConfig:
         for name in ("n_train", "n_test", "n_random"):
             value = getattr(self, name)
             if int(value) != value or value < 1:
-                raise InvalidProblem(f"{name} must be a positive integer, got {value!r}")
+                raise InvalidArgument(f"{name} must be a positive integer, got {value!r}")
         for i, obj in enumerate(self.test_objects):
             if obj not in SOLID_NAMES:
-                raise InvalidProblem(f"test_objects[{i}] = {obj!r} is not one of {SOLID_NAMES}")
+                raise InvalidArgument(f"test_objects[{i}] = {obj!r} is not one of {SOLID_NAMES}")
         if self.depth_range[0] <= 0:
-            raise InvalidProblem(
+            raise InvalidArgument(
                 f"distance must exceed 1 m (the circumradius), got {self.distance}"
             )
 

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 import activeclass as ac
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidArgument, InvalidProblem
 from activeclass.experiments.protocol import (
     Claim,
     ClaimRow,
@@ -128,7 +128,7 @@ class SonarSettings:
 
     def __post_init__(self) -> None:
         if self.count not in ("labelled", "correct"):
-            raise InvalidProblem(f"count must be 'labelled' or 'correct', got {self.count!r}")
+            raise InvalidArgument(f"count must be 'labelled' or 'correct', got {self.count!r}")
         if list(self.outcome_edges) != sorted(set(self.outcome_edges)) or not self.outcome_edges:
             raise InvalidProblem(
                 f"outcome_edges must be strictly increasing, got {self.outcome_edges!r}"
@@ -828,7 +828,7 @@ class SonarRun:
 
     def __post_init__(self) -> None:
         if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or self.repeats < 1:
-            raise InvalidProblem(f"--repeats must be >= 1, got {self.repeats!r}")
+            raise InvalidArgument(f"--repeats must be >= 1, got {self.repeats!r}")
 
 
 class SonarExperiment(Experiment):
@@ -873,7 +873,7 @@ class SonarExperiment(Experiment):
         n_random = getattr(args, "n_random", None)
         if n_random is not None:
             if n_random < 1:
-                raise InvalidProblem(f"--n-random must be >= 1, got {n_random}")
+                raise InvalidArgument(f"--n-random must be >= 1, got {n_random}")
             cfg = replace(cfg, settings=replace(cfg.settings, n_random=n_random))
         if getattr(args, "repeats", None) is not None:
             cfg = replace(cfg, repeats=args.repeats)
