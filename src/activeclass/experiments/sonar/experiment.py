@@ -513,7 +513,7 @@ def run_detection(
         observations=obs,
         random_orderings=max(settings.n_random, len(hyp)),
     )
-    last = df.sort_values("step").groupby(["policy", "episode"], sort=False).tail(1)
+    last = df.sort_values("step", kind="stable").groupby(["policy", "episode"], sort=False).tail(1)
     rows: list[dict[str, Any]] = []
     for name in [p.name for p in pols]:
         g = last[last["policy"] == name]
