@@ -50,6 +50,7 @@ from activeclass.experiments.sonar.simulator import (
     SonarConfig,
     SonarScene,
     TargetConfig,
+    expected_frames,
     render_many,
 )
 
@@ -283,8 +284,9 @@ def _render(
     *,
     rng: np.random.Generator,
     reported: np.ndarray | None = None,
+    expected: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> SonarDataset:
-    images, masks = render_many(scene, true, config, rng=rng)
+    images, masks = render_many(scene, true, config, rng=rng, expected=expected)
     return SonarDataset(
         images=images,
         poses=dvl_poses(true, rng=rng) if reported is None else reported,
@@ -350,19 +352,34 @@ def make_experiment_data(
     train_true = trajectory(train_trajectory, n_train, fps=fps)
     test_true = trajectory(test_trajectory, n_test, fps=fps)
     train = render(scene, train_true, config, "train", rng=rng)
-    test = render(scene, test_true, config, "test", rng=rng)
+    # Passes along the same poses over the same scene differ only in their noise: their
+    # geometry is rendered once (the noise draws are those of rendering each pass in full).
+    seen = expected_frames(scene, test_true, config)
+    test = render(scene, test_true, config, "test", rng=rng, expected=seen)
     repeats = tuple(
-        render(scene, test_true, config, f"test-{k + 1}", rng=rng, reported=test.poses)
+        render(
+            scene, test_true, config, f"test-{k + 1}", rng=rng, reported=test.poses, expected=seen
+        )
         for k in range(n_test_repeats)
     )
+    del seen
     clean_tr: SonarDataset | None = None
     clean_te: tuple[SonarDataset, ...] = ()
     if clean_train or n_clean_test:
         clean_scene = SonarScene.make(hull, None, rng=rng, with_target=False)
         if clean_train:
             clean_tr = render(clean_scene, train_true, config, "clean-train", rng=rng)
+        clean = expected_frames(clean_scene, test_true, config) if n_clean_test else None
         clean_te = tuple(
-            render(clean_scene, test_true, config, f"clean-test-{k}", rng=rng, reported=test.poses)
+            render(
+                clean_scene,
+                test_true,
+                config,
+                f"clean-test-{k}",
+                rng=rng,
+                reported=test.poses,
+                expected=clean,
+            )
             for k in range(n_clean_test)
         )
     bar.close()

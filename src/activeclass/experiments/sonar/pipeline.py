@@ -96,17 +96,23 @@ def learn_threshold(images: np.ndarray, masks: np.ndarray) -> ThresholdResult:
         bad = int(np.flatnonzero(~np.isfinite(x))[0])
         raise InvalidProblem(f"images must be finite; flat index {bad} is {x[bad]!r}")
     y = y.astype(bool)
-    order = np.argsort(x, kind="stable")
-    xs = x[order]
-    ys = y[order]
-    # cut k in 0..n: the first k pixels (ascending) are background.
-    tgt_below = np.r_[0, np.cumsum(ys)]
-    bg_above = np.r_[0, np.cumsum(~ys[::-1])][::-1]
-    errors = tgt_below + bg_above
-    # Only cuts between distinct values (or at the ends) are realizable by a threshold.
-    valid = np.ones(x.size + 1, dtype=bool)
+    n = x.size
+    xs = np.sort(x)
+    # Cut k in 0..n: the first k pixels (ascending) are background. Only cuts between
+    # distinct values (or at the ends) are realizable by a threshold; at such a cut the
+    # target pixels below it are those with a smaller value, whatever the order within ties,
+    # so a sort of the values and one of the (few) target values suffice:
+    # errors = targets below + background above = 2 * below + (n - k) - n_targets.
+    valid = np.ones(n + 1, dtype=bool)
     valid[1:-1] = xs[1:] > xs[:-1]
-    errors = np.where(valid, errors, np.iinfo(np.int64).max)
+    targets = np.sort(x[y])
+    errors = np.empty(n + 1, dtype=np.int64)
+    errors[:-1] = np.searchsorted(targets, xs, side="left")
+    errors[-1] = targets.size
+    errors *= 2
+    errors -= np.arange(n + 1)
+    errors += n - targets.size
+    errors[~valid] = np.iinfo(np.int64).max
     k = int(np.argmin(errors))
     if k == 0:
         thr = float(xs[0]) - 1e-6

@@ -48,6 +48,7 @@ __all__ = [
     "SonarFrame",
     "SonarScene",
     "TargetConfig",
+    "expected_frames",
     "ray_directions",
     "render",
     "render_many",
@@ -407,6 +408,17 @@ def _local_rays(config: SonarConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return dirs, beam, el_flat
 
 
+@functools.lru_cache(maxsize=8)
+def _beam_pattern(config: SonarConfig) -> np.ndarray:
+    """Per ray (as :func:`_local_rays`), the Gaussian two-way elevation pattern, cached."""
+    _, _, el = _local_rays(config)
+    half_ap = np.deg2rad(config.vertical_aperture_deg) / 2
+    # elevation_edge_gain_db at +-half aperture
+    pattern = 10.0 ** (config.elevation_edge_gain_db / 10.0 * (el / half_ap) ** 2)
+    pattern.setflags(write=False)
+    return pattern
+
+
 def ray_directions(
     config: SonarConfig, heading: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -431,10 +443,10 @@ def ray_directions(
     return dirs, beam, el
 
 
-def _hit_hull(o: np.ndarray, d: np.ndarray, curvature: float) -> tuple[np.ndarray, np.ndarray]:
+def _hit_hull(o: np.ndarray, d: np.ndarray, curvature: float) -> np.ndarray:
     """Smallest positive t with ``o + t d`` on ``z = -kappa y^2 / 2`` (inf when none).
 
-    ``d`` has shape (n, 3); returns ``t`` (n,) and the unit normals (n, 3).
+    ``d`` has shape (n, 3); returns ``t`` (n,) (normals: :func:`_hull_normals`).
     """
     dy, dz = d[:, 1], d[:, 2]
     cc = o[2] + 0.5 * curvature * o[1] ** 2  # > 0: the sonar is above the hull
@@ -455,13 +467,21 @@ def _hit_hull(o: np.ndarray, d: np.ndarray, curvature: float) -> tuple[np.ndarra
         t1 = np.where(ok & (t1 > 1e-9), t1, np.inf)
         t2 = np.where(ok & (t2 > 1e-9), t2, np.inf)
         t = np.minimum(t1, t2)
-    y_hit = o[1] + np.where(np.isfinite(t), t, 0.0) * dy
+    return t
+
+
+def _hull_normals(o: np.ndarray, d: np.ndarray, t: np.ndarray, curvature: float) -> np.ndarray:
+    """Unit hull normals (n, 3) where rays ``d`` (n, 3) with :func:`_hit_hull` ``t`` (n,) land.
+
+    Elementwise, so computing it for the rays that are kept only gives the same numbers.
+    """
+    y_hit = o[1] + np.where(np.isfinite(t), t, 0.0) * d[:, 1]
     n = np.empty_like(d)
     n[:, 0] = 0.0
     n[:, 1] = curvature * y_hit
     n[:, 2] = 1.0
     n /= np.sqrt(1.0 + n[:, 1:2] ** 2)
-    return t, n
+    return n
 
 
 def _rotz(angle: float) -> np.ndarray:
@@ -505,21 +525,21 @@ def target_corners(scene: SonarScene) -> np.ndarray:
 
 def _hit_target(
     o: np.ndarray, d: np.ndarray, scene: SonarScene
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """First positive hit with the target: t (n,) (inf if none), normals (n, 3), is_side (n,)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """First positive hit with the target of the rays that pass near it.
+
+    Returns the candidate rays' indices ``cand`` (C,) (ascending) and their ``t`` (C,) (inf
+    on a miss), normals (C, 3) and ``is_side`` (C,); every other ray misses the target.
+    """
     tg = scene.target
     centre, half, rot = _target_frame(scene)
-    n_rays = d.shape[0]
-    t_out = np.full(n_rays, np.inf)
-    n_out = np.zeros((n_rays, 3))
-    side_out = np.zeros(n_rays, dtype=bool)
     # Cull with the bounding sphere: only rays passing within its radius are tested exactly.
     oc = centre - o
     proj = d[:, 0] * oc[0] + d[:, 1] * oc[1] + d[:, 2] * oc[2]
     radius2 = float(half @ half)
     cand = np.flatnonzero((proj > 0) & (float(oc @ oc) - proj**2 <= radius2))
     if cand.size == 0:
-        return t_out, n_out, side_out
+        return cand, np.zeros(0), np.zeros((0, 3)), np.zeros(0, dtype=bool)
     ol = rot.T @ (o - centre)
     dl = d[cand] @ rot  # rows are rot.T @ d
     if tg is not None and tg.shape == "cylinder":
@@ -558,10 +578,7 @@ def _hit_target(
         nl[np.arange(cand.size), axis] = -np.sign(safe[np.arange(cand.size), axis])
         t = np.where(hit, t_in, np.inf)
         is_side = axis != 2
-    t_out[cand] = t
-    n_out[cand] = nl @ rot.T
-    side_out[cand] = is_side
-    return t_out, n_out, side_out
+    return cand, t, nl @ rot.T, is_side
 
 
 def _splat(r: np.ndarray, beam: np.ndarray, weight: np.ndarray, config: SonarConfig) -> np.ndarray:
@@ -578,6 +595,9 @@ def _splat(r: np.ndarray, beam: np.ndarray, weight: np.ndarray, config: SonarCon
     out = np.zeros(n_pix)
     for idx, w in ((i0, 1.0 - f), (i0 + 1, f)):
         ok = (idx >= 0) & (idx < c.n_range_bins)
+        if ok.all():  # the same sums without the copies
+            out += np.bincount(idx * c.n_beams + beam, weights=weight * w, minlength=n_pix)
+            continue
         out += np.bincount(
             idx[ok] * c.n_beams + beam[ok], weights=(weight * w)[ok], minlength=n_pix
         )
@@ -611,49 +631,79 @@ def render(
     SonarFrame
     """
     c = SonarConfig() if config is None else config
+    image, mask = _expected_frame(scene, pose, c)
+    return SonarFrame(image=_noisy(image, c, rng=rng, noiseless=noiseless), mask=mask, pose=pose)
+
+
+def _expected_frame(scene: SonarScene, pose: Pose, c: SonarConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The expected (noise-free, float64) image of one frame and its target mask."""
     if not np.all(np.isfinite(pose.as_array())):
         raise InvalidProblem(f"pose must be finite, got {pose!r}")
     if pose.z <= float(scene.hull_height(np.float64(pose.x), np.float64(pose.y))):
         raise InvalidProblem(f"pose.z must be above the hull surface, got {pose!r}")
     o = np.array([pose.x, pose.y, pose.z], dtype=np.float32)
-    dirs, beam, el = ray_directions(c, pose.heading)
-    t_h, n_h = _hit_hull(o, dirs, scene.hull.curvature)
+    dirs, beam, _ = ray_directions(c, pose.heading)
+    t_h = _hit_hull(o, dirs, scene.hull.curvature)
+    # The first hit: the target where it is nearer than the hull (float64 then, as t_t).
+    on_target = np.zeros(t_h.shape, dtype=bool)
     if scene.target is not None:
-        t_t, n_t, is_side = _hit_target(o, dirs, scene)
-        on_target = t_t < t_h
+        cand, t_c, n_c, side_c = _hit_target(o, dirs, scene)
+        front = t_c < t_h[cand]
+        hit = cand[front]
+        on_target[hit] = True
+        t = t_h.astype(np.float64)
+        t[hit] = t_c[front]
     else:
-        on_target = np.zeros(t_h.shape, dtype=bool)
-    t = np.where(on_target, t_t, t_h) if scene.target is not None else t_h
+        t = t_h
     keep = np.flatnonzero(np.isfinite(t) & (t >= c.min_range - c.bin_size) & (t < c.max_range))
-    t = t[keep]
-    d = dirs[keep]
-    on_t = on_target[keep]
-    normal = n_h[keep]
+    every = keep.size == t.size  # then the gathers below would only copy
+
+    def kept(a: np.ndarray) -> np.ndarray:
+        return a if every else a[keep]
+
+    t = kept(t)
+    d = kept(dirs)
+    on_t = kept(on_target)
+    normal = _hull_normals(o, d, kept(t_h), scene.hull.curvature)
     if scene.target is not None:
-        normal = np.where(on_t[:, None], n_t[keep], normal)
+        normal = normal.astype(np.float64)
+        # rows of the kept target rays among the hits (both ascending)
+        at = np.searchsorted(hit, kept(np.arange(t_h.size))[on_t])
+        normal[on_t] = n_c[front][at]
     cos_i = np.clip(-np.einsum("ij,ij->i", d, normal), 0.0, 1.0)
     lam = cos_i**c.lambert_exponent
-    p = o + t[:, None] * d
-    energy = np.where(on_t, 0.0, scene.hull_reflectivity(p[:, 0], p[:, 1]) * lam)
+    # Only x and y of the hit points are needed (the hull's texture and seams).
+    energy = np.where(
+        on_t, 0.0, scene.hull_reflectivity(o[0] + t * d[:, 0], o[1] + t * d[:, 1]) * lam
+    )
     if scene.target is not None and on_t.any():
         tg = scene.target
-        side = is_side[keep][on_t]
+        side = side_c[front][at]
         ci = cos_i[on_t]
         energy[on_t] = np.where(side, tg.side_reflectivity, tg.top_reflectivity) * lam[
             on_t
         ] + np.where(side, tg.specular * ci**tg.specular_exponent, 0.0)
-    half_ap = np.deg2rad(c.vertical_aperture_deg) / 2
-    # Gaussian two-way pattern with elevation_edge_gain_db at +-half aperture.
-    pattern = 10.0 ** (c.elevation_edge_gain_db / 10.0 * (el[keep] / half_ap) ** 2)
-    energy *= pattern * t ** (-c.spreading_exponent) * 10.0 ** (-c.absorption_db_per_m * t / 10.0)
+    energy *= (
+        kept(_beam_pattern(c))
+        * t ** (-c.spreading_exponent)
+        * 10.0 ** (-c.absorption_db_per_m * t / 10.0)
+    )
     # Normalise by rays per beam so the image does not depend on the ray counts.
     scale = c.gain / (c.n_azimuth_rays * c.n_elevation_rays) * (c.n_range_bins / 512)
-    image = _splat(t, beam[keep], energy * scale, c)
+    beam = kept(beam)
+    image = _splat(t, beam, energy * scale, c)
     bins = np.floor((t - c.min_range) / c.bin_size).astype(np.intp)
     hit_bins = bins[on_t]
     ok = (hit_bins >= 0) & (hit_bins < c.n_range_bins)
     mask = np.zeros((c.n_range_bins, c.n_beams), dtype=bool)
-    mask[hit_bins[ok], beam[keep][on_t][ok]] = True
+    mask[hit_bins[ok], beam[on_t][ok]] = True
+    return image, mask
+
+
+def _noisy(
+    image: np.ndarray, c: SonarConfig, *, rng: np.random.Generator, noiseless: bool
+) -> np.ndarray:
+    """Speckle, noise floor and saturation on an expected image (a new float32 array)."""
     if not noiseless:
         if np.isfinite(c.speckle_looks):
             image = image * rng.gamma(c.speckle_looks, 1.0 / c.speckle_looks, size=image.shape)
@@ -661,7 +711,45 @@ def render(
             image = image + rng.exponential(c.noise_floor, size=image.shape)
         if c.saturation is not None:
             image = np.minimum(image, c.saturation)
-    return SonarFrame(image=image.astype(np.float32), mask=mask, pose=pose)
+    return image.astype(np.float32)
+
+
+def _check_poses(poses: ArrayLike) -> np.ndarray:
+    poses = np.asarray(poses, dtype=float)
+    if poses.ndim != 2 or poses.shape[1] != 4:
+        raise InvalidProblem(f"poses must have shape (n_frames, 4), got {poses.shape}")
+    return poses
+
+
+def expected_frames(
+    scene: SonarScene, poses: ArrayLike, config: SonarConfig | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The expected (noise-free) images and the target masks of a sequence of frames.
+
+    Everything :func:`render` does before the speckle and the noise floor, so passes that fly
+    the same poses over the same scene render their geometry once: ``render_many(...,
+    expected=expected_frames(scene, poses, config))`` gives the same frames as
+    ``render_many(scene, poses, config, ...)`` with the same ``rng``.
+
+    Parameters
+    ----------
+    poses : ndarray of shape (n_frames, 4)
+        Rows ``[x, y, z, heading]``.
+
+    Returns
+    -------
+    images : ndarray of shape (n_frames, n_range_bins, n_beams), float64
+    masks : ndarray of shape (n_frames, n_range_bins, n_beams), bool
+    """
+    c = SonarConfig() if config is None else config
+    poses = _check_poses(poses)
+    images = np.empty((len(poses), c.n_range_bins, c.n_beams))
+    masks = np.empty((len(poses), c.n_range_bins, c.n_beams), dtype=bool)
+    for k, row in enumerate(poses):
+        images[k], masks[k] = _expected_frame(scene, Pose(*map(float, row)), c)
+    images.setflags(write=False)
+    masks.setflags(write=False)
+    return images, masks
 
 
 def render_many(
@@ -671,6 +759,7 @@ def render_many(
     *,
     rng: np.random.Generator,
     noiseless: bool = False,
+    expected: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Render a sequence of frames.
 
@@ -678,6 +767,9 @@ def render_many(
     ----------
     poses : ndarray of shape (n_frames, 4)
         Rows ``[x, y, z, heading]``.
+    expected : (images, masks), optional
+        :func:`expected_frames` of the same scene, poses and config, computed once for
+        several passes; only the noise is drawn (the same draws as without it).
 
     Returns
     -------
@@ -685,13 +777,19 @@ def render_many(
     masks : ndarray of shape (n_frames, n_range_bins, n_beams), bool
     """
     c = SonarConfig() if config is None else config
-    poses = np.asarray(poses, dtype=float)
-    if poses.ndim != 2 or poses.shape[1] != 4:
-        raise InvalidProblem(f"poses must have shape (n_frames, 4), got {poses.shape}")
-    images = np.empty((len(poses), c.n_range_bins, c.n_beams), dtype=np.float32)
-    masks = np.empty((len(poses), c.n_range_bins, c.n_beams), dtype=bool)
+    poses = _check_poses(poses)
+    shape = (len(poses), c.n_range_bins, c.n_beams)
+    if expected is not None and (expected[0].shape != shape or expected[1].shape != shape):
+        raise InvalidProblem(
+            f"expected must be two arrays of shape {shape} (frames, range bins, beams), got "
+            f"{expected[0].shape} and {expected[1].shape}"
+        )
+    images = np.empty(shape, dtype=np.float32)
+    masks = np.empty(shape, dtype=bool)
     for k, row in enumerate(poses):
-        frame = render(scene, Pose(*map(float, row)), c, rng=rng, noiseless=noiseless)
-        images[k] = frame.image
-        masks[k] = frame.mask
+        if expected is None:
+            image, masks[k] = _expected_frame(scene, Pose(*map(float, row)), c)
+        else:
+            image, masks[k] = expected[0][k], expected[1][k]
+        images[k] = _noisy(image, c, rng=rng, noiseless=noiseless)
     return images, masks
