@@ -262,3 +262,30 @@ def test_bad_input() -> None:
         render(_scene(), Pose(0, 0, -1.0, 0), rng=np.random.default_rng(0))
     with pytest.raises(InvalidProblem, match="finite"):
         render(_scene(), Pose(0, float("nan"), 1.0, 0), rng=np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("with_target", [True, False])
+def test_expected_frames_then_noise_equals_rendering_each_pass(with_target: bool) -> None:
+    from activeclass.experiments.sonar.simulator import expected_frames, render_many
+
+    cfg = SonarConfig(n_beams=24, n_range_bins=128, n_elevation_rays=256, n_azimuth_rays=1)
+    scene = SonarScene.make(rng=np.random.default_rng(5), with_target=with_target)
+    # passing over the target, then beside it (some rays out of range, some on the target)
+    poses = np.array([[-2.5, 0.0, 1.2, 0.0], [-1.5, 0.3, 1.0, 0.2], [0.0, 2.0, 1.5, -1.4]])
+    expected = expected_frames(scene, poses, cfg)
+    assert expected[0].dtype == np.float64 and not expected[0].flags.writeable
+    assert expected[1].any() == with_target
+    for noiseless in (False, True):
+        full = render_many(scene, poses, cfg, rng=np.random.default_rng(9), noiseless=noiseless)
+        fast = render_many(
+            scene, poses, cfg, rng=np.random.default_rng(9), noiseless=noiseless, expected=expected
+        )
+        np.testing.assert_array_equal(fast[0], full[0])  # the same noise draws, bit for bit
+        np.testing.assert_array_equal(fast[1], full[1])
+    np.testing.assert_array_equal(full[0], expected[0].astype(np.float32))  # noiseless
+    one = render(scene, Pose(*poses[1]), cfg, rng=np.random.default_rng(9), noiseless=True)
+    np.testing.assert_array_equal(one.image, full[0][1])
+    with pytest.raises(
+        InvalidProblem, match=r"expected must be two arrays of shape \(2, 128, 24\)"
+    ):
+        render_many(scene, poses[:2], cfg, rng=np.random.default_rng(0), expected=expected)
