@@ -110,3 +110,10 @@ def test_measure_correspondences_tiny_pipeline() -> None:
     kwargs["rng"] = np.random.default_rng(5)
     again = measure_correspondences(clean, templates, names, **kwargs)
     np.testing.assert_array_equal(table.counts, again.counts)
+    # the (class, view) pairs on threads or one after another: the same table, bit for bit
+    for workers in (1, 3):
+        kwargs["rng"] = np.random.default_rng(5)
+        other = measure_correspondences(clean, templates, names, workers=workers, **kwargs)
+        np.testing.assert_array_equal(other.counts, table.counts)
+        np.testing.assert_array_equal(other.margin, table.margin)
+        np.testing.assert_array_equal(other.n_keypoints, table.n_keypoints)

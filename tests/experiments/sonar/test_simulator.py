@@ -274,6 +274,9 @@ def test_expected_frames_then_noise_equals_rendering_each_pass(with_target: bool
     poses = np.array([[-2.5, 0.0, 1.2, 0.0], [-1.5, 0.3, 1.0, 0.2], [0.0, 2.0, 1.5, -1.4]])
     expected = expected_frames(scene, poses, cfg)
     assert expected[0].dtype == np.float64 and not expected[0].flags.writeable
+    serial = expected_frames(scene, poses, cfg, workers=1)  # frames on threads or not
+    np.testing.assert_array_equal(serial[0], expected[0])
+    np.testing.assert_array_equal(serial[1], expected[1])
     assert expected[1].any() == with_target
     for noiseless in (False, True):
         full = render_many(scene, poses, cfg, rng=np.random.default_rng(9), noiseless=noiseless)

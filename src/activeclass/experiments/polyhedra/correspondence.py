@@ -360,6 +360,7 @@ def measure_correspondences(
     rng: np.random.Generator,
     progress: bool = False,
     description: str = "renders",
+    workers: int | None = None,
 ) -> CorrespondenceTable:
     """Render noisy depth maps, detect features and count correspondences with every template.
 
@@ -384,6 +385,9 @@ def measure_correspondences(
         Show a tqdm progress bar.
     description : str
         Progress bar label.
+    workers : int, optional
+        (Class, view) pairs processed at once on that many threads (default: the available
+        cores); the table does not depend on it.
 
     Returns
     -------
@@ -395,12 +399,15 @@ def measure_correspondences(
     if int(n_renders) != n_renders or n_renders < 1:
         raise InvalidProblem(f"n_renders must be a positive integer, got {n_renders!r}")
     resolved = resolve_detector(detector)
-    engine = make_detector(resolved)
     counts = np.zeros((n_classes, n_views, n_renders, n_classes), dtype=np.int64)
     margin = np.zeros(counts.shape)
     n_kp = np.zeros((n_classes, n_views, n_renders), dtype=np.int64)
     streams = rng.spawn(n_classes * n_views)
+    import threading
+
     from tqdm.auto import tqdm
+
+    from activeclass.experiments._threads import thread_map
 
     bar = tqdm(
         total=n_classes * n_views * n_renders,
@@ -409,22 +416,30 @@ def measure_correspondences(
         leave=False,
         mininterval=1.0,
     )
-    for h in range(n_classes):
-        for m in range(n_views):
-            view_templates = [templates[j][m] for j in range(n_classes)]
-            noisy = add_noise(
-                np.broadcast_to(clean[h, m], (n_renders, *clean.shape[2:])),
-                sigma,
-                rng=streams[h * n_views + m],
+    local = threading.local()  # one detector per thread: OpenCV's objects are not shared
+
+    def pair(hm: tuple[int, int]) -> None:
+        # (class, view) pairs are independent: their own stream, their own output cells
+        h, m = hm
+        engine = getattr(local, "engine", None)
+        if engine is None:
+            engine = local.engine = make_detector(resolved)
+        view_templates = [templates[j][m] for j in range(n_classes)]
+        noisy = add_noise(
+            np.broadcast_to(clean[h, m], (n_renders, *clean.shape[2:])),
+            sigma,
+            rng=streams[h * n_views + m],
+        )
+        images = depth_to_intensity(noisy, near=near, far=far)
+        for r in range(n_renders):
+            feats = detect(images[r], resolved, engine=engine)
+            n_kp[h, m, r] = len(feats)
+            counts[h, m, r], margin[h, m, r] = match_counts(
+                feats, view_templates, ratio=ratio, max_offset_px=max_offset_px
             )
-            images = depth_to_intensity(noisy, near=near, far=far)
-            for r in range(n_renders):
-                feats = detect(images[r], resolved, engine=engine)
-                n_kp[h, m, r] = len(feats)
-                counts[h, m, r], margin[h, m, r] = match_counts(
-                    feats, view_templates, ratio=ratio, max_offset_px=max_offset_px
-                )
-            bar.update(n_renders)
+        bar.update(n_renders)
+
+    thread_map(pair, [(h, m) for h in range(n_classes) for m in range(n_views)], workers=workers)
     bar.close()
     return CorrespondenceTable(
         classes=tuple(classes), counts=counts, margin=margin, n_keypoints=n_kp, detector=resolved

@@ -722,7 +722,11 @@ def _check_poses(poses: ArrayLike) -> np.ndarray:
 
 
 def expected_frames(
-    scene: SonarScene, poses: ArrayLike, config: SonarConfig | None = None
+    scene: SonarScene,
+    poses: ArrayLike,
+    config: SonarConfig | None = None,
+    *,
+    workers: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The expected (noise-free) images and the target masks of a sequence of frames.
 
@@ -735,18 +739,28 @@ def expected_frames(
     ----------
     poses : ndarray of shape (n_frames, 4)
         Rows ``[x, y, z, heading]``.
+    workers : int, optional
+        Frames rendered at once on that many threads (default: the available cores); the
+        images do not depend on it.
 
     Returns
     -------
     images : ndarray of shape (n_frames, n_range_bins, n_beams), float64
     masks : ndarray of shape (n_frames, n_range_bins, n_beams), bool
     """
+    from activeclass.experiments._threads import thread_map
+
     c = SonarConfig() if config is None else config
     poses = _check_poses(poses)
+    _local_rays(c)  # cached before the threads start
+    _beam_pattern(c)
+    frames = thread_map(
+        lambda row: _expected_frame(scene, Pose(*map(float, row)), c), poses, workers=workers
+    )
     images = np.empty((len(poses), c.n_range_bins, c.n_beams))
     masks = np.empty((len(poses), c.n_range_bins, c.n_beams), dtype=bool)
-    for k, row in enumerate(poses):
-        images[k], masks[k] = _expected_frame(scene, Pose(*map(float, row)), c)
+    for k, (image, mask) in enumerate(frames):
+        images[k], masks[k] = image, mask
     images.setflags(write=False)
     masks.setflags(write=False)
     return images, masks
@@ -760,6 +774,7 @@ def render_many(
     rng: np.random.Generator,
     noiseless: bool = False,
     expected: tuple[np.ndarray, np.ndarray] | None = None,
+    workers: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Render a sequence of frames.
 
@@ -770,6 +785,9 @@ def render_many(
     expected : (images, masks), optional
         :func:`expected_frames` of the same scene, poses and config, computed once for
         several passes; only the noise is drawn (the same draws as without it).
+    workers : int, optional
+        Threads for :func:`expected_frames` (default: the available cores); the frames do not
+        depend on it: the noise is drawn in frame order from ``rng``.
 
     Returns
     -------
@@ -779,17 +797,14 @@ def render_many(
     c = SonarConfig() if config is None else config
     poses = _check_poses(poses)
     shape = (len(poses), c.n_range_bins, c.n_beams)
-    if expected is not None and (expected[0].shape != shape or expected[1].shape != shape):
+    if expected is None:
+        expected = expected_frames(scene, poses, c, workers=workers)
+    elif expected[0].shape != shape or expected[1].shape != shape:
         raise InvalidProblem(
             f"expected must be two arrays of shape {shape} (frames, range bins, beams), got "
             f"{expected[0].shape} and {expected[1].shape}"
         )
     images = np.empty(shape, dtype=np.float32)
-    masks = np.empty(shape, dtype=bool)
-    for k, row in enumerate(poses):
-        if expected is None:
-            image, masks[k] = _expected_frame(scene, Pose(*map(float, row)), c)
-        else:
-            image, masks[k] = expected[0][k], expected[1][k]
-        images[k] = _noisy(image, c, rng=rng, noiseless=noiseless)
-    return images, masks
+    for k in range(len(poses)):
+        images[k] = _noisy(expected[0][k], c, rng=rng, noiseless=noiseless)
+    return images, np.array(expected[1])
