@@ -101,6 +101,13 @@ def test_measure_correspondences_tiny_pipeline() -> None:
     names = ["tetrahedron", "cube"]
     clean = np.stack([render(platonic_solid(n), cam, views) for n in names])
     templates = extract_templates(clean, detector="sift")
+    serial = extract_templates(clean, detector="sift", workers=1)
+    pairs = zip(
+        [f for per in templates for f in per], [f for per in serial for f in per], strict=True
+    )
+    for got, ref in pairs:
+        np.testing.assert_array_equal(got.descriptors, ref.descriptors)
+        np.testing.assert_array_equal(got.points, ref.points)
     kwargs = {"n_renders": 3, "detector": "sift", "rng": np.random.default_rng(5)}
     table = measure_correspondences(clean, templates, names, **kwargs)
     assert table.counts.shape == (2, 2, 3, 2)

@@ -323,7 +323,12 @@ def fit_observation_model(table: CorrespondenceTable, *, alpha: float = 1.0) -> 
 
 
 def extract_templates(
-    clean: np.ndarray, *, detector: str = "auto", near: float = 2.0, far: float = 4.0
+    clean: np.ndarray,
+    *,
+    detector: str = "auto",
+    near: float = 2.0,
+    far: float = 4.0,
+    workers: int | None = None,
 ) -> list[list[Features]]:
     """Template features of noise-free depth maps.
 
@@ -334,15 +339,31 @@ def extract_templates(
     detector : {"auto", "surf", "sift", "orb"}
     near, far : float
         Depth-to-intensity range, see :func:`~activeclass.experiments.polyhedra.features.depth_to_intensity`.
+    workers : int, optional
+        Images processed at once on that many threads (default: the available cores); the
+        features do not depend on it.
 
     Returns
     -------
     list (n_classes) of list (n_views) of Features
     """
+    import threading
+
+    from activeclass.experiments._threads import thread_map
+
     resolved = resolve_detector(detector)
-    engine = make_detector(resolved)
     images = depth_to_intensity(clean, near=near, far=far)
-    return [[detect(img, resolved, engine=engine) for img in per_class] for per_class in images]
+    local = threading.local()  # one detector per thread: OpenCV's objects are not shared
+
+    def one(image: np.ndarray) -> Features:
+        engine = getattr(local, "engine", None)
+        if engine is None:
+            engine = local.engine = make_detector(resolved)
+        return detect(image, resolved, engine=engine)
+
+    n_views = images.shape[1]
+    flat = thread_map(one, list(images.reshape(-1, *images.shape[2:])), workers=workers)
+    return [flat[h * n_views : (h + 1) * n_views] for h in range(images.shape[0])]
 
 
 def measure_correspondences(

@@ -102,7 +102,12 @@ def clean_depths(cfg: PolyhedraConfig, cache: Cache) -> np.ndarray:
     hit = cache.load("render", params)
     if hit is not None:
         return hit["depth"]
-    depth = np.stack([render(platonic_solid(n), cfg.camera, cfg.views) for n in SOLID_NAMES])
+    from activeclass.experiments._threads import thread_map
+
+    # one solid per thread: the same arrays as one after another
+    depth = np.stack(
+        thread_map(lambda n: render(platonic_solid(n), cfg.camera, cfg.views), SOLID_NAMES)
+    )
     stored = depth.astype(np.float32)  # the cached precision: a later hit gives the same values
     cache.save("render", params, {"depth": stored})
     return stored.astype(np.float64)
