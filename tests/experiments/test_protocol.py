@@ -263,3 +263,14 @@ def test_run_context_times_into_its_own_timer() -> None:
     with a.timed("planning"):
         pass
     assert a.timer.recorded and not b.timer.recorded
+
+
+def test_timer_add_inside_a_block_moves_time_from_its_category() -> None:
+    # a stage whose inner loop reports its own planning seconds (as the multiview benchmark)
+    timer = protocol.StageTimer(clock=_clock(0, 1, 9, 10))
+    with timer.timed("rendering_and_features"):  # 1..9
+        timer.add("planning", 3.0, part="policies")
+    s = timer.summary()
+    assert (s["rendering_and_features_s"], s["planning_s"], s["other_s"]) == (5.0, 3.0, 2.0)
+    assert s["parts"] == {"policies_s": 3.0}
+    assert sum(s[f"{k}_s"] for k in protocol.TIMING_CATEGORIES) == s["total_s"] == 10.0

@@ -25,7 +25,8 @@ Where the time goes
 -------------------
 Inside :meth:`Experiment.run`, wrap each phase in ``with ctx.timed(CATEGORY):`` (one of
 :data:`TIMING_CATEGORIES`; blocks may nest, the inner block's time is charged to the inner
-category only) or add seconds measured elsewhere with ``ctx.timer.add(CATEGORY, seconds)``.
+category only) or report seconds measured by other means with ``ctx.timer.add(CATEGORY,
+seconds)`` (inside a block they move from the block's category).
 The runner prints each stage's split after it and, for ``reproduce all``, a table over the
 stages; write ``timings=ctx.timer.summary()`` into ``summary.json`` to keep the split with
 the numbers. A stage that times nothing is shown as "not recorded", never as all "other".
@@ -217,8 +218,13 @@ class StageTimer:
                 self._parts[part] = self._parts.get(part, 0.0) + (now - t0)
 
     def add(self, category: str, seconds: float, part: str | None = None) -> None:
-        """Charge ``seconds`` measured elsewhere (outside every :meth:`timed` block) to
-        ``category`` (and to ``part``, as in :meth:`timed`).
+        """Charge ``seconds`` measured by other means to ``category`` (and to ``part``, as in
+        :meth:`timed`).
+
+        Outside every block the seconds are added (they come out of the untimed rest,
+        ``other``). Inside a :meth:`timed` block they are seconds spent in that block, moved
+        from its category to ``category``: a stage that times its own inner loops can report
+        them without nesting blocks, and the categories still sum to the wall time.
 
         Raises
         ------
@@ -230,6 +236,8 @@ class StageTimer:
         if not 0.0 <= value < float("inf"):
             raise InvalidArgument(f"seconds = {seconds!r}: expected a finite number >= 0")
         self._seconds[category] += value
+        if self._stack:  # measured inside the open block: not the block's own time
+            self._seconds[self._stack[-1]] -= value
         if part is not None:
             self._parts[part] = self._parts.get(part, 0.0) + value
         self._recorded = True
