@@ -141,3 +141,15 @@ def test_view_layout() -> None:
     assert views.names()[0] == "az000_el-30"
     assert views.names()[9] == "az045_el+00"
     np.testing.assert_allclose(np.linalg.norm(views.directions(), axis=1), 1.0)
+
+
+@pytest.mark.parametrize("name", ["tetrahedron", "icosahedron"])
+def test_render_one_view_at_a_time_equals_all_views_at_once(name: str) -> None:
+    from activeclass.experiments.polyhedra.geometry import _pixel_rays, ray_depth
+
+    cam, views = Camera(resolution=48), Viewpoints(n_azimuths=3, elevations_deg=(-30.0, 20.0))
+    solid = platonic_solid(name)
+    origins, directions = _pixel_rays(cam, views)
+    ref = ray_depth(solid, origins[:, None, :], directions)  # every view in one call
+    ref = np.where(np.isfinite(ref), ref, cam.background_depth).reshape(views.n_views, 48, 48)
+    np.testing.assert_array_equal(render(solid, cam, views), ref)

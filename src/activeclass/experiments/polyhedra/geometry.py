@@ -340,7 +340,14 @@ def render(
     camera = Camera() if camera is None else camera
     views = Viewpoints() if views is None else views
     origins, directions = _pixel_rays(camera, views)
-    depth = ray_depth(solid, origins[:, None, :], directions)
+    # One view at a time: the (pixels, faces) temporaries stay small (and in cache); every
+    # pixel's depth is the same computation as over all views at once.
+    depth = np.concatenate(
+        [
+            ray_depth(solid, origins[v : v + 1, None, :], directions[v : v + 1])
+            for v in range(views.n_views)
+        ]
+    )
     depth = np.where(np.isfinite(depth), depth, camera.background_depth)
     return depth.reshape(views.n_views, camera.resolution, camera.resolution)
 
