@@ -368,6 +368,27 @@ def test_timing_split_per_stage_and_the_table(tmp_path: Path) -> None:
     assert "timed (earlier run)" in log2.getvalue()
 
 
+def test_reproduce_one_stage_prints_its_split(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    exps = {"timed": Fake("timed", "Timed", _timed), "later": FAKE["later"]}
+    runner.register(parser.add_subparsers(dest="sub", required=True), experiments=exps)
+    for name in exps:
+        args = parser.parse_args([name, "--out", str(tmp_path), "--no-progress"])
+        assert args.func(args) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert re.fullmatch(
+        r"timed: [\d.]+ s \(planning \d+%, rendering/features 0%, figures \d+%, other \d+%\)",
+        out[0],
+    )
+    assert re.fullmatch(r"later: [\d.]+ s \(split not recorded\)", out[2])
+    summary = json.loads((tmp_path / "timed" / "summary.json").read_text())
+    assert summary["timings"]["parts"]["search_s"] >= 0.2  # the stage's own copy of its split
+
+
 def test_page_timing_helpers_accept_anything() -> None:
     for bad in (None, {}, {"total_s": -1}, {"total_s": "1"}, {"total_s": True}, [1, 2]):
         assert page.timing_shares(bad) is None
