@@ -883,6 +883,7 @@ def _write(
 
         write_manifest(manifest, out / "manifest.csv")
     figures: list[str] = []
+    t_fig = time.perf_counter()
     if cfg.figures:
         try:
             from activeclass.experiments.multiview import figures as mvf
@@ -891,6 +892,7 @@ def _write(
         except ImportError as exc:
             summary["notes"].append(f"figures skipped: {exc}")
     summary["figures"] = figures
+    summary["timings"]["figures_s"] = round(time.perf_counter() - t_fig, 2)
     df.to_csv(out / "episodes.csv.gz", index=False)
     (out / "report.md").write_text(_report({**summary, "curves": curves, "headline": headline}))
     write_summary(out / "summary.json", curves, headline, seed=cfg.seed, **summary)

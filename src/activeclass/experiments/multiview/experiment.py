@@ -170,7 +170,13 @@ class MultiviewExperiment(Experiment):
                     progress=ctx.progress,
                     **extra,
                 )
-                s = run_benchmark(bc, manifest=man)
+                # the rest of a run: images, descriptors, model fits and the statistics
+                with ctx.timed("rendering_and_features"):
+                    s = run_benchmark(bc, manifest=man)
+                    t = s["timings"]
+                    policy_s = sum(v["seconds"] for v in t.values() if isinstance(v, dict))
+                    ctx.timer.add("planning", policy_s)
+                    ctx.timer.add("figures", t.get("figures_s", 0.0))
                 key = f"{ds}-{setting}"
                 curves += [{**c, "experiment": f"multiview-{key}"} for c in s["curves"]]
                 runs[key] = _digest(s)
