@@ -51,21 +51,33 @@ def test_information_gain_equals_its_pre_overhead_cut_reference_bit_for_bit(o: i
         np.testing.assert_allclose(ac.information_gain(p, belief), ref, rtol=1e-13, atol=1e-14)
 
 
-def test_timing_split_sums_recorded_timings(tmp_path) -> None:
-    (tmp_path / "a").mkdir()
-    (tmp_path / "a" / "summary.json").write_text(
-        json.dumps({"timings": {"planning_s": 2.0, "render_and_templates_s": 1.5, "figures_s": 1}})
-    )
-    (tmp_path / "b").mkdir()
-    (tmp_path / "b" / "summary.json").write_text(
-        json.dumps({"timings_s": {"ig-adaptive": 0.5, "lookahead-2": 0.25, "total": 9.0}})
-    )
-    split = suite._timing_split(tmp_path)
-    assert split == {
+def test_timing_split_sums_the_stage_records(tmp_path) -> None:
+    def rec(wall, timings):
+        return {"record": {"wall_s": wall, "timings": timings}}
+
+    stages = [
+        rec(
+            4.0,
+            {
+                "total_s": 4.0,
+                "planning_s": 2.0,
+                "rendering_and_features_s": 1.5,
+                "figures_s": 0.5,
+                "other_s": 0.0,
+            },
+        ),
+        rec(3.0, {"total_s": 3.0, "planning_s": 0.75, "figures_s": 0.25, "other_s": 2.0}),
+        rec(9.0, None),  # a stage without a split counts whole
+    ]
+    (tmp_path / "index.json").write_text(json.dumps({"stages": stages}))
+    assert suite._timing_split(tmp_path) == {
         "planning_s": 2.75,
         "rendering_and_features_s": 1.5,
-        "other_recorded_s": 1.0,
+        "figures_s": 0.75,
+        "other_s": 2.0,
+        "unsplit_stage_s": 9.0,
     }
+    assert suite._timing_split(tmp_path / "missing")["planning_s"] == 0.0
 
 
 def test_pomdp_comparison_with_map_rollouts_runs_on_a_tiny_setting() -> None:

@@ -18,8 +18,9 @@ Rows (keys of the JSON output):
 - ``scaling``: IG step time for N x M x O over a grid, with time / (N M O), and the peak memory
   of the step at the largest size.
 - ``reproduce_all_quick_s``: wall time of ``activeclass reproduce all --quick`` (target <= 60 s
-  on the idle 2-core machine), and ``reproduce_split``: the timings each experiment's
-  ``summary.json`` records, summed into planning, rendering / feature extraction and the rest.
+  on the idle 2-core machine), and ``reproduce_split``: the stages' time split (each stage's
+  ``RunContext`` timer, from ``index.json``) summed into planning, rendering / feature
+  extraction, figures and the rest.
 - ``pomdp_matched``: POUCT with MAP-declaring rollouts, simulations raised (2,000, 4,000,
   8,000) until its 95% interval overlaps greedy IG's at k = 3, both timed interleaved at every
   decision; beside them the exact budgeted optimum's accuracy (:func:`activeclass.theory.certified`).
@@ -282,27 +283,30 @@ def row_scaling(quick: bool) -> dict[str, Any]:
 
 
 def _timing_split(root: Path) -> dict[str, float]:
-    """Sum the ``timings``/``timings_s`` every ``summary.json`` under ``root`` records."""
-    split = {"planning_s": 0.0, "rendering_and_features_s": 0.0, "other_recorded_s": 0.0}
-    policy_names = {n.lower() for n in ac.policies.available()}
-    for path in sorted(root.rglob("summary.json")):
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError):
+    """Sum the stages' time split (``RunContext``'s timer, ``index.json``'s ``record.timings``).
+
+    Keys ``planning_s``, ``rendering_and_features_s``, ``figures_s``, ``other_s`` (the stages'
+    untimed rest); a stage that records no split counts whole under ``unsplit_stage_s``.
+    """
+    split = {
+        "planning_s": 0.0,
+        "rendering_and_features_s": 0.0,
+        "figures_s": 0.0,
+        "other_s": 0.0,
+        "unsplit_stage_s": 0.0,
+    }
+    try:
+        index = json.loads((root / "index.json").read_text())
+    except (OSError, ValueError):
+        return split
+    for stage in index.get("stages", []):
+        rec = stage.get("record") or {}
+        t = rec.get("timings")
+        if not isinstance(t, dict):
+            split["unsplit_stage_s"] += float(rec.get("wall_s") or 0.0)
             continue
-        for key in ("timings", "timings_s"):
-            for name, value in (data.get(key) or {}).items():
-                if not isinstance(value, (int, float)) or name.startswith("total"):
-                    continue
-                low = name.lower()
-                # per-policy timings (the real-data benchmark keys them by policy name)
-                is_policy = low in policy_names or low.startswith(("lookahead-", "sweep"))
-                if is_policy or "planning" in low or "policy" in low or "policies" in low:
-                    split["planning_s"] += float(value)
-                elif any(w in low for w in ("render", "match", "feature", "descriptor", "fit")):
-                    split["rendering_and_features_s"] += float(value)
-                else:
-                    split["other_recorded_s"] += float(value)
+        for key in ("planning_s", "rendering_and_features_s", "figures_s", "other_s"):
+            split[key] += float(t.get(key) or 0.0)
     return split
 
 
@@ -318,7 +322,7 @@ def row_reproduce(quick: bool) -> dict[str, Any]:
         split = _timing_split(Path(tmp))
     if res.returncode != 0:
         return {"reproduce_all_quick_s": None, "reproduce_skipped": res.stderr.strip()[-300:]}
-    split["not_recorded_s"] = dt - sum(split.values())
+    split["outside_stages_s"] = dt - sum(split.values())  # start-up, the page
     return {"reproduce_all_quick_s": dt, "reproduce_split": split}
 
 
