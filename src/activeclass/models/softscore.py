@@ -47,7 +47,7 @@ scikit-learn is needed only by :func:`classifier_scores`' callers (any object wi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -352,6 +352,8 @@ class ScoreKDE:
     bandwidth: float = 0.2
     floor: float = 0.1
     window: tuple[int, ...] = (0, 1)
+    _emb: NDArray[np.float64] = field(init=False, repr=False)
+    _cell: NDArray[np.bool_] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         pts = _check_scores("points", self.points)
@@ -398,7 +400,7 @@ class ScoreKDE:
         ``self_rows[b]`` is the point left out of row ``b`` (its cells count one fewer)."""
         b_n = len(log_k)
         out = np.empty((b_n, self.n_views, self.n_classes))
-        cell: NDArray[np.bool_] = self._cell  # type: ignore[attr-defined]
+        cell = self._cell
         for c in range(self.n_classes):
             idx = np.flatnonzero(self.label == c)
             lk = log_k[:, idx]
@@ -421,7 +423,7 @@ class ScoreKDE:
         return out
 
     def _log_kernel(self, emb: NDArray[np.float64]) -> NDArray[np.float64]:
-        d2 = np.maximum(2.0 - 2.0 * emb @ self._emb.T, 0.0)  # type: ignore[attr-defined]
+        d2 = np.maximum(2.0 - 2.0 * emb @ self._emb.T, 0.0)
         return np.asarray(-d2 / (2.0 * self.bandwidth**2))
 
     def log_likelihood_all(self, outcomes: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -439,7 +441,7 @@ class ScoreKDE:
         out = []
         for i in range(0, len(self.points), 2048):
             rows = np.arange(i, min(i + 2048, len(self.points)))
-            lk = self._log_kernel(self._emb[rows])  # type: ignore[attr-defined]
+            lk = self._log_kernel(self._emb[rows])
             lk[np.arange(len(rows)), rows] = -np.inf
             out.append(self._density(lk, rows))
         return np.concatenate(out)
