@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -11,6 +13,9 @@ from activeclass.objectives import expected_loss_after, information_gain
 from activeclass.policies.base import Policy, StepContext, argmax_available
 from activeclass.policies.basic import OrderedPolicy
 from activeclass.problem import Problem
+
+if TYPE_CHECKING:
+    from activeclass.setfunctions import GreedyResult
 
 __all__ = ["CostAware", "GreedyExpectedLoss", "GreedyInformationGain"]
 
@@ -50,6 +55,7 @@ class GreedyInformationGain(Policy):
         self.n_samples = n_samples
         self.name = name or ("ig-adaptive" if self.adaptive else "ig-nonadaptive")
         self.order: NDArray[np.intp] | None = None
+        self._plan: tuple[object, tuple[object, ...], GreedyResult] | None = None
 
     def reset(self, problem: Problem, *, rng: np.random.Generator) -> None:
         if self.adaptive:
@@ -68,7 +74,7 @@ class GreedyInformationGain(Policy):
             self.n_samples,
             repr(rng.bit_generator.state),
         )
-        cached = getattr(self, "_plan", None)
+        cached = self._plan
         if cached is not None and cached[0] is problem.model and cached[1] == key:
             res = cached[2]
         else:

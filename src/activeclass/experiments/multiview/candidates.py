@@ -165,6 +165,17 @@ def _full_scores(clf: Any, x: NDArray[np.float64], n_classes: int) -> NDArray[np
     return out
 
 
+def _cell_pool(
+    label: NDArray[np.intp], view: NDArray[np.intp], c: int, m: int, offset: float, n_views: int
+) -> NDArray[np.intp]:
+    """Rows of class ``c`` at the training views around view ``m`` (``m`` and ``m + 1`` when
+    test views sit between them), or all of the class's rows when there are none."""
+    mine = label == c
+    near = [m, (m + 1) % n_views] if offset > 0 else [m]
+    pool = np.flatnonzero(mine & np.isin(view, near))
+    return pool if pool.size else np.flatnonzero(mine)
+
+
 def _samples_from_heldout(
     scores: NDArray[np.float64],
     label: NDArray[np.intp],
@@ -178,12 +189,8 @@ def _samples_from_heldout(
     """``(M, C, S, D)``: held-out scores of class ``c`` at the training views around view ``m``."""
     out = np.empty((n_views, n_classes, n_samples, scores.shape[1]))
     for c in range(n_classes):
-        mine = label == c
         for m in range(n_views):
-            near = [m, (m + 1) % n_views] if offset > 0 else [m]
-            pool = np.flatnonzero(mine & np.isin(view, near))
-            if pool.size == 0:
-                pool = np.flatnonzero(mine)
+            pool = _cell_pool(label, view, c, m, offset, n_views)
             out[m, c] = scores[rng.choice(pool, size=n_samples)]
     return out
 
@@ -359,11 +366,8 @@ def _kde_candidate(
     loo = kde.log_likelihood_points()  # (n, M, C)
     pick = np.empty((m_n, c_n, n_samples), dtype=np.intp)
     for c in range(c_n):
-        mine = data.label == c
         for m in range(m_n):
-            pool = np.flatnonzero(mine & np.isin(data.view, [(m + k) % m_n for k in window]))
-            if pool.size == 0:
-                pool = np.flatnonzero(mine)
+            pool = _cell_pool(data.label, data.view, c, m, data.offset, m_n)
             pick[m, c] = pool[np.arange(n_samples) % pool.size]
     own_ll = fit.cv_log_lik[np.arange(len(cv)), data.view]
     t = _tau(tau, own_ll, data.label, data.sequence, rng)
