@@ -20,7 +20,8 @@ Four families (:data:`CANDIDATES`; a run fits :data:`DEFAULT_CANDIDATES` unless 
 Every candidate gives held-out log-likelihoods of the training images at every view
 (``cv_ll``) from folds that hold out a view between two training views (alternate yaws for
 the classifiers, leave-one-view-out interpolation for the templates, the cell of the two
-neighbouring views for the densities), and the same for the test images (``test_ll``, reported, never used to choose). :func:`choose` takes the candidate
+neighbouring views for the densities), and the same for the test images (``test_ll``,
+reported, never used to choose). :func:`choose` takes the candidate
 with the best held-out single-view log-loss under the run's pose setting.
 """
 
@@ -165,13 +166,19 @@ def _full_scores(clf: Any, x: NDArray[np.float64], n_classes: int) -> NDArray[np
     return out
 
 
+def _window(offset: float) -> tuple[int, ...]:
+    """The training views around view ``m``, as offsets: ``m`` and ``m + 1`` when test views
+    sit between them, ``m`` alone otherwise."""
+    return (0, 1) if offset > 0 else (0,)
+
+
 def _cell_pool(
     label: NDArray[np.intp], view: NDArray[np.intp], c: int, m: int, offset: float, n_views: int
 ) -> NDArray[np.intp]:
-    """Rows of class ``c`` at the training views around view ``m`` (``m`` and ``m + 1`` when
-    test views sit between them), or all of the class's rows when there are none."""
+    """Rows of class ``c`` at the training views around view ``m`` (:func:`_window`), or all of
+    the class's rows when there are none."""
     mine = label == c
-    near = [m, (m + 1) % n_views] if offset > 0 else [m]
+    near = [(m + k) % n_views for k in _window(offset)]
     pool = np.flatnonzero(mine & np.isin(view, near))
     return pool if pool.size else np.flatnonzero(mine)
 
@@ -358,9 +365,14 @@ def _kde_candidate(
     are the held-out points of each cell, used in turn (no resampling noise), scored by the
     density of the other points."""
     c_n, m_n = data.n_classes, data.n_views
-    window = (0, 1) if data.offset > 0 else (0,)
     fit = fit_score_kde(
-        cv, data.label, data.view, n_classes=c_n, n_views=m_n, temperature=temp, window=window
+        cv,
+        data.label,
+        data.view,
+        n_classes=c_n,
+        n_views=m_n,
+        temperature=temp,
+        window=_window(data.offset),
     )
     kde = fit.kde
     loo = kde.log_likelihood_points()  # (n, M, C)
