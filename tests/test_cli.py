@@ -249,7 +249,7 @@ def test_evaluate_writes_results_figures_and_summary(
         "example:polyhedra-toy",
         "--policies",
         "random,ig-adaptive",
-        "--views",
+        "--max-views",
         "4",
         "--episodes",
         "30",
@@ -358,7 +358,7 @@ def test_evaluate_end_to_end_through_python_m(tmp_path: Path) -> None:
         "example:mine-or-rock",
         "--policies",
         "random,ig-adaptive,expected-loss",
-        "--views",
+        "--max-views",
         "3",
         "--episodes",
         "20",
@@ -386,7 +386,7 @@ def test_examples_and_demo(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["examples"]) == 0
     out = capsys.readouterr().out
     assert "example:mine-or-rock" in out and "example:ship-hull" in out
-    assert cli.main(["demo", "--views", "1"]) == 0
+    assert cli.main(["demo", "--max-views", "1"]) == 0
     assert "decision:" in capsys.readouterr().out
 
 
@@ -540,8 +540,8 @@ def test_views_beyond_the_problem_and_negative_tau_are_errors(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = str(tmp_path / "out")
-    assert cli.main(["evaluate", "example:mine-or-rock", "--views", "99", "--out", out]) == 2
-    assert "--views 99: the problem has" in _one_line_error(capsys.readouterr().err)
+    assert cli.main(["evaluate", "example:mine-or-rock", "--max-views", "99", "--out", out]) == 2
+    assert "--max-views 99: the problem has" in _one_line_error(capsys.readouterr().err)
     for cmd in (
         ["evaluate", "example:mine-or-rock", "--out", out],
         ["plan", "example:mine-or-rock"],

@@ -41,7 +41,7 @@ def test_console_script_demo() -> None:
     )
     assert script is not None, "activeclass is installed but its console script is not on PATH"
     proc = subprocess.run(
-        [script, "demo", "--views", "3", "--seed", "1"],
+        [script, "demo", "--max-views", "3", "--seed", "1"],
         capture_output=True,
         text=True,
         timeout=120,

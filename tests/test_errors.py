@@ -432,10 +432,10 @@ def test_size_limits_are_limit_exceeded_with_the_limit_named(
     with pytest.raises(
         ac.LimitExceeded, match=r"table rows is beyond the limit MAX_EVALUATION_ROWS"
     ):
-        ac.evaluate(r, "random", n_views=10**12, n_episodes=2)
+        ac.evaluate(r, "random", max_views=10**12, n_episodes=2)
     monkeypatch.setattr(_validation, "MAX_BATCH_ELEMENTS", 1000)  # 20 x 100 x 3 outcomes drawn
     with pytest.raises(ac.LimitExceeded, match=r"= 6000 drawn outcomes is beyond the limit"):
-        ac.evaluate(r, "random", n_views=100, n_episodes=20, random_orderings=0)
+        ac.evaluate(r, "random", max_views=100, n_episodes=20, random_orderings=0)
 
 
 def test_limits_are_overridable(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -443,13 +443,13 @@ def test_limits_are_overridable(monkeypatch: pytest.MonkeyPatch) -> None:
 
     monkeypatch.setattr(_validation, "MAX_EVALUATION_ROWS", 10)
     with pytest.raises(ac.LimitExceeded, match="MAX_EVALUATION_ROWS = 10 "):
-        ac.evaluate(problem(), "ig-adaptive", n_views=3, n_episodes=5)
+        ac.evaluate(problem(), "ig-adaptive", max_views=3, n_episodes=5)
     monkeypatch.setattr(_validation, "MAX_EVALUATION_ROWS", 100)
-    assert len(ac.evaluate(problem(), "ig-adaptive", n_views=3, n_episodes=5)) <= 100
+    assert len(ac.evaluate(problem(), "ig-adaptive", max_views=3, n_episodes=5)) <= 100
 
 
 def test_evaluate_with_more_views_than_the_problem_is_fine() -> None:
-    df = ac.evaluate(problem(), "ig-adaptive", n_views=2**63, n_episodes=2)
+    df = ac.evaluate(problem(), "ig-adaptive", max_views=2**63, n_episodes=2)
     assert df["step"].max() <= 3
 
 

@@ -30,7 +30,7 @@ ALL = [
 
 def test_every_policy_runs_through_evaluate_and_the_table_is_tidy():
     p = _problem()
-    df = ac.evaluate(p, ALL, n_views=3, n_episodes=8, seed=0)
+    df = ac.evaluate(p, ALL, max_views=3, n_episodes=8, rng=0)
     assert tuple(df.columns) == COLUMNS
     assert set(df.policy) == set(ALL)
     per = df.groupby("policy").episode.nunique()
@@ -43,9 +43,9 @@ def test_every_policy_runs_through_evaluate_and_the_table_is_tidy():
 
 def test_same_seed_same_table_different_seed_different_table():
     p = _problem()
-    a = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=10, seed=5)
-    b = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=10, seed=5)
-    c = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=10, seed=6)
+    a = ac.evaluate(p, ["random", "ig-adaptive"], max_views=4, n_episodes=10, rng=5)
+    b = ac.evaluate(p, ["random", "ig-adaptive"], max_views=4, n_episodes=10, rng=5)
+    c = ac.evaluate(p, ["random", "ig-adaptive"], max_views=4, n_episodes=10, rng=6)
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     assert not a.equals(c)
 
@@ -54,23 +54,23 @@ def test_same_seed_same_table_different_seed_different_table():
 def test_batched_path_equals_looping_simulate(revisit):
     p = _problem(allow_revisit=revisit)
     pols = ["random", "ig-adaptive", "ig-nonadaptive", "lookahead-2", "cost-aware"]
-    fast = ac.evaluate(p, pols, n_views=5, n_episodes=12, seed=3, random_orderings=15)
+    fast = ac.evaluate(p, pols, max_views=5, n_episodes=12, rng=3, random_orderings=15)
     slow = ac.evaluate(
-        p, pols, n_views=5, n_episodes=12, seed=3, random_orderings=15, batched=False
+        p, pols, max_views=5, n_episodes=12, rng=3, random_orderings=15, batched=False
     )
     pd.testing.assert_frame_equal(fast, slow, check_exact=True)
 
 
 def test_batch_size_does_not_change_results():
     p = _problem()
-    a = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=30, seed=1)
-    b = ac.evaluate(p, ["random", "ig-adaptive"], n_views=4, n_episodes=30, seed=1, batch_size=7)
+    a = ac.evaluate(p, ["random", "ig-adaptive"], max_views=4, n_episodes=30, rng=1)
+    b = ac.evaluate(p, ["random", "ig-adaptive"], max_views=4, n_episodes=30, rng=1, batch_size=7)
     pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
 def test_policies_face_the_same_worlds():
     p = _problem()
-    df = ac.evaluate(p, ["fixed", "ig-adaptive"], n_views=6, n_episodes=10, seed=9)
+    df = ac.evaluate(p, ["fixed", "ig-adaptive"], max_views=6, n_episodes=10, rng=9)
     truth = df[df.step == 0].pivot(index="episode", columns="policy", values="hypothesis")
     assert (truth["fixed"] == truth["ig-adaptive"]).all()
     # after all six views both have seen the same outcomes, so the same belief and decision
@@ -80,10 +80,10 @@ def test_policies_face_the_same_worlds():
 
 def test_truths_drawn_from_the_prior_and_given_hypotheses_are_cycled():
     p = _problem(prior=[0.7, 0.1, 0.1, 0.1])
-    df = ac.evaluate(p, "fixed", n_views=1, n_episodes=2000, seed=0)
+    df = ac.evaluate(p, "fixed", max_views=1, n_episodes=2000, rng=0)
     freq = df[df.step == 0].hypothesis.value_counts(normalize=True)
     assert freq[0] == pytest.approx(0.7, abs=0.03)
-    df = ac.evaluate(p, "fixed", n_views=1, n_episodes=5, hypotheses=["h1", "h3"])
+    df = ac.evaluate(p, "fixed", max_views=1, n_episodes=5, hypotheses=["h1", "h3"])
     assert df[df.step == 0].hypothesis.tolist() == [1, 3, 1, 3, 1]
 
 
@@ -94,7 +94,7 @@ def test_replay_and_metrics():
     df = ac.evaluate(
         p,
         ["fixed", "random"],
-        n_views=3,
+        max_views=3,
         hypotheses=[0, 3],
         observations=obs,
         metrics={"pixels": pixels},
@@ -118,7 +118,7 @@ def test_replay_and_metrics():
 def test_sampled_metrics_are_indexed_by_true_hypothesis():
     p = _problem()
     per_h = np.arange(4)[:, None] * np.ones((1, 6))
-    df = ac.evaluate(p, "fixed", n_views=2, n_episodes=20, metrics={"score": per_h})
+    df = ac.evaluate(p, "fixed", max_views=2, n_episodes=20, metrics={"score": per_h})
     last = df[df.step == 2]
     np.testing.assert_allclose(last.score, 2 * last.hypothesis)
 
@@ -129,7 +129,7 @@ def test_correct_follows_the_loss_for_grouped_decisions():
     lik[0] = [[1, 1, 0, 0], [0, 0, 1, 1]]
     loss = np.array([[0, 0, 1, 1], [1, 1, 0, 0]], dtype=float)
     p = ac.Problem(lik, loss=loss)
-    df = ac.evaluate(p, "ig-adaptive", n_views=1, n_episodes=20)
+    df = ac.evaluate(p, "ig-adaptive", max_views=1, n_episodes=20)
     last = df[df.step == 1]
     assert last.correct.all() and (last.loss == 0).all()
     assert set(last.decision) <= {0, 1}
@@ -137,28 +137,29 @@ def test_correct_follows_the_loss_for_grouped_decisions():
 
 def test_evaluate_errors():
     p = _problem()
-    with pytest.raises(ac.InvalidProblem, match="unique"):
-        ac.evaluate(p, ["random", "random"], n_views=1)
-    with pytest.raises(ac.InvalidProblem, match="at least one policy"):
-        ac.evaluate(p, [], n_views=1)
+    with pytest.raises(ac.InvalidArgument, match="unique"):
+        ac.evaluate(p, ["random", "random"], max_views=1)
+    with pytest.raises(ac.InvalidArgument, match="at least one policy"):
+        ac.evaluate(p, [], max_views=1)
     with pytest.raises(ac.InvalidProblem, match="hypotheses: required"):
-        ac.evaluate(p, "fixed", n_views=1, observations=np.zeros((2, 6), dtype=int))
+        ac.evaluate(p, "fixed", max_views=1, observations=np.zeros((2, 6), dtype=int))
     with pytest.raises(ac.InvalidProblem, match="2 given for 3"):
         ac.evaluate(
-            p, "fixed", n_views=1, observations=np.zeros((3, 6), dtype=int), hypotheses=[0, 1]
+            p, "fixed", max_views=1, observations=np.zeros((3, 6), dtype=int), hypotheses=[0, 1]
         )
     with pytest.raises(ac.InvalidProblem, match=r"expected shape \(n_instances, 6"):
         ac.evaluate(
-            p, "fixed", n_views=1, observations=np.zeros((3, 5), dtype=int), hypotheses=[0, 1, 2]
+            p, "fixed", max_views=1, observations=np.zeros((3, 5), dtype=int), hypotheses=[0, 1, 2]
         )
     with pytest.raises(ac.InvalidProblem, match=r"metrics\['x'\]"):
-        ac.evaluate(p, "fixed", n_views=1, metrics={"x": np.zeros((2, 6))})
-    with pytest.raises(ac.InvalidProblem, match="clashes"):
-        ac.evaluate(p, "fixed", n_views=1, metrics={"cost": np.zeros((4, 6))})
+        ac.evaluate(p, "fixed", max_views=1, metrics={"x": np.zeros((2, 6))})
+    with pytest.raises(ac.InvalidArgument, match="clashes"):
+        ac.evaluate(p, "fixed", max_views=1, metrics={"cost": np.zeros((4, 6))})
     with pytest.raises(ac.InvalidProblem, match="unknown hypothesis name"):
-        ac.evaluate(p, "fixed", n_views=1, hypotheses=["nope"])
-    with pytest.raises(ac.InvalidProblem, match="n_episodes"):
-        ac.evaluate(p, "fixed", n_views=1, n_episodes=0)
+        ac.evaluate(p, "fixed", max_views=1, hypotheses=["nope"])
+    with pytest.raises(ac.InvalidArgument, match="n_episodes") as err:
+        ac.evaluate(p, "fixed", max_views=1, n_episodes=0)
+    assert not isinstance(err.value, ac.InvalidProblem)  # an option, not the problem
 
 
 def test_metric_values_count_once_per_view_with_revisits():
@@ -166,14 +167,14 @@ def test_metric_values_count_once_per_view_with_revisits():
     df = ac.evaluate(
         p,
         ac.policies.FixedOrder([0, 0, 1]),
-        n_views=3,
+        max_views=3,
         n_episodes=2,
         metrics={"px": np.array([[1.0, 10.0], [1.0, 10.0]])},
     )
     slow = ac.evaluate(
         p,
         ac.policies.FixedOrder([0, 0, 1]),
-        n_views=3,
+        max_views=3,
         n_episodes=2,
         metrics={"px": np.array([[1.0, 10.0], [1.0, 10.0]])},
         batched=False,
@@ -184,20 +185,23 @@ def test_metric_values_count_once_per_view_with_revisits():
 
 def test_bad_run_settings_get_clear_errors():
     p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), prior=[1.0, 0.0])
-    for kw, match in [
-        ({"seed": -1}, "seed"),
-        ({"seed": "a"}, "seed"),
-        ({"seed": 1.5}, "seed"),
-        ({"batch_size": 0}, "batch_size"),
-        ({"hypotheses": []}, "at least one"),
-        ({"random_orderings": -5}, "random_orderings"),
-        ({"metrics": [1]}, "mapping"),
-        ({"hypotheses": [1]}, "prior 0"),
+    option, data = ac.InvalidArgument, ac.InvalidProblem
+    for kw, match, error in [
+        ({"rng": -1}, "rng", option),
+        ({"rng": "a"}, "rng", option),
+        ({"rng": 1.5}, "rng", option),
+        ({"rng": np.random.RandomState(0)}, "rng", option),
+        ({"batch_size": 0}, "batch_size", option),
+        ({"hypotheses": []}, "at least one", data),
+        ({"random_orderings": -5}, "random_orderings", option),
+        ({"metrics": [1]}, "mapping", option),
+        ({"hypotheses": [1]}, "prior 0", data),
     ]:
-        with pytest.raises(ac.InvalidProblem, match=match):
-            ac.evaluate(p, "random", n_views=1, **kw)
-    with pytest.raises(ac.InvalidProblem, match="policies"):
-        ac.evaluate(p, None, n_views=1)
+        with pytest.raises(error, match=match) as err:
+            ac.evaluate(p, "random", max_views=1, **kw)
+        assert error is data or not isinstance(err.value, data), kw
+    with pytest.raises(ac.InvalidArgument, match="policies"):
+        ac.evaluate(p, None, max_views=1)
 
 
 def _registered_policies(m: int) -> list[ac.policies.Policy]:
@@ -217,7 +221,7 @@ def test_batched_path_equals_looping_simulate_for_every_registered_policy(revisi
     p = _problem(m=4, n=3, allow_revisit=revisit)
     pols = _registered_policies(p.n_views)
     assert {"sorted", "gbs", "ec2"} <= {q.name for q in pols}
-    kw = dict(n_views=4, n_episodes=6, seed=5, random_orderings=7)
+    kw = dict(max_views=4, n_episodes=6, rng=5, random_orderings=7)
     fast = ac.evaluate(p, pols, **kw)
     slow = ac.evaluate(p, _registered_policies(p.n_views), batched=False, **kw)
     pd.testing.assert_frame_equal(fast, slow, check_exact=True)
@@ -238,9 +242,9 @@ def test_unsupported_policies_are_refused_with_their_reason_before_any_episode()
         ("gbs", "gbs needs a tabular model"),
     ]:
         with pytest.raises(ac.InvalidArgument, match=match):
-            ac.evaluate(continuous, ["random", name], n_views=2, n_episodes=2)
+            ac.evaluate(continuous, ["random", name], max_views=2, n_episodes=2)
     # the sampled lookahead draws continuous outcomes from the model: it runs
-    df = ac.evaluate(continuous, "lookahead-1-s4", n_views=2, n_episodes=4, seed=1)
+    df = ac.evaluate(continuous, "lookahead-1-s4", max_views=2, n_episodes=4, rng=1)
     assert set(df.policy) == {"lookahead-1-s4"} and df.step.max() == 2
 
     class Picky(ac.policies.Policy):
@@ -255,7 +259,7 @@ def test_unsupported_policies_are_refused_with_their_reason_before_any_episode()
             return ac.policies.argmax_available(np.zeros(ctx.available.shape), ctx.available)
 
     with pytest.raises(ac.InvalidArgument, match=r"'picky' cannot run.*more than three views"):
-        ac.evaluate(continuous, Picky(), n_views=1, n_episodes=1)
+        ac.evaluate(continuous, Picky(), max_views=1, n_episodes=1)
     assert Picky.calls == 0
 
 
@@ -294,7 +298,7 @@ def test_an_exception_in_select_batch_names_the_policy_episode_and_step(batched,
         ac.errors.UserCodeError,
         match=rf"policy 'mine': select_batch raised {type(exc).__name__}: .*\({where}\)",
     ) as info:
-        ac.evaluate(_problem(), _Returns(exc=exc), n_views=2, n_episodes=4, batched=batched)
+        ac.evaluate(_problem(), _Returns(exc=exc), max_views=2, n_episodes=4, batched=batched)
     assert info.value.__cause__ is exc  # chained: the user's traceback is kept
 
 
@@ -303,17 +307,17 @@ def test_an_exception_in_reset_names_the_policy():
     with pytest.raises(
         ac.errors.UserCodeError, match="policy 'mine': reset raised ValueError: no table"
     ) as info:
-        ac.evaluate(_problem(), _Returns(0, in_reset=err), n_views=2, n_episodes=2)
+        ac.evaluate(_problem(), _Returns(0, in_reset=err), max_views=2, n_episodes=2)
     assert info.value.__cause__ is err
     with pytest.raises(ac.errors.UserCodeError, match="policy 'mine': reset raised"):
-        ac.simulate(_problem(), _Returns(0, in_reset=err), hypothesis=0, n_views=1,
+        ac.simulate(_problem(), _Returns(0, in_reset=err), hypothesis=0, max_views=1,
                     rng=np.random.default_rng(0))  # fmt: skip
 
 
 def test_an_activeclass_error_from_user_code_keeps_its_type_with_a_note():
     err = ac.InvalidArgument("needs a tabular model")
     with pytest.raises(ac.InvalidArgument, match="needs a tabular model") as info:
-        ac.evaluate(_problem(), _Returns(exc=err), n_views=2, n_episodes=3)
+        ac.evaluate(_problem(), _Returns(exc=err), max_views=2, n_episodes=3)
     assert info.value is err
     assert "raised by policy 'mine'.select_batch (episodes 0-2 at step 0)" in err.__notes__
 
@@ -336,7 +340,7 @@ def test_an_activeclass_error_from_user_code_keeps_its_type_with_a_note():
 )  # fmt: skip
 def test_views_that_are_not_available_integers_are_a_conformance_error(batched, value, match):
     with pytest.raises(ac.ConformanceError, match=match):
-        ac.evaluate(_problem(), _Returns(value), n_views=2, n_episodes=3, batched=batched)
+        ac.evaluate(_problem(), _Returns(value), max_views=2, n_episodes=3, batched=batched)
 
 
 def test_a_wrong_shape_and_a_view_taken_twice_are_conformance_errors():
@@ -344,18 +348,18 @@ def test_a_wrong_shape_and_a_view_taken_twice_are_conformance_errors():
         ac.ConformanceError, match=r"shape \(3, 1\) at step 0 \(episodes 0-2\), expected \(3,\)"
     ):
         ac.evaluate(_problem(), _Returns(lambda ctx: np.zeros((ctx.n_batch, 1), int)),
-                    n_views=2, n_episodes=3)  # fmt: skip
+                    max_views=2, n_episodes=3)  # fmt: skip
     with pytest.raises(
         ac.ConformanceError, match="returned view 0 for episode 0 at step 1: not available"
     ):
-        ac.evaluate(_problem(), _Returns(0), n_views=2, n_episodes=3)
+        ac.evaluate(_problem(), _Returns(0), max_views=2, n_episodes=3)
 
 
 def test_minus_one_stops_only_a_policy_that_may_stop_and_integral_floats_are_views():
-    df = ac.evaluate(_problem(), _Returns(-1, may_stop=True), n_views=3, n_episodes=3)
+    df = ac.evaluate(_problem(), _Returns(-1, may_stop=True), max_views=3, n_episodes=3)
     assert (df.step == 0).all()  # stopped before the first view
     df = ac.evaluate(_problem(), _Returns(lambda ctx: np.argmin(ctx.taken, axis=1).astype(float)),
-                     n_views=3, n_episodes=3)  # fmt: skip
+                     max_views=3, n_episodes=3)  # fmt: skip
     assert df[df.step > 0].groupby("episode").view.apply(list).tolist() == [[0, 1, 2]] * 3
 
 
@@ -394,32 +398,32 @@ def test_exceptions_in_a_user_observation_model_name_it_and_the_episode(batched)
     with pytest.raises(ac.errors.UserCodeError,
                        match=r"model _UserModel: sample raised ZeroDivisionError: division by "
                              r"zero \(episode 0\)") as info:  # fmt: skip
-        ac.evaluate(_user_problem("sample", exc=err), "ig-adaptive", n_views=2, n_episodes=2,
+        ac.evaluate(_user_problem("sample", exc=err), "ig-adaptive", max_views=2, n_episodes=2,
                     batched=batched)  # fmt: skip
     assert info.value.__cause__ is err
     where = r"episodes 0-1 at step 0" if batched else r"episode 0 at step 0"
     with pytest.raises(ac.errors.UserCodeError,
                        match=rf"model _UserModel: log_likelihood raised KeyError: 3 \({where}\)"):  # fmt: skip
-        ac.evaluate(_user_problem("log_likelihood", exc=KeyError(3)), "ig-adaptive", n_views=2,
+        ac.evaluate(_user_problem("log_likelihood", exc=KeyError(3)), "ig-adaptive", max_views=2,
                     n_episodes=2, batched=batched)  # fmt: skip
     obs = np.zeros((2, 6), dtype=int)
     with pytest.raises(ac.errors.UserCodeError, match="model _UserModel: check_outcomes raised"):
         ac.evaluate(_user_problem("check_outcomes", exc=TypeError("x")), "ig-adaptive",
-                    n_views=2, observations=obs, hypotheses=[0, 1])  # fmt: skip
+                    max_views=2, observations=obs, hypotheses=[0, 1])  # fmt: skip
 
 
 def test_a_user_model_returning_nan_or_a_wrong_shape_is_a_conformance_error():
     nan = _user_problem("log_likelihood", bad=lambda r: np.full_like(r, np.nan))
     with pytest.raises(ac.ConformanceError, match=r"log_likelihood of outcome .* holds NaN"):
-        ac.evaluate(nan, "ig-adaptive", n_views=2, n_episodes=2)
+        ac.evaluate(nan, "ig-adaptive", max_views=2, n_episodes=2)
     flat = _user_problem("log_likelihood", bad=lambda r: r[0])
     with pytest.raises(
         ac.ConformanceError, match=r"log_likelihood returned shape \(4,\) at step 0"
     ):
-        ac.evaluate(flat, "ig-adaptive", n_views=2, n_episodes=2)
+        ac.evaluate(flat, "ig-adaptive", max_views=2, n_episodes=2)
     short = _user_problem("sample", bad=lambda r: r[:1])
     with pytest.raises(ac.ConformanceError, match=r"sample of 6 views returned shape \(1,\)"):
-        ac.evaluate(short, "ig-adaptive", n_views=2, n_episodes=2)
+        ac.evaluate(short, "ig-adaptive", max_views=2, n_episodes=2)
 
 
 def test_metrics_whose_sums_would_overflow_are_refused():
@@ -428,7 +432,7 @@ def test_metrics_whose_sums_would_overflow_are_refused():
         ac.InvalidProblem, match=r"metrics\['m'\]\[0, 0\] = 1e\+300: beyond MAX_MAGNITUDE"
     ):
         ac.evaluate(
-            p, "ig-adaptive", n_views=2, n_episodes=2, metrics={"m": np.full((4, 6), 1e300)}
+            p, "ig-adaptive", max_views=2, n_episodes=2, metrics={"m": np.full((4, 6), 1e300)}
         )
 
 
@@ -438,5 +442,5 @@ def test_a_bool_in_a_returned_list_is_not_taken_as_view_1():
         match=r"returned view True for episode 1 at step 0: views are integers, not bools",
     ):
         ac.evaluate(
-            _problem(), _Returns(lambda ctx: [0, True, 0][: ctx.n_batch]), n_views=1, n_episodes=3
+            _problem(), _Returns(lambda ctx: [0, True, 0][: ctx.n_batch]), max_views=1, n_episodes=3
         )

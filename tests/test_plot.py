@@ -30,7 +30,7 @@ def table():
     p = ac.Problem(
         [[[0.9, 0.2, 0.5], [0.1, 0.8, 0.5]], [[0.7, 0.7, 0.1], [0.3, 0.3, 0.9]], [[0.5] * 3] * 2]
     )
-    return ac.evaluate(p, ["random", "ig-adaptive", "ig-nonadaptive"], n_views=3, n_episodes=20)
+    return ac.evaluate(p, ["random", "ig-adaptive", "ig-nonadaptive"], max_views=3, n_episodes=20)
 
 
 def test_performance_writes_png_and_svg(tmp_path: Path, table) -> None:

@@ -235,8 +235,8 @@ def test_default_loss_is_implicit_and_matches_the_dense_matrix() -> None:
     np.testing.assert_array_equal(
         ac.expected_loss_after(implicit, probs[0]), ac.expected_loss_after(dense, probs[0])
     )
-    a = ac.evaluate(implicit, ["ig-adaptive", "random"], n_views=3, n_episodes=20, seed=1)
-    b = ac.evaluate(dense, ["ig-adaptive", "random"], n_views=3, n_episodes=20, seed=1)
+    a = ac.evaluate(implicit, ["ig-adaptive", "random"], max_views=3, n_episodes=20, rng=1)
+    b = ac.evaluate(dense, ["ig-adaptive", "random"], max_views=3, n_episodes=20, rng=1)
     pd.testing.assert_frame_equal(a, b)
 
 
@@ -245,7 +245,7 @@ def test_many_hypotheses_need_no_n_by_n_matrix() -> None:
     like = np.full((1, 2, n), 0.5)
     p = ac.Problem(like)
     assert float(ac.expected_loss_after(p, p.initial_belief())[0]) == pytest.approx(1 - 1 / n)
-    df = ac.evaluate(p, "ig-adaptive", n_views=1, n_episodes=2)
+    df = ac.evaluate(p, "ig-adaptive", max_views=1, n_episodes=2)
     assert set(df["loss"]) <= {0.0, 1.0}
     with pytest.raises(ac.LimitExceeded, match=r"loss: the default 0/1 loss of 50000 hypotheses"):
         p.loss  # noqa: B018
@@ -385,7 +385,7 @@ def test_the_largest_allowed_costs_and_losses_keep_every_total_finite():
     )
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # an overflow would warn
-        df = ac.evaluate(big, ["ig-adaptive", "random"], n_views=2, n_episodes=50)
+        df = ac.evaluate(big, ["ig-adaptive", "random"], max_views=2, n_episodes=50)
         means = df.groupby(["policy", "step"])[["cost", "expected_loss", "loss"]].mean()
     assert np.isfinite(df[["cost", "expected_loss", "loss"]].to_numpy()).all()
     assert np.isfinite(means.to_numpy()).all()

@@ -30,13 +30,15 @@ def test_api_tour_values():
 def test_api_tour_harness_values():
     problem = _problem(hypotheses=["mine", "rock"])
     df = ac.evaluate(
-        problem, ["random", "ig-adaptive", "lookahead-2"], n_views=2, n_episodes=1000, seed=0
+        problem, ["random", "ig-adaptive", "lookahead-2"], max_views=2, n_episodes=1000, rng=0
     )
     acc = df[df.step == 1].groupby("policy").correct.mean()
     assert acc.to_dict() == pytest.approx(
         {"ig-adaptive": 0.908, "lookahead-2": 0.908, "random": 0.728}
     )
-    ep = ac.simulate(problem, "ig-adaptive", hypothesis=0, n_views=1, rng=np.random.default_rng(0))
+    ep = ac.simulate(
+        problem, "ig-adaptive", hypothesis=0, max_views=1, rng=np.random.default_rng(0)
+    )
     assert ep.views.tolist() == [0] and ep.decision == 0
 
 

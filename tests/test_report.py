@@ -69,7 +69,7 @@ def test_steps_filter_and_population_sd() -> None:
 
 def test_curves_of_a_real_evaluation_agree_with_the_table() -> None:
     p = ac.Problem([[[0.9, 0.2], [0.1, 0.8]], [[0.6, 0.5], [0.4, 0.5]]])
-    df = ac.evaluate(p, ["ig-adaptive", "random"], n_views=2, n_episodes=30, seed=3)
+    df = ac.evaluate(p, ["ig-adaptive", "random"], max_views=2, n_episodes=30, rng=3)
     curves = curves_from_frame(df, "correct", experiment="e", test_object="obj")
     for c in curves:
         g = df[df.policy == c["policy"]]
@@ -150,7 +150,7 @@ def test_write_evaluation_writes_table_figures_and_summary(tmp_path: Path) -> No
     from activeclass.report import write_evaluation
 
     p = ac.Problem([[[0.9, 0.2], [0.1, 0.8]], [[0.6, 0.5], [0.4, 0.5]]])
-    df = ac.evaluate(p, ["random", "ig-adaptive"], n_views=2, n_episodes=2, seed=1)
+    df = ac.evaluate(p, ["random", "ig-adaptive"], max_views=2, n_episodes=2, rng=1)
     rep = write_evaluation(df, tmp_path / "o", experiment="toy", metrics=["correct"], seed=3,
                            n_episodes=2)  # fmt: skip
     assert [f.name for f in rep.files] == ["results.csv", "accuracy.png", "accuracy.svg",

@@ -98,7 +98,7 @@ def test_offline_greedy_samples_a_continuous_feature_model():
     ig0 = ac.information_gain(p, p.prior)
     assert lazy.order[0] == int(np.argmax(ig0))
     assert lazy.gains[0] == pytest.approx(ig0.max(), abs=0.05)
-    df = ac.evaluate(p, ["ig-nonadaptive", "random"], n_views=2, n_episodes=30, seed=0)
+    df = ac.evaluate(p, ["ig-nonadaptive", "random"], max_views=2, n_episodes=30, rng=0)
     assert set(df.policy) == {"ig-nonadaptive", "random"}
 
 

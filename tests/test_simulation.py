@@ -16,8 +16,8 @@ def _problem(**kw) -> ac.Problem:
 
 def test_episode_record_is_consistent_with_bayes_updates():
     p = _problem()
-    ep = ac.simulate(p, "ig-adaptive", hypothesis=2, n_views=5, rng=np.random.default_rng(7))
-    assert ep.n_views == 5 and len(set(ep.views.tolist())) == 5
+    ep = ac.simulate(p, "ig-adaptive", hypothesis=2, max_views=5, rng=np.random.default_rng(7))
+    assert ep.n_taken == 5 and len(set(ep.views.tolist())) == 5
     b = p.initial_belief()
     np.testing.assert_allclose(ep.beliefs[0], p.prior)
     for t, (v, o) in enumerate(zip(ep.views, ep.outcomes, strict=True)):
@@ -33,13 +33,13 @@ def test_episode_record_is_consistent_with_bayes_updates():
 
 def test_same_seed_same_episode_different_seed_different_outcomes():
     p = _problem()
-    a = ac.simulate(p, "random", hypothesis=0, n_views=6, rng=np.random.default_rng(3))
-    b = ac.simulate(p, "random", hypothesis=0, n_views=6, rng=np.random.default_rng(3))
+    a = ac.simulate(p, "random", hypothesis=0, max_views=6, rng=np.random.default_rng(3))
+    b = ac.simulate(p, "random", hypothesis=0, max_views=6, rng=np.random.default_rng(3))
     np.testing.assert_array_equal(a.views, b.views)
     np.testing.assert_array_equal(a.outcomes, b.outcomes)
     diffs = [
         ac.simulate(
-            p, "random", hypothesis=0, n_views=6, rng=np.random.default_rng(s)
+            p, "random", hypothesis=0, max_views=6, rng=np.random.default_rng(s)
         ).views.tolist()
         for s in range(10)
     ]
@@ -50,7 +50,7 @@ def test_replayed_observations_are_used_as_given():
     p = _problem()
     obs = np.array([2, 0, 1, 1, 0, 2])
     ep = ac.simulate(
-        p, "ig-adaptive", hypothesis=1, n_views=6, rng=np.random.default_rng(0), observations=obs
+        p, "ig-adaptive", hypothesis=1, max_views=6, rng=np.random.default_rng(0), observations=obs
     )
     np.testing.assert_array_equal(ep.outcomes, obs[ep.views])
     b = p.initial_belief()
@@ -63,14 +63,19 @@ def test_replay_errors():
     p = _problem()
     with pytest.raises(ac.InvalidProblem, match="one outcome per view"):
         ac.simulate(
-            p, "random", hypothesis=0, n_views=2, rng=np.random.default_rng(0), observations=[0, 1]
+            p,
+            "random",
+            hypothesis=0,
+            max_views=2,
+            rng=np.random.default_rng(0),
+            observations=[0, 1],
         )
     with pytest.raises(ac.InvalidProblem, match="outcome index out of range"):
         ac.simulate(
             p,
             "random",
             hypothesis=0,
-            n_views=2,
+            max_views=2,
             rng=np.random.default_rng(0),
             observations=[0, 1, 2, 3, 0, 0],
         )
@@ -81,7 +86,7 @@ def test_replay_errors():
             noiseless,
             "fixed",
             hypothesis=0,
-            n_views=2,
+            max_views=2,
             rng=np.random.default_rng(0),
             observations=[0, 1],
         )
@@ -97,21 +102,25 @@ def test_revisits_need_a_view_bound_and_take_repeated_looks():
             stop=ac.stopping.ExpectedLossBelow(0.1),
             rng=np.random.default_rng(0),
         )
-    ep = ac.simulate(p, "ig-adaptive", hypothesis=0, n_views=20, rng=np.random.default_rng(0))
-    assert ep.n_views == 20
+    ep = ac.simulate(p, "ig-adaptive", hypothesis=0, max_views=20, rng=np.random.default_rng(0))
+    assert ep.n_taken == 20
     assert len(set(ep.views.tolist())) < 20  # it looked again at some view
     # repeated looks at one view give independent outcomes
     one = ac.Problem([[[0.5, 0.5], [0.5, 0.5]]], allow_revisit=True)
-    ep = ac.simulate(one, "fixed", hypothesis=0, n_views=40, rng=np.random.default_rng(0))
+    ep = ac.simulate(one, "fixed", hypothesis=0, max_views=40, rng=np.random.default_rng(0))
     assert 5 < int(ep.outcomes.sum()) < 35
 
 
 def test_simulate_validates_arguments():
     p = _problem()
     with pytest.raises(ac.InvalidProblem, match="hypothesis"):
-        ac.simulate(p, "random", hypothesis=9, n_views=1, rng=np.random.default_rng(0))
-    with pytest.raises(ac.InvalidProblem, match="Generator"):
-        ac.simulate(p, "random", hypothesis=0, n_views=1, rng=0)
+        ac.simulate(p, "random", hypothesis=9, max_views=1, rng=np.random.default_rng(0))
+    with pytest.raises(ac.InvalidArgument, match="Generator or an integer seed"):
+        ac.simulate(p, "random", hypothesis=0, max_views=1, rng=1.5)
+    # a seed is a generator's seed: the same episode as default_rng(seed)
+    a = ac.simulate(p, "random", hypothesis=0, max_views=3, rng=4)
+    b = ac.simulate(p, "random", hypothesis=0, max_views=3, rng=np.random.default_rng(4))
+    assert a.views.tolist() == b.views.tolist()
 
 
 class _BadPolicy(ac.policies.Policy):
@@ -134,15 +143,17 @@ def test_policy_choosing_an_unavailable_view_is_an_error():
     with pytest.raises(
         ac.ConformanceError, match="returned view 0 for episode 0 at step 1: not available"
     ):
-        ac.simulate(_problem(), _BadPolicy(), hypothesis=0, n_views=2, rng=np.random.default_rng(0))
+        ac.simulate(
+            _problem(), _BadPolicy(), hypothesis=0, max_views=2, rng=np.random.default_rng(0)
+        )
 
 
 def test_a_select_only_policy_runs_in_the_batched_harness():
-    df = ac.evaluate(_problem(), _SelectOnly(), n_views=3, n_episodes=4)
+    df = ac.evaluate(_problem(), _SelectOnly(), max_views=3, n_episodes=4)
     assert df[df.step > 0].groupby("episode").view.apply(list).tolist() == [[5, 4, 3]] * 4
 
 
 def test_simulate_takes_one_hypothesis():
     p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), prior=[1.0, 0.0])
     with pytest.raises(ac.InvalidProblem, match="one hypothesis"):
-        ac.simulate(p, "random", hypothesis=[0, 1], n_views=1, rng=np.random.default_rng(0))
+        ac.simulate(p, "random", hypothesis=[0, 1], max_views=1, rng=np.random.default_rng(0))

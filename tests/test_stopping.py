@@ -23,7 +23,7 @@ def test_max_views_stops_after_exactly_k(k):
 
 @pytest.mark.parametrize("tau", [0.0, 0.05, 0.2, 0.6])
 def test_expected_loss_below_stops_at_the_first_step_at_or_under_tau(tau):
-    df = ac.evaluate(_problem(), "ig-adaptive", stop=ExpectedLossBelow(tau), n_episodes=30, seed=4)
+    df = ac.evaluate(_problem(), "ig-adaptive", stop=ExpectedLossBelow(tau), n_episodes=30, rng=4)
     for _, g in df.groupby("episode"):
         el = g.expected_loss.to_numpy()
         # every earlier step is above tau; the last is at or under tau unless views ran out
@@ -52,22 +52,22 @@ def test_rules_combine_with_or():
     assert rule.max_views() == 2 and rule.budget() == 10.0
     df = ac.evaluate(_problem(), "ig-adaptive", stop=rule, n_episodes=5)
     assert df.step.max() == 2
-    both = ac.evaluate(_problem(), "ig-adaptive", n_views=3, stop=MaxViews(1), n_episodes=5)
+    both = ac.evaluate(_problem(), "ig-adaptive", max_views=3, stop=MaxViews(1), n_episodes=5)
     assert both.step.max() == 1
 
 
 def test_bad_rules_are_rejected():
-    with pytest.raises(ac.InvalidProblem, match="MaxViews"):
+    with pytest.raises(ac.InvalidArgument, match="MaxViews"):
         MaxViews(-1)
-    with pytest.raises(ac.InvalidProblem, match="tau"):
+    with pytest.raises(ac.InvalidArgument, match="tau"):
         ExpectedLossBelow(float("nan"))
-    with pytest.raises(ac.InvalidProblem, match="Budget"):
+    with pytest.raises(ac.InvalidArgument, match="Budget"):
         Budget(-2.0)
-    with pytest.raises(ac.InvalidProblem, match="must be a number"):
+    with pytest.raises(ac.InvalidArgument, match="must be a number"):
         ExpectedLossBelow("x")
-    with pytest.raises(ac.InvalidProblem, match="must be a number"):
+    with pytest.raises(ac.InvalidArgument, match="must be a number"):
         Budget(None)
-    with pytest.raises(ac.InvalidProblem, match="n_views or a stop rule"):
+    with pytest.raises(ac.InvalidArgument, match="max_views or a stop rule"):
         ac.evaluate(_problem(), "random")
-    with pytest.raises(ac.InvalidProblem, match="StopRule"):
+    with pytest.raises(ac.InvalidArgument, match="StopRule"):
         ac.evaluate(_problem(), "random", stop=3)

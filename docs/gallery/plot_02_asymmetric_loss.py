@@ -30,7 +30,7 @@ print("expected loss of that decision:    ", ac.expected_loss(problem, b))
 rows = []
 for tau in [0.5, 0.1, 0.02]:
     stop = ExpectedLossBelow(tau) | MaxViews(6)
-    df = ac.evaluate(problem, "ig-adaptive", stop=stop, n_episodes=500, seed=0)
+    df = ac.evaluate(problem, "ig-adaptive", stop=stop, n_episodes=500, rng=0)
     last = df.sort_values("step").groupby("episode").tail(1)
     rows.append((tau, last.step.mean(), last.loss.mean()))
     print(

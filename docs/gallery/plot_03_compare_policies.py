@@ -18,9 +18,9 @@ print(problem.n_hypotheses, "hypotheses,", problem.n_views, "views")
 df = ac.evaluate(
     problem,
     ["random", "ig-nonadaptive", "ig-adaptive", "expected-loss"],
-    n_views=6,
+    max_views=6,
     n_episodes=300,
-    seed=0,
+    rng=0,
 )
 print(df.head())
 print(df[df.step == 1].groupby("policy").correct.mean())

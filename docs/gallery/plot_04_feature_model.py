@@ -39,7 +39,7 @@ problem = ac.Problem(model, hypotheses=["mine", "rock"])
 est = model.information_gain_with_se(problem.prior)
 print("information gain per view:", np.round(est.value, 3), "exact:", est.exact)
 df = ac.evaluate(
-    problem, ["random", "ig-adaptive"], n_views=2, n_episodes=300, seed=0
+    problem, ["random", "ig-adaptive"], max_views=2, n_episodes=300, rng=0
 )
 fig, ax = plt.subplots(figsize=(5, 3.2))
 performance(df, "correct", ax=ax, error="sem")

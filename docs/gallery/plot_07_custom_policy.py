@@ -49,7 +49,7 @@ problem = ac.Problem(
 )
 
 policies = ["random", "ig-adaptive", "gain-per-metre"]
-df = ac.evaluate(problem, policies, n_views=5, n_episodes=300, seed=0)
+df = ac.evaluate(problem, policies, max_views=5, n_episodes=300, rng=0)
 last = df[df.step == 5].groupby("policy")[["correct", "cost"]].mean()
 print(last)
 

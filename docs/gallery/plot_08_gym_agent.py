@@ -61,7 +61,7 @@ print(f"mean return over 200 episodes: {np.mean(returns):.3f}")
 # The same agent inside ``evaluate``, against greedy information gain.
 scripted = GymPolicy(agent, name="scripted", observe_taken=True)
 df = ac.evaluate(
-    problem, [scripted, "ig-adaptive"], n_views=3, n_episodes=300, seed=0
+    problem, [scripted, "ig-adaptive"], max_views=3, n_episodes=300, rng=0
 )
 last = df.sort_values("step").groupby(["policy", "episode"]).tail(1)
 print(last.groupby("policy")[["step", "correct", "loss"]].mean())

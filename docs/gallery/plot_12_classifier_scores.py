@@ -99,7 +99,7 @@ observed = classifier_scores(clf, test.reshape(-1, 64)).reshape(len(test), m, 3)
 df = ac.evaluate(
     problem,
     ["random", "ig-adaptive"],
-    n_views=4,
+    max_views=4,
     observations=observed,
     hypotheses=y_test,
     random_orderings=20,

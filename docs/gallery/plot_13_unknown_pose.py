@@ -109,7 +109,7 @@ truth = (y_test[:, None] * m + np.arange(m)).ravel()
 df = ac.evaluate(
     problem,
     ["random", "ig-adaptive"],
-    n_views=4,
+    max_views=4,
     observations=observed,
     hypotheses=truth,
     random_orderings=1,

@@ -112,7 +112,7 @@ bad_calls = {
 for what, call in bad_calls.items():
     try:
         call()
-    except ac.InvalidProblem as err:
+    except ac.InvalidArgument as err:  # InvalidProblem (data) is a subclass of it
         print(f"{what:>24}: {err}")
 
 # %%
@@ -124,7 +124,7 @@ print(check_observation_model(model))
 
 problem = ac.Problem(model, hypotheses=list(model.class_names))
 df = ac.evaluate(
-    problem, ["ig-adaptive", "random"], n_views=5, n_episodes=300, seed=0
+    problem, ["ig-adaptive", "random"], max_views=5, n_episodes=300, rng=0
 )
 fig, ax = plt.subplots(figsize=(5, 3.4))
 for name, g in df.groupby("policy", sort=False):

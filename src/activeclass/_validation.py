@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass.errors import InvalidProblem, LimitExceeded
+from activeclass.errors import InvalidArgument, InvalidProblem, LimitExceeded
 
 #: Most elements of a batch of beliefs, ``n_batch x n_hypotheses`` (2**31 float64 = 16 GiB).
 #: Raise ``activeclass._validation.MAX_BATCH_ELEMENTS`` to allow more.
@@ -248,12 +248,32 @@ def check_int(name: str, value: Any, *, minimum: int = 0) -> int:
 
     Raises
     ------
-    InvalidProblem
-        ``name = value: expected an integer >= minimum``.
+    InvalidArgument
+        ``name = value: expected an integer >= minimum`` (an option, so not
+        ``InvalidProblem``).
     """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InvalidProblem(f"{name} = {value!r}: expected an integer >= {minimum}")
+        raise InvalidArgument(f"{name} = {value!r}: expected an integer >= {minimum}")
     return int(value)
+
+
+def root_seed(name: str, rng: np.random.Generator | int) -> int:
+    """The root seed of a run given ``rng``: an integer ``>= 0`` is the seed itself; a
+    :class:`numpy.random.Generator` gives one draw ``rng.integers(2**63)`` (so the run is
+    reproducible from the generator's state, and consumes it).
+
+    Raises
+    ------
+    InvalidArgument
+        ``rng`` is neither (a bool, a float, a negative integer, a ``RandomState``).
+    """
+    if isinstance(rng, np.random.Generator):
+        return int(rng.integers(2**63))
+    if isinstance(rng, bool) or not isinstance(rng, (int, np.integer)) or rng < 0:
+        raise InvalidArgument(
+            f"{name} = {rng!r}: expected a numpy.random.Generator or an integer seed >= 0"
+        )
+    return int(rng)
 
 
 def check_names(name: str, value: Sequence[str] | None, size: int, prefix: str) -> tuple[str, ...]:

@@ -123,9 +123,6 @@ class Belief:
         object.__setattr__(obj, "log_probs", log_probs)
         return obj
 
-    # The private spelling other branches still call; same method.
-    _trusted = from_normalized
-
     @classmethod
     def from_probs(cls, probs: ArrayLike) -> Belief:
         """A belief from probabilities of shape ``(N,)`` or ``(B, N)`` that sum to 1."""

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._deprecation import UNSET, renamed, renamed_seed
 from activeclass._usercode import checked_outcomes, reset_policy
 from activeclass._validation import (
     as_float_array,
@@ -85,16 +86,16 @@ def _policies(policies: str | Policy | Sequence[str | Policy]) -> list[Policy]:
     elif isinstance(policies, Sequence):
         items = list(policies)
     else:
-        raise InvalidProblem(
+        raise InvalidArgument(
             f"policies: expected a policy name, a Policy or a sequence of them, got {policies!r}"
         )
     if not items:
-        raise InvalidProblem("policies: give at least one policy")
+        raise InvalidArgument("policies: give at least one policy")
     pols = [make(p) for p in items]
     names = [p.name for p in pols]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
-        raise InvalidProblem(
+        raise InvalidArgument(
             f"policies: names must be unique in one evaluation, {sorted(dup)} repeat; pass "
             "name=... to tell them apart"
         )
@@ -116,10 +117,10 @@ def evaluate(
     problem: Problem,
     policies: str | Policy | Sequence[str | Policy],
     *,
-    n_views: int | None = None,
+    max_views: int | None = None,
     stop: StopRule | None = None,
     n_episodes: int | None = None,
-    seed: int = 0,
+    rng: np.random.Generator | int = 0,
     hypotheses: ArrayLike | None = None,
     observations: ArrayLike | None = None,
     metrics: Mapping[str, ArrayLike] | None = None,
@@ -127,6 +128,8 @@ def evaluate(
     batched: bool = True,
     batch_size: int = 4096,
     progress: bool = False,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> pd.DataFrame:
     """Evaluate policies on many episodes; one row per policy x episode x step.
 
@@ -135,14 +138,16 @@ def evaluate(
     problem : Problem
     policies : name, Policy, or a sequence of them
         Names are looked up in :func:`activeclass.policies.make`.
-    n_views, stop : int and/or StopRule
-        When episodes stop (``n_views=k`` is ``MaxViews(k)``).
+    max_views, stop : int and/or StopRule
+        When episodes stop (``max_views=k`` is ``MaxViews(k)``).
     n_episodes : int, optional
         Episodes per deterministic policy. Default: the number of instances when replaying
         ``observations``, otherwise 100.
-    seed : int
-        Root seed; episode ``e`` of every policy uses the ``e``-th spawned stream, so the same
-        seed gives the same table and all policies face the same worlds.
+    rng : int >= 0 or numpy.random.Generator, default 0
+        The run's randomness, as a root seed (a ``Generator`` gives one draw of it:
+        :func:`~activeclass.utils.validation.root_seed`); episode ``e`` of every policy uses
+        the ``e``-th spawned stream, so the same seed gives the same table and all policies
+        face the same worlds.
     hypotheses : int or str array-like, optional
         Without ``observations``: true hypotheses, cycled over episodes (default: drawn from the
         prior). With ``observations``: required, shape ``(n_instances,)``, the true class of each
@@ -163,6 +168,9 @@ def evaluate(
         Episodes per batch (bounds memory).
     progress : bool
         Show a progress bar over policies and batches.
+    n_views, seed
+        Deprecated spellings of ``max_views`` and ``rng`` (a :class:`FutureWarning`; removed
+        in 0.3).
 
     Returns
     -------
@@ -175,18 +183,23 @@ def evaluate(
     Raises
     ------
     InvalidArgument
-        A policy whose :meth:`~activeclass.policies.Policy.supports` gives a reason it cannot
-        run on ``problem`` (exact lookahead on continuous outcomes, ``ec2`` without a table):
-        the message names the policy and the reason, before any episode runs.
+        An option of the wrong type or value (``max_views``, ``stop``, ``rng``, ``n_episodes``,
+        ``batch_size``, the policies), or a policy whose
+        :meth:`~activeclass.policies.Policy.supports` gives a reason it cannot run on
+        ``problem`` (exact lookahead on continuous outcomes, ``ec2`` without a table): the
+        message names the policy and the reason, before any episode runs.
     InvalidProblem
-        Any other argument of the wrong type, shape or value.
+        Data that the problem cannot explain: ``hypotheses``, ``observations`` or ``metrics``
+        of the wrong shape or value (a subclass of ``InvalidArgument``).
     """
     import pandas as pd  # imported here to keep `import activeclass` light for the CLI
 
+    max_views = renamed("evaluate", "n_views", "max_views", n_views, max_views, None)
+    seed = renamed_seed("evaluate", rng, seed)
     inputs = _check_inputs(
         problem,
         policies,
-        n_views=n_views,
+        max_views=max_views,
         stop=stop,
         n_episodes=n_episodes,
         seed=seed,
@@ -253,7 +266,7 @@ def _check_inputs(
     problem: Problem,
     policies: str | Policy | Sequence[str | Policy],
     *,
-    n_views: int | None,
+    max_views: int | None,
     stop: StopRule | None,
     n_episodes: int | None,
     seed: int,
@@ -263,20 +276,19 @@ def _check_inputs(
     random_orderings: int,
     batch_size: int,
 ) -> _Inputs:
-    """Every check of :func:`evaluate`'s arguments, in one place; raises ``InvalidProblem``
-    (``InvalidArgument`` for a policy that says it cannot run on the problem)."""
+    """Every check of :func:`evaluate`'s arguments, in one place; raises ``InvalidArgument``
+    for options and ``InvalidProblem`` for data the problem cannot explain."""
     pols = _policies(policies)
     for pol in pols:
         reason = unsupported(pol, problem)
         if reason is not None:
             raise InvalidArgument(f"policies: {pol.name!r} cannot run on this problem: {reason}")
-    rule = as_stop(stop, n_views)
+    rule = as_stop(stop, max_views)
     t_max = step_bound(problem, rule)
     check_int("random_orderings", random_orderings, minimum=0)
     check_int("batch_size", batch_size, minimum=1)
-    check_int("seed", seed, minimum=0)
     if metrics is not None and not isinstance(metrics, Mapping):
-        raise InvalidProblem(
+        raise InvalidArgument(
             f"metrics: expected a mapping of name -> array, got {type(metrics).__name__}"
         )
 
@@ -339,7 +351,7 @@ def _check_inputs(
         check_finite(f"metrics[{k!r}]", arr)
         check_magnitude(f"metrics[{k!r}]", arr)  # summed over each episode's views
         if k in COLUMNS:
-            raise InvalidProblem(f"metrics: name {k!r} clashes with a standard column")
+            raise InvalidArgument(f"metrics: name {k!r} clashes with a standard column")
         met[k] = arr
     check_evaluation_size(problem, pols, int(n_episodes), random_orderings, t_max, batch_size)
     return _Inputs(
@@ -484,7 +496,7 @@ def _run_reference(
             pol,
             hypothesis=int(worlds.truth[e]),
             stop=inputs.rule,
-            n_views=None,
+            max_views=None,
             rng=episode_rng(seed, e),
             observations=None if obs is None else obs[worlds.instance[e]],
             reset=False,
@@ -552,7 +564,7 @@ def _episode_frame(
     instance: int,
     metric_rows: Mapping[str, NDArray[np.float64]],
 ) -> pd.DataFrame:
-    t = ep.n_views
+    t = ep.n_taken
     views = np.concatenate([[-1], ep.views]).astype(np.intp)
     out0 = np.full((1, *ep.outcomes.shape[1:]), -1, dtype=ep.outcomes.dtype)
     outcomes = np.concatenate([out0, ep.outcomes])

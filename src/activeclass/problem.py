@@ -213,7 +213,19 @@ class Problem:
         # (None: the numpy path; a grouped problem's default target is the class, not the table)
         self._ig_kernel = None if self._classes is not None else _ig_kernel_args(model)
 
-        # prior
+        self._set_prior(prior, n)
+        self._set_costs(costs, start_costs, m)
+        n_dec = self._set_loss(loss, n)
+        self._set_names(hypotheses, views, decisions, n, m, n_dec, loss is None)
+        if not isinstance(allow_revisit, (bool, np.bool_)):
+            raise InvalidProblem(
+                f"allow_revisit = {allow_revisit!r}: expected True or False (a bool, so that "
+                "'false' is not taken as true)"
+            )
+        self._allow_revisit = bool(allow_revisit)
+
+    def _set_prior(self, prior: ArrayLike | None, n: int) -> None:
+        """The prior (uniform when ``None``), checked, and its log."""
         if prior is None:
             pri = np.full(n, 1.0 / n)
         else:
@@ -233,7 +245,8 @@ class Problem:
         with np.errstate(divide="ignore"):
             self._log_prior = _readonly(np.log(pri))
 
-        # costs
+    def _set_costs(self, costs: ArrayLike | None, start_costs: ArrayLike | None, m: int) -> None:
+        """Travel costs ``(M,)`` (per view) or ``(M, M)`` (between views), and start costs."""
         self._unit_costs = costs is None
         if costs is None:
             travel = np.ones((m, m))
@@ -271,7 +284,9 @@ class Problem:
         self._travel_costs = _readonly(travel)
         self._start_costs = _readonly(start)
 
-        # loss (None: the implicit 0/1 loss)
+    def _set_loss(self, loss: ArrayLike | None, n: int) -> int:
+        """The loss (``None``: the implicit 0/1 loss) and whether it is 0/1; returns the number
+        of decisions."""
         lo: NDArray[np.float64] | None = None
         if loss is not None:
             lo = as_float_array("loss", loss, ndim=2)
@@ -293,21 +308,26 @@ class Problem:
             self._is_01 = lo.shape[0] == n_target and bool(
                 np.array_equal(lo, self._class_01_loss())
             )
-        n_dec = n_target if lo is None else lo.shape[0]
+        return n_target if lo is None else int(lo.shape[0])
 
-        # names
+    def _set_names(
+        self,
+        hypotheses: Sequence[str] | None,
+        views: Sequence[str] | None,
+        decisions: Sequence[str] | None,
+        n: int,
+        m: int,
+        n_dec: int,
+        default_loss: bool,
+    ) -> None:
+        """Names of hypotheses, views and decisions (decisions default to the hypotheses, or
+        the classes, under the implicit loss)."""
         self._hypotheses = check_names("hypotheses", hypotheses, n, "h")
         self._views = check_names("views", views, m, "v")
-        if decisions is None and loss is None:
+        if decisions is None and default_loss:
             self._decisions = self._hypotheses if self._class_names is None else self._class_names
         else:
             self._decisions = check_names("decisions", decisions, n_dec, "d")
-        if not isinstance(allow_revisit, (bool, np.bool_)):
-            raise InvalidProblem(
-                f"allow_revisit = {allow_revisit!r}: expected True or False (a bool, so that "
-                "'false' is not taken as true)"
-            )
-        self._allow_revisit = bool(allow_revisit)
 
     def _set_classes(
         self, classes: ArrayLike | None, class_names: Sequence[str] | None, n: int

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._deprecation import UNSET, deprecated, renamed
 from activeclass._usercode import (
     checked_log_likelihood,
     checked_outcomes,
@@ -32,7 +33,13 @@ from activeclass._usercode import (
 )
 from activeclass._validation import as_index_array
 from activeclass.belief import Belief, logsumexp
-from activeclass.errors import ConformanceError, ImpossibleObservation, InvalidProblem, echo
+from activeclass.errors import (
+    ConformanceError,
+    ImpossibleObservation,
+    InvalidArgument,
+    InvalidProblem,
+    echo,
+)
 from activeclass.objectives import bayes_risks
 from activeclass.observation import neg_xlogx as entr
 from activeclass.policies import Policy, StepContext, make
@@ -82,9 +89,15 @@ class Episode:
     loss: float
 
     @property
-    def n_views(self) -> int:
-        """Number of views taken."""
+    def n_taken(self) -> int:
+        """Number of views taken (``n_views`` is only ever the views a problem has)."""
         return int(self.views.size)
+
+    @property
+    def n_views(self) -> int:
+        """Deprecated spelling of :attr:`n_taken` (a :class:`FutureWarning`; removed in 0.3)."""
+        deprecated("Episode.n_views", "Episode.n_taken")
+        return self.n_taken
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +132,7 @@ def step_bound(problem: Problem, stop: StopRule) -> int:
     if problem.allow_revisit:
         if k is None:
             raise InvalidProblem(
-                "with allow_revisit=True an episode could look forever: give n_views or "
+                "with allow_revisit=True an episode could look forever: give max_views or "
                 "ac.stopping.MaxViews(k) as part of the stopping rule"
             )
         return int(k)
@@ -360,41 +373,56 @@ def simulate(
     *,
     hypothesis: int,
     stop: StopRule | None = None,
-    n_views: int | None = None,
-    rng: np.random.Generator,
+    max_views: int | None = None,
+    rng: np.random.Generator | int,
     observations: ArrayLike | None = None,
     reset: bool = True,
+    n_views: Any = UNSET,
 ) -> Episode:
     """Run one episode of ``policy`` with true ``hypothesis``.
 
     Parameters
     ----------
-    stop, n_views : StopRule and/or int
-        When to stop (``n_views=k`` is ``MaxViews(k)``); at least one is needed.
-    rng : numpy.random.Generator
-        The episode's generator (split into policy, outcome and reset streams).
+    stop, max_views : StopRule and/or int
+        When to stop (``max_views=k`` is ``MaxViews(k)``); at least one is needed.
+    rng : numpy.random.Generator or int >= 0
+        The episode's generator, or a seed of one (split into policy, outcome and reset
+        streams).
     observations : array-like of shape (M, ...), optional
         Recorded outcomes of this object at every view, replayed instead of sampling.
     reset : bool, default True
         Call ``policy.reset`` (with the episode's reset stream) first. Pass ``False`` to reuse a
         policy already reset, as the harness does.
+    n_views
+        Deprecated spelling of ``max_views`` (a :class:`FutureWarning`; removed in 0.3).
+
+    Raises
+    ------
+    InvalidArgument
+        An option of the wrong type or value (``max_views``, ``stop``, ``rng``).
+    InvalidProblem
+        A ``hypothesis`` or ``observations`` the problem cannot explain.
 
     Examples
     --------
     >>> import numpy as np, activeclass as ac
     >>> p = ac.Problem([[[1.0, 0.0], [0.0, 1.0]], [[0.5, 0.5], [0.5, 0.5]]])
-    >>> ep = ac.simulate(p, "ig-adaptive", hypothesis=1, n_views=1,
+    >>> ep = ac.simulate(p, "ig-adaptive", hypothesis=1, max_views=1,
     ...                  rng=np.random.default_rng(0))
     >>> ep.views.tolist(), ep.decision, ep.correct
     ([0], 1, True)
     """
+    max_views = renamed("simulate", "n_views", "max_views", n_views, max_views, None)
+    gen: Any = rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
+        gen = np.random.default_rng(int(rng))
     return _simulate_episode(
         problem,
         policy,
         hypothesis=hypothesis,
         stop=stop,
-        n_views=n_views,
-        rng=rng,
+        max_views=max_views,
+        rng=gen,
         observations=observations,
         reset=reset,
         episode=0,
@@ -407,7 +435,7 @@ def _simulate_episode(
     *,
     hypothesis: int,
     stop: StopRule | None,
-    n_views: int | None,
+    max_views: int | None,
     rng: np.random.Generator,
     observations: ArrayLike | None,
     reset: bool,
@@ -416,9 +444,11 @@ def _simulate_episode(
     """:func:`simulate`, with the episode's number in the messages of user-code failures (the
     harness's reference path runs episode ``episode`` through it)."""
     if not isinstance(rng, np.random.Generator):
-        raise InvalidProblem(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+        raise InvalidArgument(
+            f"rng: expected a numpy.random.Generator or an integer seed >= 0, got {rng!r}"
+        )
     pol = make(policy)
-    rule = as_stop(stop, n_views)
+    rule = as_stop(stop, max_views)
     hv = as_index_array("hypothesis", hypothesis, problem.n_hypotheses, what="hypothesis")
     if hv.ndim != 0:
         raise InvalidProblem(f"hypothesis: expected one hypothesis index, got shape {hv.shape}")

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from activeclass._validation import check_int
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidArgument
 from activeclass.problem import Problem
 
 __all__ = ["AnyOf", "Budget", "ExpectedLossBelow", "MaxViews", "StopRule", "as_stop"]
@@ -72,7 +72,7 @@ class ExpectedLossBelow(StopRule):
 
     def __post_init__(self) -> None:
         if not np.isfinite(_number("ExpectedLossBelow", "tau", self.tau)) or self.tau < 0:
-            raise InvalidProblem(f"ExpectedLossBelow: tau = {self.tau!r} must be finite and >= 0")
+            raise InvalidArgument(f"ExpectedLossBelow: tau = {self.tau!r} must be finite and >= 0")
 
     def should_stop(
         self, problem: Problem, n_taken: NDArray[np.intp], expected_loss: NDArray[np.float64]
@@ -88,7 +88,7 @@ class Budget(StopRule):
 
     def __post_init__(self) -> None:
         if not np.isfinite(_number("Budget", "c", self.c)) or self.c < 0:
-            raise InvalidProblem(f"Budget: c = {self.c!r} must be finite and >= 0")
+            raise InvalidArgument(f"Budget: c = {self.c!r} must be finite and >= 0")
 
     def budget(self) -> float | None:
         return float(self.c)
@@ -124,19 +124,19 @@ class AnyOf(StopRule):
 
 def _number(rule: str, name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InvalidProblem(f"{rule}: {name} = {value!r} must be a number")
+        raise InvalidArgument(f"{rule}: {name} = {value!r} must be a number")
     return float(value)
 
 
-def as_stop(stop: StopRule | None, n_views: int | None) -> StopRule:
-    """Combine an explicit rule and an ``n_views`` shorthand into one rule."""
+def as_stop(stop: StopRule | None, max_views: int | None) -> StopRule:
+    """Combine an explicit rule and a ``max_views`` shorthand into one rule."""
     rules: list[StopRule] = []
-    if n_views is not None:
-        rules.append(MaxViews(n_views))
+    if max_views is not None:
+        rules.append(MaxViews(max_views))
     if stop is not None:
         if not isinstance(stop, StopRule):
-            raise InvalidProblem(f"stop: expected a StopRule (MaxViews, ...), got {stop!r}")
+            raise InvalidArgument(f"stop: expected a StopRule (MaxViews, ...), got {stop!r}")
         rules.append(stop)
     if not rules:
-        raise InvalidProblem("give n_views or a stop rule (e.g. ac.stopping.MaxViews(5))")
+        raise InvalidArgument("give max_views or a stop rule (e.g. ac.stopping.MaxViews(5))")
     return rules[0] if len(rules) == 1 else AnyOf(tuple(rules))

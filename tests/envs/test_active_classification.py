@@ -122,13 +122,13 @@ def test_gym_policy_runs_in_evaluate_beside_builtin_policies():
         return int(np.argmax(ac.information_gain(p, obs)))
 
     df = ac.evaluate(
-        p, [GymPolicy(ig_agent, name="agent"), "ig-adaptive"], n_views=1, n_episodes=20
+        p, [GymPolicy(ig_agent, name="agent"), "ig-adaptive"], max_views=1, n_episodes=20
     )
     a = df[df.policy == "agent"].view.to_numpy()
     b = df[df.policy == "ig-adaptive"].view.to_numpy()
     np.testing.assert_array_equal(a, b)
     # a decide action stops the episode at once
-    df = ac.evaluate(p, GymPolicy(lambda obs: 2, name="decider"), n_views=2, n_episodes=3)
+    df = ac.evaluate(p, GymPolicy(lambda obs: 2, name="decider"), max_views=2, n_episodes=3)
     assert df.step.max() == 0
 
 
@@ -296,13 +296,13 @@ def _preferring(order):
 def test_gym_policy_with_the_mask_never_picks_a_taken_view():
     p = _problem()
     masked = GymPolicy(_preferring([1, 0]), name="masked", masked=True)
-    df = ac.evaluate(p, masked, n_views=2, n_episodes=30, seed=0)
+    df = ac.evaluate(p, masked, max_views=2, n_episodes=30, rng=0)
     for _, ep in df.groupby("episode"):
         views = ep.view.to_numpy()[1:]
         assert views.tolist() == [1, 0]  # both views, in preference order, never a repeat
     # without the mask, the same preference picks the taken view 1 again: counted as "stop"
     blind = GymPolicy(lambda obs: 1, name="blind")
-    df = ac.evaluate(p, blind, n_views=2, n_episodes=5, seed=0)
+    df = ac.evaluate(p, blind, max_views=2, n_episodes=5, rng=0)
     assert df.step.max() == 1
 
 
@@ -314,7 +314,7 @@ def test_gym_policy_mask_matches_the_environment():
         seen.append(mask.copy())
         return 0 if mask[0] else 2
 
-    ac.evaluate(p, GymPolicy(agent, masked=True), n_views=2, n_episodes=1, seed=0)
+    ac.evaluate(p, GymPolicy(agent, masked=True), max_views=2, n_episodes=1, rng=0)
     env = ActiveClassificationEnv(p)
     env.reset(seed=0)
     first = env.action_masks()
@@ -323,7 +323,7 @@ def test_gym_policy_mask_matches_the_environment():
     np.testing.assert_array_equal(seen[1], env.action_masks())
     auto = GymPolicy(agent, masked=True, decide="auto")
     seen.clear()
-    ac.evaluate(p, auto, n_views=1, n_episodes=1, seed=0)
+    ac.evaluate(p, auto, max_views=1, n_episodes=1, rng=0)
     assert seen[0].shape == (p.n_views,)
     with pytest.raises(ac.InvalidArgument, match="decide = 'later'"):
         GymPolicy(agent, decide="later")
@@ -337,7 +337,7 @@ def test_score_own_decisions_charges_the_agent_not_the_bayes_decision():
         return 1 if mask[1] else p.n_views + int(np.argmin(obs))
 
     pol = GymPolicy(contrarian, name="contrarian", masked=True)
-    df = ac.evaluate(p, [pol, "ig-adaptive"], n_views=2, n_episodes=40, seed=3)
+    df = ac.evaluate(p, [pol, "ig-adaptive"], max_views=2, n_episodes=40, rng=3)
     scored = pol.score_own_decisions(p, df)
     last = scored[scored.policy == "contrarian"].groupby("episode").tail(1)
     assert last.agent_decided.all() and (last.step == 1).all()
@@ -356,7 +356,7 @@ def test_score_own_decisions_charges_the_agent_not_the_bayes_decision():
 def test_score_own_decisions_keeps_the_bayes_decision_when_the_budget_ends_the_episode():
     p = _problem()
     pol = GymPolicy(_preferring([0, 1]), masked=True)
-    df = ac.evaluate(p, pol, n_views=2, n_episodes=10, seed=0)
+    df = ac.evaluate(p, pol, max_views=2, n_episodes=10, rng=0)
     scored = pol.score_own_decisions(p, df)
     assert not scored.agent_decided.any()
     pd_testing = pytest.importorskip("pandas.testing")
@@ -380,7 +380,7 @@ def test_gym_policy_from_a_maskable_model_passes_the_mask():
     model = _FakeMaskableModel()
     pol = GymPolicy.from_model(model, name="maskable")
     assert pol.masked
-    df = ac.evaluate(p, pol, n_views=2, n_episodes=3, seed=0)
+    df = ac.evaluate(p, pol, max_views=2, n_episodes=3, rng=0)
     assert all(ep.view.tolist()[1:] == [0, 1] for _, ep in df.groupby("episode"))
     assert model.masks[0].dtype == bool and model.masks[-1].tolist() == [
         False,
@@ -505,4 +505,4 @@ def test_reset_refuses_bad_seeds_and_options(seed):
 
 def test_a_gym_policy_returning_a_float_is_refused_not_rounded():
     with pytest.raises(InvalidAction, match=r"action = 1.7"):
-        ac.evaluate(_problem(), GymPolicy(lambda obs: 1.7), n_views=1, n_episodes=2)
+        ac.evaluate(_problem(), GymPolicy(lambda obs: 1.7), max_views=1, n_episodes=2)

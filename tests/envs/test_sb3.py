@@ -44,7 +44,7 @@ def test_make_vec_env_masks_and_a_short_maskable_ppo_run():
     pol = GymPolicy.from_model(model, observe_taken=True)
     assert pol.masked
     p = ac.envs.demo_problem()
-    df = pol.score_own_decisions(p, ac.evaluate(p, pol, n_views=3, n_episodes=10, seed=0))
+    df = pol.score_own_decisions(p, ac.evaluate(p, pol, max_views=3, n_episodes=10, rng=0))
     for _, ep in df.groupby("episode"):
         views = ep.view.to_numpy()[1:]
         assert len(set(views.tolist())) == len(views)  # the mask: never a view twice

@@ -32,6 +32,6 @@ def test_readme_feature_model_example() -> None:
     b = ac.update(problem, problem.initial_belief(), 1, [np.nan, 0.9])
     np.testing.assert_allclose(b.probs.round(3), [0.925, 0.075])
 
-    df = ac.evaluate(problem, ["random", "ig-adaptive"], n_views=2, n_episodes=200, seed=0)
+    df = ac.evaluate(problem, ["random", "ig-adaptive"], max_views=2, n_episodes=200, rng=0)
     acc = df.groupby(["policy", "step"])["correct"].mean().unstack()
     assert acc.loc["ig-adaptive", 1] > acc.loc["random", 1]

@@ -113,7 +113,7 @@ def test_a_view_specific_signal_is_found_and_used_by_the_planner() -> None:
     ig = model.information_gain(np.array([0.5, 0.5, 0.0]))
     assert int(np.argmax(ig)) == 2
     problem = ac.Problem(model)
-    df = ac.evaluate(problem, ["ig-adaptive"], n_views=1, n_episodes=4, seed=0)
+    df = ac.evaluate(problem, ["ig-adaptive"], max_views=1, n_episodes=4, rng=0)
     assert len(df)
 
 
@@ -153,7 +153,7 @@ def test_fractional_labels_views_and_window_offsets_are_refused_not_truncated():
         ScoreKDE(pts, [0, 1], [0, 0], 2, 1, window=(0.5,))
     with pytest.raises(InvalidArgument, match=r"window = \[0\]: expected a tuple"):
         ScoreKDE(pts, [0, 1], [0, 0], 2, 1, window=[0])  # type: ignore[arg-type]
-    with pytest.raises(InvalidProblem, match=r"n_classes = 2.0: expected an integer >= 1"):
+    with pytest.raises(InvalidArgument, match=r"n_classes = 2.0: expected an integer >= 1"):
         ScoreKDE(pts, [0, 1], [0, 0], 2.0, 1)  # type: ignore[arg-type]
 
 

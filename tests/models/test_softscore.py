@@ -203,7 +203,7 @@ def test_bad_arguments() -> None:
 def test_evaluate_and_policies_run_unchanged_on_the_soft_model() -> None:
     table, samples = _discrete()
     problem = ac.Problem(SoftScoreModel(OneHot(table), samples))
-    df = ac.evaluate(problem, ["random", "ig-adaptive"], n_views=2, n_episodes=8, seed=0)
+    df = ac.evaluate(problem, ["random", "ig-adaptive"], max_views=2, n_episodes=8, rng=0)
     assert set(df["policy"]) == {"random", "ig-adaptive"}
 
 

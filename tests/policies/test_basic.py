@@ -59,7 +59,7 @@ def test_random_single_select_needs_reset_and_uses_its_rng():
 
 def test_random_orderings_differ_between_episodes():
     p = _problem()
-    df = ac.evaluate(p, "random", n_views=6, n_episodes=20, seed=1, random_orderings=20)
+    df = ac.evaluate(p, "random", max_views=6, n_episodes=20, rng=1, random_orderings=20)
     orders = {tuple(g.view.tolist()[1:]) for _, g in df.groupby("episode")}
     assert len(orders) > 10
     # every episode is a permutation of the views
@@ -69,25 +69,25 @@ def test_random_orderings_differ_between_episodes():
 def test_fixed_order_follows_the_order_and_stops_when_exhausted():
     p = _problem()
     ep = ac.simulate(
-        p, FixedOrder([4, 1, 2]), hypothesis=0, n_views=6, rng=np.random.default_rng(0)
+        p, FixedOrder([4, 1, 2]), hypothesis=0, max_views=6, rng=np.random.default_rng(0)
     )
     assert ep.views.tolist() == [4, 1, 2]
-    ep = ac.simulate(p, "fixed", hypothesis=0, n_views=3, rng=np.random.default_rng(0))
+    ep = ac.simulate(p, "fixed", hypothesis=0, max_views=3, rng=np.random.default_rng(0))
     assert ep.views.tolist() == [0, 1, 2]
 
 
 def test_fixed_order_rejects_bad_views():
     p = _problem()
     with pytest.raises(ac.InvalidProblem, match="order"):
-        ac.simulate(p, FixedOrder([0, 9]), hypothesis=0, n_views=2, rng=np.random.default_rng(0))
+        ac.simulate(p, FixedOrder([0, 9]), hypothesis=0, max_views=2, rng=np.random.default_rng(0))
 
 
 def test_sorted_by_key_both_directions():
     p = _problem()
     key = np.array([3.0, 1.0, 5.0, 1.0, 0.0, 2.0])
-    down = ac.simulate(p, SortedBy(key), hypothesis=0, n_views=6, rng=np.random.default_rng(0))
+    down = ac.simulate(p, SortedBy(key), hypothesis=0, max_views=6, rng=np.random.default_rng(0))
     up = ac.simulate(
-        p, SortedBy(key, descending=False), hypothesis=0, n_views=6, rng=np.random.default_rng(0)
+        p, SortedBy(key, descending=False), hypothesis=0, max_views=6, rng=np.random.default_rng(0)
     )
     assert down.views.tolist() == [2, 0, 5, 1, 3, 4]
     assert up.views.tolist() == [4, 1, 3, 5, 0, 2]  # ties keep index order
@@ -99,16 +99,18 @@ def test_sorted_by_callable_and_bad_key():
         p,
         SortedBy(lambda prob: -np.arange(prob.n_views)),
         hypothesis=0,
-        n_views=2,
+        max_views=2,
         rng=np.random.default_rng(0),
     )
     assert ep.views.tolist() == [0, 1]
     with pytest.raises(ac.InvalidProblem, match="one score per view"):
-        ac.simulate(p, SortedBy([1.0, 2.0]), hypothesis=0, n_views=1, rng=np.random.default_rng(0))
+        ac.simulate(
+            p, SortedBy([1.0, 2.0]), hypothesis=0, max_views=1, rng=np.random.default_rng(0)
+        )
 
 
 def test_random_does_not_always_take_the_decisive_view_first():
-    df = ac.evaluate(decisive_problem(), "random", n_views=1, n_episodes=1, seed=0)
+    df = ac.evaluate(decisive_problem(), "random", max_views=1, n_episodes=1, rng=0)
     first = df[df.step == 1].view
     assert len(first) == 100  # random_orderings
     assert 0.05 < (first == 3).mean() < 0.35  # about 1/6
@@ -123,13 +125,13 @@ def test_random_does_not_always_take_the_decisive_view_first():
 )
 def test_ordered_policies_follow_their_order_with_revisits(policy, expected):
     p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), allow_revisit=True)
-    ep = ac.simulate(p, policy, hypothesis=0, n_views=6, rng=np.random.default_rng(0))
+    ep = ac.simulate(p, policy, hypothesis=0, max_views=6, rng=np.random.default_rng(0))
     assert ep.views.tolist() == expected
 
 
 def test_fixed_order_needs_a_view_and_a_reset():
     p = ac.Problem(np.array([[[0.9, 0.2], [0.1, 0.8]]] * 3), prior=[1.0, 0.0])
     with pytest.raises(ac.InvalidProblem, match="at least one view"):
-        ac.evaluate(p, ac.policies.FixedOrder([]), n_views=1)
+        ac.evaluate(p, ac.policies.FixedOrder([]), max_views=1)
     with pytest.raises(ac.InvalidProblem, match="reset"):
         ac.policies.FixedOrder().select(p, p.initial_belief(), [])

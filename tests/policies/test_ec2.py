@@ -76,20 +76,20 @@ def test_sampled_draws_follow_the_seed_and_the_history_not_u() -> None:
 
 def test_batched_equals_single_and_stops() -> None:
     p = random_noisy_instance(3, 5, concentration=0.4, rng=np.random.default_rng(2))
-    a = ac.evaluate(p, [EC2()], n_views=5, n_episodes=30, seed=4, batched=True)
-    b = ac.evaluate(p, [EC2()], n_views=5, n_episodes=30, seed=4, batched=False)
+    a = ac.evaluate(p, [EC2()], max_views=5, n_episodes=30, rng=4, batched=True)
+    b = ac.evaluate(p, [EC2()], max_views=5, n_episodes=30, rng=4, batched=False)
     assert a.view.tolist() == b.view.tolist()
-    s = ac.evaluate(p, [EC2(mode="sampled", n_samples=64)], n_views=5, n_episodes=10, seed=4)
+    s = ac.evaluate(p, [EC2(mode="sampled", n_samples=64)], max_views=5, n_episodes=10, rng=4)
     t = ac.evaluate(
-        p, [EC2(mode="sampled", n_samples=64)], n_views=5, n_episodes=10, seed=4, batched=False
+        p, [EC2(mode="sampled", n_samples=64)], max_views=5, n_episodes=10, rng=4, batched=False
     )
     assert s.view.tolist() == t.view.tolist()
 
 
 def test_bad_arguments() -> None:
-    with pytest.raises(ac.InvalidProblem, match="mode"):
+    with pytest.raises(ac.InvalidArgument, match="mode"):
         EC2(mode="fast")
-    with pytest.raises(ac.InvalidProblem, match="seed = -1"):
+    with pytest.raises(ac.InvalidArgument, match="seed = -1"):
         EC2(seed=-1)
     p = random_noisy_instance(2, 6, rng=np.random.default_rng(0))
     with pytest.raises(ac.InvalidProblem, match="max_realizations"):
@@ -187,7 +187,7 @@ def test_class_partition_cuts_nothing_with_an_uninformative_view() -> None:
 
 def test_class_partition_skips_the_pose_view_and_samples_agree() -> None:
     p = pose_problem(n_classes=2, n_poses=4, accuracy=0.9)
-    b = ac.Belief._trusted(p.log_prior[None])
+    b = ac.Belief.from_normalized(p.log_prior[None])
     ctx = ac.policies.history_context(p, [])
     exact, sampled = EC2(), EC2(mode="sampled", n_samples=4000)
     exact.reset(p, rng=np.random.default_rng(0))
@@ -217,13 +217,13 @@ def test_class_partition_runs_on_a_score_model_and_batched_equals_single() -> No
     p = ac.Problem(model, classes=model.classes)
     # auto and sampled: the model is not enumerable, so both draw through the model
     for pol in (EC2(), EC2(mode="sampled", n_samples=8)):
-        a = ac.evaluate(p, [pol], n_views=3, n_episodes=12, seed=2, batched=True)
-        b = ac.evaluate(p, [pol], n_views=3, n_episodes=12, seed=2, batched=False)
+        a = ac.evaluate(p, [pol], max_views=3, n_episodes=12, rng=2, batched=True)
+        b = ac.evaluate(p, [pol], max_views=3, n_episodes=12, rng=2, batched=False)
         assert a.view.tolist() == b.view.tolist()
 
 
 def test_class_partition_bad_arguments() -> None:
-    with pytest.raises(ac.InvalidProblem, match="partition = 'pose'"):
+    with pytest.raises(ac.InvalidArgument, match="partition = 'pose'"):
         EC2(partition="pose")
     from activeclass.models import FeatureModel, Gaussian
 

@@ -47,15 +47,15 @@ def test_gbs_bound_against_the_exact_optimum(seed: int) -> None:
 def test_stops_when_version_space_is_final() -> None:
     # h1 and h2 cannot be told apart: after view 0 shows outcome 1, nothing is left to learn
     p = ac.Problem([[[1, 0, 0], [0, 1, 1]], [[1, 0, 0], [0, 1, 1]]])
-    ep = ac.simulate(p, "gbs", hypothesis=1, n_views=2, rng=np.random.default_rng(0))
+    ep = ac.simulate(p, "gbs", hypothesis=1, max_views=2, rng=np.random.default_rng(0))
     assert ep.views.tolist() == [0]
 
 
 def test_batched_equals_single() -> None:
     rng = np.random.default_rng(3)
     p = random_noiseless_instance(6, 8, n_outcomes=3, prior="dirichlet", rng=rng)
-    a = ac.evaluate(p, ["gbs"], n_views=8, n_episodes=40, seed=2, batched=True)
-    b = ac.evaluate(p, ["gbs"], n_views=8, n_episodes=40, seed=2, batched=False)
+    a = ac.evaluate(p, ["gbs"], max_views=8, n_episodes=40, rng=2, batched=True)
+    b = ac.evaluate(p, ["gbs"], max_views=8, n_episodes=40, rng=2, batched=False)
     assert a.view.tolist() == b.view.tolist()
 
 

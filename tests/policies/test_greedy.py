@@ -24,14 +24,14 @@ from problems import (
 )
 def test_greedy_policies_take_the_decisive_view_first(name):
     p = decisive_problem()
-    df = ac.evaluate(p, name, n_views=1, n_episodes=20, seed=0)
+    df = ac.evaluate(p, name, max_views=1, n_episodes=20, rng=0)
     assert (df[df.step == 1].view == 3).all()
 
 
 @pytest.mark.parametrize("seed", range(5))
 def test_cost_aware_equals_ig_adaptive_with_unit_costs_noiseless_binary(seed):
     p = noiseless_binary_problem(seed)
-    df = ac.evaluate(p, ["cost-aware", "ig-adaptive"], n_views=5, n_episodes=30, seed=seed)
+    df = ac.evaluate(p, ["cost-aware", "ig-adaptive"], max_views=5, n_episodes=30, rng=seed)
     a = df[df.policy == "cost-aware"].view.to_numpy()
     b = df[df.policy == "ig-adaptive"].view.to_numpy()
     np.testing.assert_array_equal(a, b)
@@ -56,7 +56,7 @@ def test_cost_aware_prefers_a_near_view_over_a_marginally_better_far_one():
         [
             ac.policies.FixedOrder([2], name="first"),
         ],
-        n_views=1,
+        max_views=1,
         n_episodes=1,
     )
     assert df.view.iloc[-1] == 2
@@ -68,13 +68,13 @@ def test_cost_aware_prefers_a_near_view_over_a_marginally_better_far_one():
 
 
 def test_cost_aware_rejects_bad_epsilon():
-    with pytest.raises(ac.InvalidProblem, match="epsilon"):
+    with pytest.raises(ac.InvalidArgument, match="epsilon"):
         CostAware(epsilon=0.0)
 
 
 def test_nonadaptive_order_is_fixed_across_episodes_and_adaptive_is_not():
     p = random_problem(5, m=6, o=3, n=5)
-    df = ac.evaluate(p, ["ig-nonadaptive", "ig-adaptive"], n_views=6, n_episodes=40, seed=2)
+    df = ac.evaluate(p, ["ig-nonadaptive", "ig-adaptive"], max_views=6, n_episodes=40, rng=2)
     na = {tuple(g.view.tolist()) for _, g in df[df.policy == "ig-nonadaptive"].groupby("episode")}
     ad = {tuple(g.view.tolist()) for _, g in df[df.policy == "ig-adaptive"].groupby("episode")}
     assert len(na) == 1
@@ -96,7 +96,7 @@ def test_enumerating_planners_compile_a_feature_model():
     views = np.tile(np.arange(3), 15)
     worlds = model.sample(views, np.repeat(truth, 3), rng=rng)  # (45, K)
     codes = model.encode(views, worlds).reshape(15, 3)
-    kw = dict(n_views=3, hypotheses=truth, seed=4)
+    kw = dict(max_views=3, hypotheses=truth, rng=4)
     a = ac.evaluate(feat, names, observations=worlds.reshape(15, 3, -1), **kw)
     b = ac.evaluate(table, names, observations=codes, **kw)
     np.testing.assert_array_equal(a.view, b.view)
@@ -114,7 +114,7 @@ def test_cost_aware_moves_when_repeated_looks_are_free():
 
 
 def test_cost_aware_rejects_an_epsilon_that_is_not_a_number():
-    with pytest.raises(ac.InvalidProblem, match="number"):
+    with pytest.raises(ac.InvalidArgument, match="number"):
         ac.policies.CostAware("x")
 
 
@@ -157,10 +157,10 @@ def test_class_objective_skips_a_pose_only_view_that_the_joint_one_takes(name):
     p = pose_problem()
     ig = ac.information_gain(p, p.initial_belief(), target="hypothesis")
     assert ig.argmax() == 0  # the pose view has the highest joint gain
-    df = ac.evaluate(p, [name], n_views=1, n_episodes=20, seed=0)
+    df = ac.evaluate(p, [name], max_views=1, n_episodes=20, rng=0)
     assert set(df[df.step == 1].view) == {1}
     if name != "cost-aware":
-        joint = ac.evaluate(p, [f"{name}-joint"], n_views=1, n_episodes=20, seed=0)
+        joint = ac.evaluate(p, [f"{name}-joint"], max_views=1, n_episodes=20, rng=0)
         assert set(joint[joint.step == 1].view) == {0}
         assert ac.policies.make(f"{name}-joint").target == "hypothesis"
 
@@ -168,8 +168,8 @@ def test_class_objective_skips_a_pose_only_view_that_the_joint_one_takes(name):
 def test_class_objective_batched_equals_single():
     p = pose_problem(n_classes=3, n_poses=3, accuracy=0.7)
     for name in ("ig-adaptive", "ig-nonadaptive", "ig-adaptive-joint"):
-        a = ac.evaluate(p, [name], n_views=3, n_episodes=25, seed=3, batched=True)
-        b = ac.evaluate(p, [name], n_views=3, n_episodes=25, seed=3, batched=False)
+        a = ac.evaluate(p, [name], max_views=3, n_episodes=25, rng=3, batched=True)
+        b = ac.evaluate(p, [name], max_views=3, n_episodes=25, rng=3, batched=False)
         assert a.view.tolist() == b.view.tolist()
         assert a.correct.tolist() == b.correct.tolist()
 

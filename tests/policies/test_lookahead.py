@@ -15,7 +15,7 @@ from problems import decisive_problem, pose_problem, random_problem
 
 def test_lookahead_two_takes_the_decisive_view_within_its_horizon():
     # any two-view tree containing view 3 reaches zero loss, so the tie may put it second
-    df = ac.evaluate(decisive_problem(), "lookahead-2", n_views=2, n_episodes=20, seed=0)
+    df = ac.evaluate(decisive_problem(), "lookahead-2", max_views=2, n_episodes=20, rng=0)
     took = df[df.step > 0].groupby("episode").view.apply(lambda v: 3 in set(v))
     assert took.all()
     assert (df[df.step == 2].expected_loss == 0).all()
@@ -27,7 +27,7 @@ def test_lookahead_depth_one_equals_the_greedy_policies(seed):
     la_ig = Lookahead(1, "ig", name="la-ig")
     la_loss = Lookahead(1, "loss", name="la-loss")
     df = ac.evaluate(
-        p, [la_ig, "ig-adaptive", la_loss, "expected-loss"], n_views=4, n_episodes=25, seed=seed
+        p, [la_ig, "ig-adaptive", la_loss, "expected-loss"], max_views=4, n_episodes=25, rng=seed
     )
     v = {k: g.view.to_numpy() for k, g in df.groupby("policy")}
     np.testing.assert_array_equal(v["la-ig"], v["ig-adaptive"])
@@ -81,7 +81,7 @@ def test_lookahead_refuses_huge_trees():
     assert "lower the depth" in pol.supports(p)
     assert ac.policies.make("lookahead-1").supports(p) is None
     with pytest.raises(ac.InvalidArgument, match=r"'lookahead-6' cannot run.*lower the depth"):
-        ac.evaluate(p, "lookahead-6", n_views=1, n_episodes=1)
+        ac.evaluate(p, "lookahead-6", max_views=1, n_episodes=1)
     # ... and still refused by the planner itself when called directly, naming the sampled
     # variant, a registered policy that plans this problem
     ctx = ac.policies.history_context(p, [])
@@ -131,5 +131,5 @@ def test_lookahead_on_the_class_skips_the_pose_view(name):
     p = pose_problem()
     for objective, target, first in (("ig", None, 1), ("loss", None, 1), ("ig", "hypothesis", 0)):
         pol = ac.policies.make(name, objective=objective, target=target)
-        df = ac.evaluate(p, [pol], n_views=1, n_episodes=10, seed=0)
+        df = ac.evaluate(p, [pol], max_views=1, n_episodes=10, rng=0)
         assert set(df[df.step == 1].view) == {first}, (objective, target)

@@ -103,7 +103,7 @@ def test_batched_equals_row_by_row_and_runs_in_the_harness() -> None:
     batch = pol.select_batch(p, bel, ctx)
     rows = [int(pol.select_batch(p, bel[i : i + 1], ctx.row(i))[0]) for i in range(12)]
     assert batch.tolist() == rows
-    df = ac.evaluate(p, [pol], n_views=3, n_episodes=10, seed=0)
+    df = ac.evaluate(p, [pol], max_views=3, n_episodes=10, rng=0)
     assert set(df["policy"]) == {"lookahead-2-s16"}
 
 
@@ -183,15 +183,15 @@ def test_registry_names_build_sampled_and_racing_policies() -> None:
 
 
 def test_bad_arguments() -> None:
-    with pytest.raises(ac.InvalidProblem, match="max_samples"):
+    with pytest.raises(ac.InvalidArgument, match="max_samples"):
         SampledLookahead(2, 16, max_samples=8)
-    with pytest.raises(ac.InvalidProblem, match="max_samples"):
+    with pytest.raises(ac.InvalidArgument, match="max_samples"):
         SampledLookahead(2, None, max_samples=8)
-    with pytest.raises(ac.InvalidProblem, match="z = -1"):
+    with pytest.raises(ac.InvalidArgument, match="z = -1"):
         SampledLookahead(2, 4, z=-1.0)
-    with pytest.raises(ac.InvalidProblem, match="n_samples"):
+    with pytest.raises(ac.InvalidArgument, match="n_samples"):
         SampledLookahead(2, 0)
-    with pytest.raises(ac.InvalidProblem, match="objective"):
+    with pytest.raises(ac.InvalidArgument, match="objective"):
         SampledLookahead(2, 4, "nope")
-    with pytest.raises(ac.InvalidProblem, match="depth"):
+    with pytest.raises(ac.InvalidArgument, match="depth"):
         SampledLookahead(0)

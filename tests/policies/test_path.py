@@ -22,16 +22,16 @@ def test_path_receding_horizon_respects_the_horizon_and_runs_in_the_harness():
     p = ac.Problem(lik, costs=costs, start_costs=pos)
     near = PathRecedingHorizon(horizon_cost=2.0)
     far = PathRecedingHorizon(horizon_cost=10.0, name="path-far")
-    df = ac.evaluate(p, [near, far], n_views=2, n_episodes=3, seed=0)
+    df = ac.evaluate(p, [near, far], max_views=2, n_episodes=3, rng=0)
     first = df[df.step == 1].groupby("policy").view.unique()
     assert first["path-rh"].tolist() == [2]  # view 5 lies beyond the horizon
     assert first["path-far"].tolist() == [5]  # same set {2, 5}: the better first view
 
 
 def test_path_receding_horizon_rejects_bad_horizon():
-    with pytest.raises(ac.InvalidProblem, match="horizon_cost"):
+    with pytest.raises(ac.InvalidArgument, match="horizon_cost"):
         PathRecedingHorizon(horizon_cost=-1.0)
-    with pytest.raises(ac.InvalidProblem, match=r"seed = 1\.5"):
+    with pytest.raises(ac.InvalidArgument, match=r"seed = 1\.5"):
         PathRecedingHorizon(seed=1.5)  # type: ignore[arg-type]
 
 
@@ -41,7 +41,7 @@ def test_monte_carlo_path_rh_select_matches_the_harness_and_ignores_u():
     lik = rng.dirichlet(np.full(3, 0.7), size=(5, 3)).transpose(0, 2, 1)
     p = ac.Problem(lik, costs=line_costs(5))
     pol = PathRecedingHorizon(horizon_cost=3.0, max_tuples=1, n_samples=32)
-    df = ac.evaluate(p, [pol], n_views=3, n_episodes=4, seed=1)
+    df = ac.evaluate(p, [pol], max_views=3, n_episodes=4, rng=1)
     assert len(df[df.step >= 1]) == 12
     for _, ep in df[df.step >= 1].groupby("episode"):
         ep = ep.sort_values("step")
@@ -68,7 +68,7 @@ def test_path_rh_with_free_repeated_looks_plans_a_bounded_path():
 
     ac.setfunctions.SetGain.add = counting_add
     try:
-        ac.simulate(p, pol, hypothesis=0, n_views=1, rng=np.random.default_rng(0), reset=False)
+        ac.simulate(p, pol, hypothesis=0, max_views=1, rng=np.random.default_rng(0), reset=False)
     finally:
         ac.setfunctions.SetGain.add = original
     # at most M candidates x M views per path
@@ -76,5 +76,5 @@ def test_path_rh_with_free_repeated_looks_plans_a_bounded_path():
 
 
 def test_path_receding_horizon_rejects_a_horizon_that_is_not_a_number():
-    with pytest.raises(ac.InvalidProblem, match="number"):
+    with pytest.raises(ac.InvalidArgument, match="number"):
         ac.policies.PathRecedingHorizon("x")

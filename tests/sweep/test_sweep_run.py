@@ -40,7 +40,7 @@ def test_trial_rows_equal_a_direct_evaluate_call(tmp_path):
              and t.config["seed"] == 1 and t.config["problem"]["params"]["n_hypotheses"] == 5)  # fmt: skip
     # the trial = random_problem drawn from the trial seed's problem stream + evaluate
     problem = random_problem(5, 5, 2, 0.1, rng=problem_rng(1))
-    ref = ac.evaluate(problem, ["random"], n_views=3, n_episodes=6, seed=1, random_orderings=6)
+    ref = ac.evaluate(problem, ["random"], max_views=3, n_episodes=6, rng=1, random_orderings=6)
     got = df[df["trial"] == t.key][list(ref.columns)].reset_index(drop=True)
     pd.testing.assert_frame_equal(got, ref, check_exact=True, check_dtype=False)
 

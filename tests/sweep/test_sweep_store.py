@@ -40,7 +40,7 @@ def filled_store(path: Path) -> Store:
 
 def test_table_encoding_round_trips_exactly():
     p = ac.Problem(np.array([[[0.7, 0.2, 0.1], [0.3, 0.8, 0.9]]] * 3))
-    df = ac.evaluate(p, ["ig-adaptive", "random"], n_views=2, n_episodes=4, seed=3)
+    df = ac.evaluate(p, ["ig-adaptive", "random"], max_views=2, n_episodes=4, rng=3)
     back = decode_table(encode_table(df))
     pd.testing.assert_frame_equal(back, df, check_exact=True, check_dtype=False)
     assert back["expected_loss"].to_numpy().tobytes() == df["expected_loss"].to_numpy().tobytes()

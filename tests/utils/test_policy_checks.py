@@ -123,7 +123,7 @@ def test_every_registered_policy_conforms(
     if (problem_name, name) in REFUSES:
         # the declared refusal: every other check is skipped with the reason ...
         assert isinstance(reason, str) and reason
-        report = check_policy(policy, problem, n_episodes=6, n_views=n_views)
+        report = check_policy(policy, problem, n_episodes=6, max_views=n_views)
         assert report.skipped[0] == (
             "check_policy_supports",
             f"policy {name!r} does not support this problem: {reason}",
@@ -131,12 +131,12 @@ def test_every_registered_policy_conforms(
         assert {c for c, _ in report.skipped} == {c.__name__ for c in POLICY_CHECKS}
         # ... and it is genuine: run anyway, the policy refuses the problem itself
         with pytest.raises(ConformanceError, match=rf"policy '{name}' raised (in reset|at step 0)"):
-            check_policy_output.__wrapped__(policy, problem, n_episodes=6, n_views=n_views)
+            check_policy_output.__wrapped__(policy, problem, n_episodes=6, max_views=n_views)
         return
     assert reason is None, reason
     if (problem_name, name) in BREACHES:
         request.applymarker(pytest.mark.xfail(strict=True, reason=BREACHES[problem_name, name]))
-    report = check_policy(policy, problem, n_episodes=6, n_views=n_views)
+    report = check_policy(policy, problem, n_episodes=6, max_views=n_views)
     assert report.passed == tuple(c.__name__ for c in POLICY_CHECKS)
 
 

@@ -8,7 +8,7 @@ import pytest
 
 import activeclass._validation
 import activeclass.utils.validation
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidArgument, InvalidProblem
 from activeclass.utils.validation import (
     as_float_array,
     as_index_array,
@@ -111,5 +111,5 @@ def test_check_int_accepts_integers_at_or_above_the_minimum_only():
 
     assert check_int("k", np.int64(3), minimum=1) == 3
     for bad in (0, -1, 1.5, "2", True, None):
-        with pytest.raises(InvalidProblem, match=r"k = .*: expected an integer >= 1"):
+        with pytest.raises(InvalidArgument, match=r"k = .*: expected an integer >= 1"):
             check_int("k", bad, minimum=1)

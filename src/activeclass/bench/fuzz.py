@@ -341,8 +341,8 @@ def _api_input(i: int, rng: np.random.Generator, work: Path) -> None:
         b = p.initial_belief(pick())
         _check_belief(b, p.n_hypotheses)
     else:
-        df = ac.evaluate(p, ["random", "ig-adaptive"][int(rng.integers(2))], n_views=pick(),
-                         n_episodes=[1, 2, 3, pick()][int(rng.integers(4))], seed=0,
+        df = ac.evaluate(p, ["random", "ig-adaptive"][int(rng.integers(2))], max_views=pick(),
+                         n_episodes=[1, 2, 3, pick()][int(rng.integers(4))], rng=0,
                          random_orderings=2)  # fmt: skip
         if df.empty or not df["correct"].isin([True, False]).all():
             raise _Silent("evaluate table malformed")
@@ -625,7 +625,7 @@ def _cli_input(i: int, rng: np.random.Generator, work: Path) -> None:
     cmd = [
         ["validate", str(f)],
         ["plan", str(f), "--tau", v()],
-        ["evaluate", str(f), "--views", v(), "--tau", v(), "--episodes", "2",
+        ["evaluate", str(f), "--max-views", v(), "--tau", v(), "--episodes", "2",
          "--policies", "random", "--random-orderings", "2", "--no-plot",
          "--out", str(work / "out")],
         [["sweep", "status", "--store", str(store)],
@@ -765,8 +765,8 @@ def _harness_input(i: int, rng: np.random.Generator, work: Path) -> None:
         subject = policy = _fuzz_policy_class()(kind, value, step, may_stop)
         problem = ac.Problem(lik)
     try:
-        ac.evaluate(problem, policy, n_views=m, n_episodes=int(rng.integers(1, 5)),
-                    batched=bool(rng.random() < 0.6), seed=int(rng.integers(100)))  # fmt: skip
+        ac.evaluate(problem, policy, max_views=m, n_episodes=int(rng.integers(1, 5)),
+                    batched=bool(rng.random() < 0.6), rng=int(rng.integers(100)))  # fmt: skip
     except UserCodeError as exc:
         if exc.__cause__ is None:
             raise _Silent("a UserCodeError without its cause") from None
@@ -855,7 +855,7 @@ def _overflow_input(i: int, rng: np.random.Generator, work: Path) -> None:
     metrics = None
     if rng.random() < 0.3:
         metrics = {"m": np.full((n, m), big())}
-    df = ac.evaluate(p, ["ig-adaptive", "random"][i % 2], n_views=m, n_episodes=20,
+    df = ac.evaluate(p, ["ig-adaptive", "random"][i % 2], max_views=m, n_episodes=20,
                      random_orderings=20, metrics=metrics)  # fmt: skip
     cols = ["cost", "expected_loss", "loss", *(["m"] if metrics else [])]
     if not np.isfinite(df[cols].to_numpy(dtype=float)).all():
@@ -1140,7 +1140,7 @@ def resource_cases() -> dict[str, str]:
             "n = 100_000\n(work/'p.json').write_text(json.dumps({'likelihood': [[[0.5]*n, [0.5]*n]]}))\n"
             "p = load_problem(work/'p.json')\nassert p.n_hypotheses == n and p.has_default_loss\n"
             "ac.expected_loss_after(p, p.initial_belief())\n"
-            "ac.evaluate(p, 'ig-adaptive', n_views=1, n_episodes=3)"
+            "ac.evaluate(p, 'ig-adaptive', max_views=1, n_episodes=3)"
         ),
         "seeds-count-1e8": (
             "(work/'s.yaml').write_text('problems: [{generator: random}]\\npolicies: [random]\\n"
@@ -1155,7 +1155,7 @@ def resource_cases() -> dict[str, str]:
             "import pandas  # evaluate imports it first: not the refusal's time\n"
             "p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]]], allow_revisit=True)\n"
             + _ATTACK
-            + "ac.evaluate(p, 'random', n_views=10**12, n_episodes=2)"
+            + "ac.evaluate(p, 'random', max_views=10**12, n_episodes=2)"
         ),
         "initial-belief-1e30": (
             "p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]]])\np.initial_belief(10**30)"

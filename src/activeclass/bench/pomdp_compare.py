@@ -226,7 +226,7 @@ def compare(
     )
     # ours: greedy IG through the harness on the replayed worlds
     df = ac.evaluate(
-        problem, "ig-adaptive", n_views=k, observations=worlds, hypotheses=truths, seed=seed
+        problem, "ig-adaptive", max_views=k, observations=worlds, hypotheses=truths, rng=seed
     )
     ours_ok = df[df.step == k].sort_values("episode").correct.to_numpy()
     ours_views = (

@@ -212,20 +212,20 @@ def row_lazy(quick: bool) -> dict[str, float]:
 def row_harness(quick: bool) -> dict[str, float]:
     problem = _random_problem(5, 24, 2, seed=3)
     n_eps = 200 if quick else 1000
-    ac.evaluate(problem, "ig-adaptive", n_views=24, n_episodes=20)  # warm up
+    ac.evaluate(problem, "ig-adaptive", max_views=24, n_episodes=20)  # warm up
     fast = min(
         median_time(
-            lambda: ac.evaluate(problem, "ig-adaptive", n_views=24, n_episodes=n_eps, seed=0),
+            lambda: ac.evaluate(problem, "ig-adaptive", max_views=24, n_episodes=n_eps, rng=0),
             repeats=1,
         )
         for _ in range(3)
     )
     t0 = time.perf_counter()
     slow_df = ac.evaluate(
-        problem, "ig-adaptive", n_views=24, n_episodes=n_eps, seed=0, batched=False
+        problem, "ig-adaptive", max_views=24, n_episodes=n_eps, rng=0, batched=False
     )
     slow = time.perf_counter() - t0
-    fast_df = ac.evaluate(problem, "ig-adaptive", n_views=24, n_episodes=n_eps, seed=0)
+    fast_df = ac.evaluate(problem, "ig-adaptive", max_views=24, n_episodes=n_eps, rng=0)
     if not fast_df.equals(slow_df):
         raise AssertionError("batched and looped evaluate tables differ")
     # the target is stated for 1,000 episodes; quick runs scale the batched time

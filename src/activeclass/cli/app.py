@@ -9,7 +9,7 @@ Commands
     What a vehicle's mission software calls between looks: the belief after the observations,
     the Bayes decision and its expected loss, the information gain and expected loss after each
     view, and the policy's next view, as a table or JSON.
-``evaluate PROBLEM --policies a,b,c --views K --episodes E --seed S --out DIR``
+``evaluate PROBLEM --policies a,b,c --max-views K --episodes E --seed S --out DIR``
     Run :func:`activeclass.evaluate` and write the results table (Parquet when pyarrow is
     installed, else CSV), the performance figures (PNG and SVG) and ``summary.json``.
 ``examples``
@@ -80,6 +80,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import activeclass as ac
+from activeclass._deprecation import add_old_flag
 
 __all__ = ["GROUPS", "PLUGINS", "build_parser", "main", "plugin_status"]
 
@@ -484,49 +485,25 @@ def _check_tau(tau: float | None) -> None:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from activeclass import report
-    from activeclass.stopping import Budget, ExpectedLossBelow, StopRule
 
     pf = _read(args.problem)
     problem = pf.problem
     names = _policy_names(args.policies)
-    fmt = args.format
-    if fmt is None:
-        fmt = "parquet" if importlib.util.find_spec("pyarrow") is not None else "csv"
-    elif fmt == "parquet" and importlib.util.find_spec("pyarrow") is None:
-        raise _UserError("--format parquet needs pyarrow: pip install 'activeclass[parquet]'")
-    if args.views is None and problem.allow_revisit:
-        raise _UserError("--views: required when the problem allows revisits")
-    n_views = problem.n_views if args.views is None else args.views
-    if n_views < 0:
-        raise _UserError(f"--views {n_views}: must be >= 0")
-    if n_views > problem.n_views and not problem.allow_revisit:
-        raise _UserError(
-            f"--views {n_views}: the problem has {problem.n_views} views and does not allow "
-            "revisits (allow_revisit: true in the problem file to look again)"
-        )
-    if args.episodes < 1:
-        raise _UserError(f"--episodes {args.episodes}: must be >= 1")
-    _check_tau(args.tau)
-    if args.budget is not None and not args.budget >= 0:
-        raise _UserError(f"--budget {args.budget:g}: must be >= 0")
-    stop: StopRule | None = None
-    if args.tau is not None:
-        stop = ExpectedLossBelow(args.tau)
-    if args.budget is not None:
-        stop = Budget(args.budget) if stop is None else stop | Budget(args.budget)
+    fmt = _table_format(args.format)
+    max_views, stop = _evaluate_stop(args, problem)
     metrics = [m.strip() for m in args.metrics.split(",") if m.strip()]
     # A bar only on a terminal and for runs that take a while; batches of 256 episodes let it move
     # (results do not depend on the batching).
-    work = args.episodes * len(names) * max(n_views, 1)
+    work = args.episodes * len(names) * max(max_views, 1)
     progress = not args.no_progress and sys.stderr.isatty() and work >= 20_000
 
     df = ac.evaluate(
         problem,
         names,
-        n_views=n_views,
+        max_views=max_views,
         stop=stop,
         n_episodes=args.episodes,
-        seed=args.seed,
+        rng=args.seed,
         random_orderings=args.random_orderings,
         progress=progress,
         batch_size=256 if progress else 4096,
@@ -547,7 +524,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         seed=args.seed,
         problem=str(pf.path),
         policies=names,
-        n_views=n_views,
+        n_views=max_views,  # summary.json's key (a file format): the views each episode may take
         n_episodes=args.episodes,
         tau=args.tau,
         budget=args.budget,
@@ -555,8 +532,56 @@ def _evaluate(args: argparse.Namespace) -> int:
         views=list(problem.views),
         decisions=list(problem.decisions),
     )
-    headline, files, figures_note, out = rep.headline, rep.files, rep.figures_note, Path(args.out)
+    print(f"{experiment}: {args.episodes} episodes per policy, seed {args.seed}, {max_views} views")
+    print(_headline_table(rep.headline))
+    if rep.figures_note:
+        print(f"activeclass: note: {rep.figures_note}", file=sys.stderr)
+    print(
+        f"wrote {len(rep.files)} files to {Path(args.out)}: " + ", ".join(f.name for f in rep.files)
+    )
+    return 0
 
+
+def _table_format(fmt: str | None) -> str:
+    """``--format``: parquet when pyarrow is installed, else csv; parquet needs pyarrow."""
+    has_arrow = importlib.util.find_spec("pyarrow") is not None
+    if fmt is None:
+        return "parquet" if has_arrow else "csv"
+    if fmt == "parquet" and not has_arrow:
+        raise _UserError("--format parquet needs pyarrow: pip install 'activeclass[parquet]'")
+    return fmt
+
+
+def _evaluate_stop(args: argparse.Namespace, problem: Any) -> tuple[int, Any]:
+    """``evaluate``'s views to take and stop rule from ``--max-views``, ``--episodes``,
+    ``--tau`` and ``--budget``, each checked against the problem."""
+    from activeclass.stopping import Budget, ExpectedLossBelow, StopRule
+
+    if args.max_views is None and problem.allow_revisit:
+        raise _UserError("--max-views: required when the problem allows revisits")
+    max_views = problem.n_views if args.max_views is None else args.max_views
+    if max_views < 0:
+        raise _UserError(f"--max-views {max_views}: must be >= 0")
+    if max_views > problem.n_views and not problem.allow_revisit:
+        raise _UserError(
+            f"--max-views {max_views}: the problem has {problem.n_views} views and does not "
+            "allow revisits (allow_revisit: true in the problem file to look again)"
+        )
+    if args.episodes < 1:
+        raise _UserError(f"--episodes {args.episodes}: must be >= 1")
+    _check_tau(args.tau)
+    if args.budget is not None and not args.budget >= 0:
+        raise _UserError(f"--budget {args.budget:g}: must be >= 0")
+    stop: StopRule | None = None
+    if args.tau is not None:
+        stop = ExpectedLossBelow(args.tau)
+    if args.budget is not None:
+        stop = Budget(args.budget) if stop is None else stop | Budget(args.budget)
+    return max_views, stop
+
+
+def _headline_table(headline: dict[str, Any]) -> str:
+    """The per-policy table ``evaluate`` prints."""
     rows = []
     for pol, h in headline.items():
         fa = h.get("final_accuracy")
@@ -570,12 +595,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                 f"{h['mean_final_cost']:.3g}",
             ]
         )
-    print(f"{experiment}: {args.episodes} episodes per policy, seed {args.seed}, {n_views} views")
-    print(_fmt_table(["policy", "accuracy", "views to 0.9", "views taken", "cost"], rows))
-    if figures_note:
-        print(f"activeclass: note: {figures_note}", file=sys.stderr)
-    print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
-    return 0
+    return _fmt_table(["policy", "accuracy", "views to 0.9", "views taken", "cost"], rows)
 
 
 def _examples(args: argparse.Namespace) -> int:
@@ -611,7 +631,7 @@ def _demo(args: argparse.Namespace) -> int:
     belief = problem.initial_belief()
     print(f"true hypothesis: {problem.hypotheses[truth]} (seed {args.seed})")
     taken: list[int] = []
-    for step in range(args.views):
+    for step in range(args.max_views):
         ig = ac.information_gain(problem, belief)
         ig[taken] = -np.inf
         view = int(np.argmax(ig))
@@ -640,22 +660,8 @@ def _command_of(argv: Sequence[str]) -> str | None:
     return None
 
 
-def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    """The argument parser; plug-ins are loaded only for the command named in ``argv``."""
-    argv = sys.argv[1:] if argv is None else argv
-    command = _command_of(argv)
-    parser = _Parser(
-        prog="activeclass",
-        description="Active classification: choose the views that classify an object best.",
-        epilog="PROBLEM is a .yaml/.json problem file or example:NAME (see 'activeclass examples').",
-    )
-    parser.add_argument("--version", action="version", version=f"activeclass {ac.__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
-    p = sub.add_parser("validate", help="check a problem file", description="Check a problem file.")
-    p.add_argument("problem", metavar="PROBLEM")
-    p.set_defaults(func=_validate)
-
+def _add_plan(sub: Any, command: str | None) -> None:
+    """The ``plan`` command; its help lists the policies when it is the command asked for."""
     p = sub.add_parser(
         "plan",
         help="the next view given the observations so far",
@@ -688,6 +694,9 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         p.description = textwrap.fill(p.description or "", 78)
         p.formatter_class = argparse.RawDescriptionHelpFormatter
 
+
+def _add_evaluate(sub: Any) -> None:
+    """The ``evaluate`` command."""
     p = sub.add_parser(
         "evaluate",
         help="compare policies on simulated episodes; write results, figures, summary.json",
@@ -700,7 +709,14 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         default="random,ig-adaptive,ig-nonadaptive",
         help="comma-separated policy names (default random,ig-adaptive,ig-nonadaptive)",
     )
-    p.add_argument("--views", type=int, default=None, help="views per episode (default all)")
+    p.add_argument(
+        "--max-views",
+        type=int,
+        default=None,
+        metavar="K",
+        help="views to take per episode (default all)",
+    )
+    add_old_flag(p, "--views", "--max-views", dest="max_views", type=int)
     p.add_argument("--episodes", type=int, default=100, help="episodes per policy (default 100)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -733,11 +749,32 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=_evaluate)
 
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser; plug-ins are loaded only for the command named in ``argv``."""
+    argv = sys.argv[1:] if argv is None else argv
+    command = _command_of(argv)
+    parser = _Parser(
+        prog="activeclass",
+        description="Active classification: choose the views that classify an object best.",
+        epilog="PROBLEM is a .yaml/.json problem file or example:NAME (see 'activeclass examples').",
+    )
+    parser.add_argument("--version", action="version", version=f"activeclass {ac.__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("validate", help="check a problem file", description="Check a problem file.")
+    p.add_argument("problem", metavar="PROBLEM")
+    p.set_defaults(func=_validate)
+
+    _add_plan(sub, command)
+    _add_evaluate(sub)
+
     p = sub.add_parser("examples", help="list the shipped example problems")
     p.set_defaults(func=_examples)
 
     demo = sub.add_parser("demo", help="run a tiny worked example")
-    demo.add_argument("--views", type=int, default=2, help="number of views to take")
+    demo.add_argument("--max-views", type=int, default=2, metavar="K", help="views to take")
+    add_old_flag(demo, "--views", "--max-views", dest="max_views", type=int)
     demo.add_argument("--seed", type=int, default=0)
     demo.set_defaults(func=_demo)
 

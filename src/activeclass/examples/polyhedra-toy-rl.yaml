@@ -8,7 +8,7 @@
 #
 #   python examples/train_maskable_ppo.py          # sb3-contrib's MaskablePPO on this problem
 #   activeclass evaluate example:polyhedra-toy-rl --policies random,ig-adaptive --tau 0.1 \
-#       --views 8 --episodes 500 --seed 0 --out results/polyhedra-toy-rl
+#       --max-views 8 --episodes 500 --seed 0 --out results/polyhedra-toy-rl
 version: 1
 description: >-
   Platonic solids, toy, 0.02 per look: looking pays, so an RL agent has something to learn.

@@ -7,7 +7,7 @@
 # The numbers are made up for illustration (not measured).
 #
 #   activeclass evaluate example:polyhedra-toy --policies random,ig-adaptive,ig-nonadaptive \
-#       --views 8 --episodes 500 --seed 0 --out results/polyhedra-toy
+#       --max-views 8 --episodes 500 --seed 0 --out results/polyhedra-toy
 version: 1
 description: >-
   Platonic solids, toy: five classes, eight views, a noisy single-view classifier per view.

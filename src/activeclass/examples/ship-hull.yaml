@@ -9,7 +9,7 @@
 # The numbers are made up for illustration (not measured).
 #
 #   activeclass evaluate example:ship-hull --policies random,ig-adaptive,cost-aware \
-#       --views 6 --episodes 200 --seed 0 --out results/ship-hull
+#       --max-views 6 --episodes 200 --seed 0 --out results/ship-hull
 version: 1
 description: >-
   Ship-hull inspection: mine, hull fitting or marine growth; twelve sonar views on a ring,

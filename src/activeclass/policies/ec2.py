@@ -68,7 +68,7 @@ from numpy.typing import NDArray
 from activeclass._classes import class_layout, class_sums
 from activeclass._validation import check_int
 from activeclass.belief import Belief
-from activeclass.errors import InvalidProblem, LimitExceeded
+from activeclass.errors import InvalidArgument, InvalidProblem, LimitExceeded
 from activeclass.policies.base import Policy, StepContext, argmax_available, history_seed
 from activeclass.problem import Problem
 
@@ -141,11 +141,11 @@ class EC2(Policy):
         name: str = "ec2",
     ) -> None:
         if mode not in ("auto", "exact", "sampled"):
-            raise InvalidProblem(f"mode = {mode!r}: expected 'auto', 'exact' or 'sampled'")
+            raise InvalidArgument(f"mode = {mode!r}: expected 'auto', 'exact' or 'sampled'")
         if partition not in PARTITIONS:
-            raise InvalidProblem(f"partition = {partition!r}: expected one of {list(PARTITIONS)}")
+            raise InvalidArgument(f"partition = {partition!r}: expected one of {list(PARTITIONS)}")
         if max_realizations < 1 or (n_samples is not None and n_samples < 1):
-            raise InvalidProblem(
+            raise InvalidArgument(
                 f"max_realizations = {max_realizations}, n_samples = {n_samples}: must be positive"
             )
         self.mode = mode

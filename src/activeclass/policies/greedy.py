@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from activeclass.belief import Belief
-from activeclass.errors import InvalidArgument, InvalidProblem
+from activeclass.errors import InvalidArgument
 from activeclass.objectives import (
     TARGETS,
     class_gain_reason,
@@ -163,9 +163,9 @@ class CostAware(Policy):
     def __init__(self, epsilon: float | None = None, *, name: str = "cost-aware") -> None:
         if epsilon is not None:
             if isinstance(epsilon, bool) or not isinstance(epsilon, (int, float, np.number)):
-                raise InvalidProblem(f"epsilon = {epsilon!r}: must be a positive finite number")
+                raise InvalidArgument(f"epsilon = {epsilon!r}: must be a positive finite number")
             if not np.isfinite(epsilon) or epsilon <= 0:
-                raise InvalidProblem(f"epsilon = {epsilon!r}: must be a positive finite number")
+                raise InvalidArgument(f"epsilon = {epsilon!r}: must be a positive finite number")
         self.epsilon = None if epsilon is None else float(epsilon)
         self.name = name
         self._eps = 1.0

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from activeclass._validation import check_int
 from activeclass.belief import Belief
-from activeclass.errors import InvalidArgument, InvalidProblem, LimitExceeded
+from activeclass.errors import InvalidArgument, LimitExceeded
 from activeclass.objectives import (
     TARGETS,
     bayes_risks,
@@ -68,7 +68,7 @@ class Lookahead(Policy):
     ) -> None:
         check_int("depth", depth, minimum=1)
         if objective not in ("loss", "ig"):
-            raise InvalidProblem(f"objective = {objective!r}: expected 'loss' or 'ig'")
+            raise InvalidArgument(f"objective = {objective!r}: expected 'loss' or 'ig'")
         _check_target(target)
         self.depth = int(depth)
         self.objective = objective
@@ -269,12 +269,12 @@ class SampledLookahead(Policy):
             check_int("n_samples", n_samples, minimum=1)
         if max_samples is not None:
             if n_samples is None:
-                raise InvalidProblem("max_samples: adaptive sampling needs n_samples, got None")
+                raise InvalidArgument("max_samples: adaptive sampling needs n_samples, got None")
             check_int("max_samples", max_samples, minimum=int(n_samples))
         if not (isinstance(z, (int, float)) and np.isfinite(z) and z >= 0):
-            raise InvalidProblem(f"z = {z!r}: expected a finite number >= 0")
+            raise InvalidArgument(f"z = {z!r}: expected a finite number >= 0")
         if objective not in ("loss", "ig"):
-            raise InvalidProblem(f"objective = {objective!r}: expected 'loss' or 'ig'")
+            raise InvalidArgument(f"objective = {objective!r}: expected 'loss' or 'ig'")
         self.depth = int(depth)
         self.n_samples = None if n_samples is None else int(n_samples)
         self.objective = objective

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from activeclass._validation import check_int
 from activeclass.belief import Belief
-from activeclass.errors import InvalidProblem
+from activeclass.errors import InvalidArgument
 from activeclass.objectives import information_gain
 from activeclass.policies.base import TIE_TOL, Policy, StepContext, history_seed
 from activeclass.problem import Problem
@@ -60,9 +60,9 @@ class PathRecedingHorizon(Policy):
         name: str = "path-rh",
     ) -> None:
         if isinstance(horizon_cost, bool) or not isinstance(horizon_cost, (int, float, np.number)):
-            raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be a finite number >= 0")
+            raise InvalidArgument(f"horizon_cost = {horizon_cost!r}: must be a finite number >= 0")
         if not np.isfinite(horizon_cost) or horizon_cost < 0:
-            raise InvalidProblem(f"horizon_cost = {horizon_cost!r}: must be finite and >= 0")
+            raise InvalidArgument(f"horizon_cost = {horizon_cost!r}: must be finite and >= 0")
         if max_path_len is not None:
             check_int("max_path_len", max_path_len, minimum=1)
         self.max_path_len = max_path_len

@@ -27,7 +27,7 @@ The grid is problems x policies x stop x episodes x seeds; a ``grid`` inside a p
 policy is the product of its value lists. A policy entry is a registry name and keyword
 overrides of its :class:`~activeclass.policies.PolicySpec` (``spec(name).make(**params)``, the
 same object ``evaluate`` and the command line build from). Each trial runs
-``activeclass.evaluate(problem, [policy], stop=..., n_episodes=..., seed=seed)``; a generated
+``activeclass.evaluate(problem, [policy], stop=..., n_episodes=..., rng=seed)``; a generated
 problem is drawn from the trial seed too, so the trial is a pure function of its configuration.
 Trust model: a sweep file is untrusted input. It may name registered generators
 (:func:`~activeclass.sweep.sources.available_generators`) and problem files inside its own

@@ -250,7 +250,7 @@ def execute(payload: Mapping[str, Any]) -> pd.DataFrame:
             [policy],
             stop=build_stop(cfg["stop"]),
             n_episodes=int(cfg["episodes"]),
-            seed=int(cfg["seed"]),
+            rng=int(cfg["seed"]),
             **kwargs,
         )
 

@@ -125,7 +125,7 @@ class OptimalResult:
 
     def policy(self, name: str | None = None) -> Policy:
         """A harness policy that executes this result (``ac.evaluate(problem, [result.policy()],
-        n_views=problem.n_views)``)."""
+        max_views=problem.n_views)``)."""
         if self.kind == "adaptive":
             assert self.tree is not None
             return OptimalTreePolicy(self.tree, name=name or "optimal-adaptive")

@@ -19,6 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import stats
 
+from activeclass._deprecation import UNSET
+from activeclass._deprecation import renamed_seed as _seed
 from activeclass._validation import check_int
 from activeclass.errors import Error, InvalidArgument, LimitExceeded
 from activeclass.observation import (
@@ -94,7 +96,9 @@ def _skipped_views(name: str, model: Any, tabs: dict[int, Any], what: str) -> tu
     return ((name, f"{what} on views {rest}: their outcomes cannot be enumerated"),)
 
 
-def check_model_shapes(model: ObservationModel, *, seed: int = 0) -> tuple[tuple[str, str], ...]:
+def check_model_shapes(
+    model: ObservationModel, *, rng: np.random.Generator | int = 0, seed: Any = UNSET
+) -> tuple[tuple[str, str], ...]:
     """Sizes are positive integers; ``log_likelihood`` returns ``(B, N)``, ``sample`` one
     outcome per (view, hypothesis) pair that ``check_outcomes`` accepts, ``information_gain``
     and ``expected_loss_after`` ``(M,)`` for one belief and ``(B, M)`` for a batch, all
@@ -103,7 +107,8 @@ def check_model_shapes(model: ObservationModel, *, seed: int = 0) -> tuple[tuple
     Parameters
     ----------
     model : ObservationModel
-    seed : int, default 0
+    rng : int >= 0 or numpy.random.Generator, default 0
+        Seeds the check's draws (``seed``: its deprecated spelling).
         Seeds the test beliefs and the samples.
 
     Returns
@@ -116,9 +121,9 @@ def check_model_shapes(model: ObservationModel, *, seed: int = 0) -> tuple[tuple
     ConformanceError
         Naming the method, the view and the shape or value.
     """
+    seed = _seed("check_model_shapes", rng, seed)
     name = "check_model_shapes"
     _check_model(model)
-    check_int("seed", seed, minimum=0)
     for attr in ("n_hypotheses", "n_views", "n_outcomes"):
         val = getattr(model, attr)
         lo = 0 if attr == "n_outcomes" else 1
@@ -167,7 +172,12 @@ def check_model_shapes(model: ObservationModel, *, seed: int = 0) -> tuple[tuple
 
 
 def check_model_information_gain_bounds(
-    model: ObservationModel, *, seed: int = 0, atol: float = OBJECTIVE_TOL, alpha: float = 1e-3
+    model: ObservationModel,
+    *,
+    rng: np.random.Generator | int = 0,
+    seed: Any = UNSET,
+    atol: float = OBJECTIVE_TOL,
+    alpha: float = 1e-3,
 ) -> tuple[tuple[str, str], ...]:
     """``0 <= I(H; O_m | b) <= H(b)`` for every view and test belief, and
     ``min(0, min loss) <= expected_loss_after <=`` the Bayes risk of deciding now (information
@@ -183,7 +193,8 @@ def check_model_information_gain_bounds(
     Parameters
     ----------
     model : ObservationModel
-    seed : int, default 0
+    rng : int >= 0 or numpy.random.Generator, default 0
+        Seeds the check's draws (``seed``: its deprecated spelling).
     atol : float, default 1e-9
         Tolerance, in nats and in loss units.
     alpha : float, default 1e-3
@@ -191,6 +202,7 @@ def check_model_information_gain_bounds(
 
     Errors and return value as :func:`check_model_shapes`.
     """
+    seed = _seed("check_model_information_gain_bounds", rng, seed)
     name = "check_model_information_gain_bounds"
     _check_model(model)
     if not 0 < alpha < 1:
@@ -245,7 +257,11 @@ def check_model_information_gain_bounds(
 
 
 def check_model_exact_objectives(
-    model: ObservationModel, *, seed: int = 0, atol: float = OBJECTIVE_TOL
+    model: ObservationModel,
+    *,
+    rng: np.random.Generator | int = 0,
+    seed: Any = UNSET,
+    atol: float = OBJECTIVE_TOL,
 ) -> tuple[tuple[str, str], ...]:
     """On every enumerable view, ``information_gain`` and ``expected_loss_after`` (0/1 and a
     random loss) equal their sums over the outcomes,
@@ -258,6 +274,7 @@ def check_model_exact_objectives(
 
     Errors and return value as :func:`check_model_information_gain_bounds`.
     """
+    seed = _seed("check_model_exact_objectives", rng, seed)
     name = "check_model_exact_objectives"
     _check_model(model)
     n = int(model.n_hypotheses)
@@ -304,13 +321,18 @@ def check_model_exact_objectives(
 
 
 def check_model_likelihood_normalized(
-    model: ObservationModel, *, seed: int = 0, atol: float = LIKELIHOOD_TOL
+    model: ObservationModel,
+    *,
+    rng: np.random.Generator | int = 0,
+    seed: Any = UNSET,
+    atol: float = LIKELIHOOD_TOL,
 ) -> tuple[tuple[str, str], ...]:
     """On every enumerable view, ``sum_o exp(log_likelihood(view, o))[h] = 1`` for every
     hypothesis ``h`` (within ``atol``).
 
     Errors and return value as :func:`check_model_shapes`.
     """
+    seed = _seed("check_model_likelihood_normalized", rng, seed)
     name = "check_model_likelihood_normalized"
     _check_model(model)
     tabs = _tables(model)
@@ -333,7 +355,8 @@ def check_model_likelihood_normalized(
 def check_model_sampling(
     model: ObservationModel,
     *,
-    seed: int = 0,
+    rng: np.random.Generator | int = 0,
+    seed: Any = UNSET,
     n_samples: int = 2000,
     alpha: float = 1e-3,
     max_outcomes: int = 64,
@@ -354,7 +377,8 @@ def check_model_sampling(
     Parameters
     ----------
     model : ObservationModel
-    seed : int, default 0
+    rng : int >= 0 or numpy.random.Generator, default 0
+        Seeds the check's draws (``seed``: its deprecated spelling).
     n_samples : int, default 2000
         Draws per (view, hypothesis); the check holds ``M * N * n_samples`` outcomes and their
         ``(M * N * n_samples, N)`` log-likelihoods at once, so lower it for large models.
@@ -365,6 +389,7 @@ def check_model_sampling(
 
     Errors and return value as :func:`check_model_shapes`.
     """
+    seed = _seed("check_model_sampling", rng, seed)
     name = "check_model_sampling"
     _check_model(model)
     check_int("n_samples", n_samples, minimum=10)
@@ -373,6 +398,27 @@ def check_model_sampling(
     n, m = int(model.n_hypotheses), int(model.n_views)
     views = np.repeat(np.arange(m, dtype=np.intp), n * n_samples)
     hyps = np.tile(np.repeat(np.arange(n, dtype=np.intp), n_samples), m)
+
+    out, ll = _sampling_repeats_and_is_possible(name, model, views, hyps, seed)
+    skipped: list[tuple[str, str]] = []
+    tabs = _tables(model)
+    freq_views = [v for v, (_, lik) in tabs.items() if lik.shape[0] <= max_outcomes]
+    kl_views = [v for v in range(m) if v not in freq_views]
+    big = [v for v in tabs if v not in freq_views]
+    if big:
+        skipped.append((name, f"frequencies on views {big}: more than {max_outcomes} outcomes"))
+    n_tests = len(freq_views) * n + len(kl_views) * n * (n - 1)
+    level = alpha / max(n_tests, 1)
+    _sampling_frequencies(name, tabs, freq_views, out, n, n_samples, level, alpha, n_tests)
+    _sampling_divergences(name, kl_views, ll, n, n_samples, level)
+    return tuple(skipped)
+
+
+def _sampling_repeats_and_is_possible(
+    name: str, model: Any, views: NDArray[np.intp], hyps: NDArray[np.intp], seed: int
+) -> tuple[Any, NDArray[np.float64]]:
+    """Draw the outcomes twice from one seed: the same both times, and each possible under
+    the hypothesis it was drawn from. Returns the outcomes and their log-likelihoods."""
 
     def draw() -> Any:
         rng = np.random.default_rng(np.random.SeedSequence([seed, 4]))
@@ -402,15 +448,21 @@ def check_model_sampling(
             hypothesis=int(hyps[j]),
             outcome=out[j],
         )
-    skipped: list[tuple[str, str]] = []
-    tabs = _tables(model)
-    freq_views = [v for v, (_, lik) in tabs.items() if lik.shape[0] <= max_outcomes]
-    kl_views = [v for v in range(m) if v not in freq_views]
-    big = [v for v in tabs if v not in freq_views]
-    if big:
-        skipped.append((name, f"frequencies on views {big}: more than {max_outcomes} outcomes"))
-    n_tests = len(freq_views) * n + len(kl_views) * n * (n - 1)
-    level = alpha / max(n_tests, 1)
+    return out, ll
+
+
+def _sampling_frequencies(
+    name: str,
+    tabs: dict[int, Any],
+    freq_views: list[int],
+    out: Any,
+    n: int,
+    n_samples: int,
+    level: float,
+    alpha: float,
+    n_tests: int,
+) -> None:
+    """Pearson's chi-square of each (view, hypothesis)'s draws against its likelihood."""
     for v in freq_views:
         outcomes, lik = tabs[v]
         for h in range(n):
@@ -439,6 +491,13 @@ def check_model_sampling(
                     likelihood=p,
                     p_value=p_val,
                 )
+
+
+def _sampling_divergences(
+    name: str, kl_views: list[int], ll: NDArray[np.float64], n: int, n_samples: int, level: float
+) -> None:
+    """On views without a small table: every Kullback-Leibler divergence estimate from the
+    draws is not significantly negative."""
     z_crit = float(stats.norm.isf(level))
     for v in kl_views:
         for h in range(n):
@@ -463,7 +522,6 @@ def check_model_sampling(
                         mean=float(d.mean()),
                         se=float(se),
                     )
-    return tuple(skipped)
 
 
 def _count(outcomes: Any, draws: Any) -> NDArray[np.float64] | None:
@@ -507,7 +565,11 @@ def _chi_square(counts: NDArray[np.float64], p: NDArray[np.float64], s: int) -> 
 
 
 def check_model_batched_equals_single(
-    model: ObservationModel, *, seed: int = 0, rtol: float = BATCH_RTOL
+    model: ObservationModel,
+    *,
+    rng: np.random.Generator | int = 0,
+    seed: Any = UNSET,
+    rtol: float = BATCH_RTOL,
 ) -> tuple[tuple[str, str], ...]:
     """``log_likelihood`` of a batch of (view, outcome) pairs, ``information_gain`` and
     ``expected_loss_after`` of a batch of beliefs equal, row by row, the same calls on one
@@ -516,6 +578,7 @@ def check_model_batched_equals_single(
 
     Errors and return value as :func:`check_model_shapes`.
     """
+    seed = _seed("check_model_batched_equals_single", rng, seed)
     name = "check_model_batched_equals_single"
     _check_model(model)
     n, m = int(model.n_hypotheses), int(model.n_views)
@@ -580,7 +643,9 @@ MODEL_CHECKS = (
 )
 
 
-def check_observation_model(model: ObservationModel, *, seed: int = 0) -> CheckReport:
+def check_observation_model(
+    model: ObservationModel, *, rng: np.random.Generator | int = 0, seed: Any = UNSET
+) -> CheckReport:
     """Check that an observation model honours the :class:`~activeclass.ObservationModel`
     protocol.
 
@@ -602,7 +667,8 @@ def check_observation_model(model: ObservationModel, *, seed: int = 0) -> CheckR
     Parameters
     ----------
     model : ObservationModel
-    seed : int, default 0
+    rng : int >= 0 or numpy.random.Generator, default 0
+        Seeds the check's draws (``seed``: its deprecated spelling).
         Seeds the test beliefs and every draw; the result is reproducible.
 
     Returns
@@ -624,5 +690,6 @@ def check_observation_model(model: ObservationModel, *, seed: int = 0) -> CheckR
     TabularModel: 7 checks passed
     ...
     """
+    seed = _seed("check_observation_model", rng, seed)
     _check_model(model)
-    return run_checks(_model_name(model), MODEL_CHECKS, model, seed=seed)
+    return run_checks(_model_name(model), MODEL_CHECKS, model, rng=seed)

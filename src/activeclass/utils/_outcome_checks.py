@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from activeclass._deprecation import UNSET, renamed_seed
 from activeclass.errors import Error, LimitExceeded
 from activeclass.observation import ObservationModel, is_enumerable, outcome_shape, tabulate
 from activeclass.utils._checks import fail, fmt_array
@@ -21,7 +22,12 @@ __all__ = ["check_model_outcome_space"]
 
 
 def check_model_outcome_space(
-    model: ObservationModel, *, seed: int = 0, atol: float = OBJECTIVE_TOL, alpha: float = 1e-3
+    model: ObservationModel,
+    *,
+    rng: np.random.Generator | int = 0,
+    atol: float = OBJECTIVE_TOL,
+    alpha: float = 1e-3,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """The declared outcome space (see :class:`~activeclass.ObservationModel`) is what the
     model does: ``enumerable`` is a bool; ``outcome_shape`` a tuple of non-negative integers,
@@ -36,6 +42,7 @@ def check_model_outcome_space(
 
     Errors and return value as :func:`check_model_information_gain_bounds`.
     """
+    seed = renamed_seed("check_model_outcome_space", rng, seed)
     name = "check_model_outcome_space"
     _check_model(model)
     skipped: list[tuple[str, str]] = []

@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from activeclass._validation import check_int
+from activeclass._deprecation import UNSET, renamed, renamed_seed
+from activeclass._validation import check_int, root_seed
 from activeclass.belief import Belief
 from activeclass.errors import Error, InvalidArgument
 from activeclass.policies.base import Policy, StepContext, unsupported
@@ -59,15 +60,22 @@ class _State:
     chosen: NDArray[np.intp]  # (B,)
 
 
-def _settings(problem: Problem, n_episodes: int, n_views: int | None, seed: int) -> int:
+def _opts(where: str, max_views: Any, rng: Any, n_views: Any, seed: Any) -> dict[str, Any]:
+    """The checks' ``max_views`` and ``rng`` options, old spellings resolved (``rng`` as the
+    integer root seed, drawn once, so repeated runs of one check see the same worlds)."""
+    max_views = renamed(where, "n_views", "max_views", n_views, max_views, None)
+    return {"max_views": max_views, "rng": renamed_seed(where, rng, seed)}
+
+
+def _settings(problem: Problem, n_episodes: int, max_views: int | None, rng: int) -> int:
     if not isinstance(problem, Problem):
         raise InvalidArgument(f"problem: expected an activeclass.Problem, got {problem!r:.60}")
     check_int("n_episodes", n_episodes, minimum=1)
-    check_int("seed", seed, minimum=0)
-    if n_views is None:
+    root_seed("rng", rng)
+    if max_views is None:
         return problem.n_views
-    check_int("n_views", n_views, minimum=1)
-    return int(n_views) if problem.allow_revisit else min(int(n_views), problem.n_views)
+    check_int("max_views", max_views, minimum=1)
+    return int(max_views) if problem.allow_revisit else min(int(max_views), problem.n_views)
 
 
 def _copy_ctx(ctx: StepContext) -> dict[str, Any]:
@@ -181,8 +189,8 @@ def _trace(
     problem: Problem,
     *,
     n_episodes: int,
-    n_views: int | None,
-    seed: int,
+    max_views: int | None,
+    rng: int,
     u_shift: float = 0.0,
 ) -> list[_State]:
     """Reset ``policy``, run ``n_episodes`` episodes through
@@ -191,8 +199,8 @@ def _trace(
     The true hypotheses cycle over those the prior allows. ``u_shift`` moves every uniform
     number by that amount (mod 1), to test that a non-stochastic policy ignores them.
     """
-    t_max = _settings(problem, n_episodes, n_views, seed)
-    reset_ss, world_ss, mask_ss = np.random.SeedSequence(seed).spawn(3)
+    t_max = _settings(problem, n_episodes, max_views, rng)
+    reset_ss, world_ss, mask_ss = np.random.SeedSequence(rng).spawn(3)
     try:
         policy.reset(problem, rng=np.random.default_rng(reset_ss))
     except Error as exc:
@@ -230,8 +238,10 @@ def check_policy_supports(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """``supports(problem)`` returns ``None`` or a reason (a non-empty string), raises
     nothing, and gives the same answer when asked again.
@@ -239,11 +249,11 @@ def check_policy_supports(
     A policy without its own ``supports`` inherits the default, ``None`` (every problem). When
     the answer is a reason, the other checks skip with it.
 
-    Parameters and errors as :func:`check_policy_output` (``n_episodes``, ``n_views`` and
-    ``seed`` are accepted for a uniform signature and unused).
+    Parameters and errors as :func:`check_policy_output` (``n_episodes``, ``max_views`` and
+    ``rng`` are accepted for a uniform signature and unused).
     """
     name = "check_policy_supports"
-    _settings(problem, n_episodes, n_views, seed)
+    _settings(problem, n_episodes, **_opts(name, max_views, rng, n_views, seed))
     first = _support_reason(name, policy, problem)
     again = _support_reason(name, policy, problem)
     if again != first:
@@ -283,8 +293,10 @@ def check_policy_output(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """``reset`` and ``select_batch`` run without error, ``select_batch`` returns an integer
     array of shape ``(B,)`` with entries from ``-1`` to ``M-1`` and leaves the belief and the
@@ -297,10 +309,13 @@ def check_policy_output(
         The problem to run episodes on (small: the checks call the policy many times).
     n_episodes : int, default 12
         Episodes run together; the true hypotheses cycle over those the prior allows.
-    n_views : int, optional
+    max_views : int, optional
         Views per episode (default every view; needed with revisits).
-    seed : int, default 0
-        Seeds the reset stream, the worlds, the uniform numbers and the masks.
+    rng : int >= 0 or numpy.random.Generator, default 0
+        Seeds the reset stream, the worlds, the uniform numbers and the masks (a ``Generator``
+        gives one root seed, :func:`activeclass.utils.validation.root_seed`).
+    n_views, seed
+        Deprecated spellings of ``max_views`` and ``rng`` (removed in 0.3).
 
     Returns
     -------
@@ -312,7 +327,12 @@ def check_policy_output(
     ConformanceError
         Naming the step, the row and the value.
     """
-    _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed)
+    _trace(
+        policy,
+        problem,
+        n_episodes=n_episodes,
+        **_opts("check_policy_output", max_views, rng, n_views, seed),
+    )
     return ()
 
 
@@ -322,8 +342,10 @@ def check_policy_returns_available(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """Every returned view is available (``ctx.available``), and ``-1`` (stop) comes only when
     no view is available, unless the policy declares ``may_stop = True`` (a policy that stops
@@ -332,7 +354,12 @@ def check_policy_returns_available(
     Parameters and errors as :func:`check_policy_output`.
     """
     may_stop = bool(getattr(policy, "may_stop", False))
-    states = _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed)
+    states = _trace(
+        policy,
+        problem,
+        n_episodes=n_episodes,
+        **_opts("check_policy_returns_available", max_views, rng, n_views, seed),
+    )
     # Of all unavailable choices, report the plainest: a view taken again, then one on the
     # real state, before the masked edge cases (a row with one view, or none, available).
     worst: tuple[int, _State, int] | None = None
@@ -378,8 +405,10 @@ def check_policy_batched_equals_single(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """The choice for a batch, row by row, equals the choice for each episode alone: through
     ``select_batch`` on a batch of one and, for a policy that does not use ``ctx.u``
@@ -391,7 +420,12 @@ def check_policy_batched_equals_single(
     skipped: tuple[tuple[str, str], ...] = ()
     if policy.stochastic:
         skipped = ((name, "select: a stochastic policy draws u from its reset stream there"),)
-    for st in _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed):
+    for st in _trace(
+        policy,
+        problem,
+        n_episodes=n_episodes,
+        **_opts("check_policy_batched_equals_single", max_views, rng, n_views, seed),
+    ):
         for i in range(st.ctx.n_batch):
             one = Belief.from_normalized(st.belief.log_probs[i : i + 1])
             alone = int(_select(policy, problem, one, st.ctx.row(i), st.label)[0])
@@ -437,8 +471,10 @@ def check_policy_grouping_independent(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """The same episodes grouped differently (reversed, then split into two batches of
     unequal size) get the same choices.
@@ -448,7 +484,12 @@ def check_policy_grouping_independent(
     name = "check_policy_grouping_independent"
     if n_episodes < 2:
         return ((name, "needs n_episodes >= 2"),)
-    for st in _trace(policy, problem, n_episodes=n_episodes, n_views=n_views, seed=seed):
+    for st in _trace(
+        policy,
+        problem,
+        n_episodes=n_episodes,
+        **_opts("check_policy_grouping_independent", max_views, rng, n_views, seed),
+    ):
         b = st.ctx.n_batch
         if b < 2:
             continue
@@ -489,8 +530,10 @@ def check_policy_seeded(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> tuple[tuple[str, str], ...]:
     """The same seed gives the same choices (reset again, every episode replayed), and a
     policy declaring ``stochastic = False`` chooses the same with other uniform numbers
@@ -499,14 +542,14 @@ def check_policy_seeded(
     Parameters and errors as :func:`check_policy_output`.
     """
     name = "check_policy_seeded"
-    kw = {"n_episodes": n_episodes, "n_views": n_views, "seed": seed}
-    first = _trace(policy, problem, **kw)  # type: ignore[arg-type]
-    runs = [("with the same seed", _trace(policy, problem, **kw))]  # type: ignore[arg-type]
+    kw = {"n_episodes": n_episodes, **_opts(name, max_views, rng, n_views, seed)}
+    first = _trace(policy, problem, **kw)
+    runs = [("with the same seed", _trace(policy, problem, **kw))]
     if not policy.stochastic:
         runs.append(
             (
                 "with other uniform numbers ctx.u (the policy says stochastic = False)",
-                _trace(policy, problem, u_shift=0.5, **kw),  # type: ignore[arg-type]
+                _trace(policy, problem, u_shift=0.5, **kw),
             )
         )
     for how, again in runs:
@@ -549,8 +592,10 @@ def check_policy(
     problem: Problem,
     *,
     n_episodes: int = 12,
-    n_views: int | None = None,
-    seed: int = 0,
+    max_views: int | None = None,
+    rng: np.random.Generator | int = 0,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> CheckReport:
     """Check that a policy honours the :class:`~activeclass.policies.Policy` contract.
 
@@ -575,8 +620,8 @@ def check_policy(
     policy : Policy or registry name
     problem : Problem
         A small problem: the checks call the policy a few hundred times.
-    n_episodes, n_views, seed
-        As :func:`check_policy_output`.
+    n_episodes, max_views, rng
+        As :func:`check_policy_output` (``n_views`` and ``seed``: their deprecated spellings).
 
     Returns
     -------
@@ -605,6 +650,5 @@ def check_policy(
         pol,
         problem,
         n_episodes=n_episodes,
-        n_views=n_views,
-        seed=seed,
+        **_opts("check_policy", max_views, rng, n_views, seed),
     )

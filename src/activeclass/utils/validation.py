@@ -1,10 +1,12 @@
 """Argument checks for code that extends activeclass: the checks behind the library's messages.
 
 An observation model, a policy or a problem generator of your own validates its arguments
-with the same functions the library uses, so its errors read like the library's: each raises
-:class:`activeclass.InvalidProblem` naming the argument, the first offending index and its
-value, and refuses what a silent cast would corrupt (complex, masked and object arrays,
-strings, bools as indices)::
+with the same functions the library uses, so its errors read like the library's: the array
+checks raise :class:`activeclass.InvalidProblem` (data the model cannot take) and
+``check_int``/``root_seed`` :class:`activeclass.InvalidArgument` (an option; the parent of
+``InvalidProblem``), naming the argument, the first offending index and its value, and refusing
+what a silent cast would corrupt (complex, masked and object arrays, strings, bools as
+indices)::
 
     from activeclass.utils.validation import as_float_array, check_finite, check_nonnegative
 
@@ -27,6 +29,7 @@ from activeclass._validation import (
     check_names,
     check_nonnegative,
     format_index,
+    root_seed,
 )
 
 __all__ = [
@@ -37,4 +40,5 @@ __all__ = [
     "check_names",
     "check_nonnegative",
     "format_index",
+    "root_seed",
 ]

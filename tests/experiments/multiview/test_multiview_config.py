@@ -36,7 +36,7 @@ EVERY_OPTION: list[tuple[list[str], str, Any]] = [
     (["--replicates", "2"], "replicates", 2),
     (["--model", "confusion"], "model", "confusion"),
     (["--candidates", "confusion,kde-hog"], "candidates", ("confusion", "kde-hog")),
-    (["--tau", "0.5"], "tau", 0.5),
+    (["--temper", "0.5"], "temper", 0.5),
     (["--n-samples", "4"], "n_samples", 4),
     (
         ["--policies", "random,lookahead-1-s4,sweep"],
@@ -113,7 +113,7 @@ def test_help_shows_the_presets_defaults(capsys: pytest.CaptureFixture[str]) -> 
     with pytest.raises(SystemExit):
         cli.build_parser().parse_args(["benchmark", "turntable", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "--tau TAU" in text and "--candidates NAMES" in text
+    assert "--temper TEMPER" in text and "--candidates NAMES" in text
     assert "(default turntable)" in text and "(default known)" in text
 
 
@@ -183,7 +183,7 @@ def test_config_rejects_bad_values() -> None:
         ({"model": "svm"}, "model"),
         ({"replicates": 0}, "replicates"),
         ({"candidates": ("nope",)}, "candidates"),
-        ({"tau": -1.0}, "tau"),
+        ({"temper": -1.0}, "temper"),
         ({"policies": ("random", "nope")}, "unknown policy 'nope'"),
         ({"datasets": ("mnist",)}, "datasets"),
         ({"datasets": ()}, "nothing to run"),

@@ -155,9 +155,9 @@ def test_sweep_policy_rotates_from_start() -> None:
     df = ac.evaluate(
         p,
         [Sweep(2)],
-        n_views=6,
+        max_views=6,
         n_episodes=3,
-        seed=0,
+        rng=0,
         hypotheses=[0, 1, 0],
         observations=np.zeros((3, 6), dtype=int),
         random_orderings=1,
@@ -191,7 +191,7 @@ def test_ig_first_then_random_takes_the_best_view_first_then_random_ones() -> No
     weak = np.array([[0.55, 0.45], [0.45, 0.55]])
     strong = np.array([[0.95, 0.05], [0.05, 0.95]])
     tab = np.stack([weak, weak, strong, weak, weak])  # view 2 is the informative one
-    df = ac.evaluate(ac.Problem(tab), [IGFirstThenRandom()], n_views=3, n_episodes=40, seed=0)
+    df = ac.evaluate(ac.Problem(tab), [IGFirstThenRandom()], max_views=3, n_episodes=40, rng=0)
     first = df[df["step"] == 1]["view"]
     assert (first == 2).all()
     second = df[df["step"] == 2]["view"]

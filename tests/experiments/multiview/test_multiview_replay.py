@@ -26,9 +26,9 @@ def test_stopped_episodes_keep_their_last_decision() -> None:
     df = ac.evaluate(
         p,
         [_StopAfterTwo()],
-        n_views=4,
+        max_views=4,
         n_episodes=2,
-        seed=0,
+        rng=0,
         hypotheses=[0, 1],
         observations=obs,
         random_orderings=1,

@@ -82,7 +82,7 @@ def test_batched_harness_equals_one_episode_reference() -> None:
     rng = np.random.default_rng(7)
     hyp = rng.integers(0, 2, size=12)
     obs = np.stack([problem.model.sample(np.arange(3), np.full(3, h), rng=rng) for h in hyp])
-    kw = {"n_views": 3, "hypotheses": hyp, "observations": obs, "seed": 3}
+    kw = {"max_views": 3, "hypotheses": hyp, "observations": obs, "rng": 3}
     pols = [CorrespondenceScore(CORRECT, FALSE, adaptive=a) for a in (False, True)]
     fast = ac.evaluate(problem, pols, **kw)
     slow = ac.evaluate(problem, pols, batched=False, **kw)
@@ -100,11 +100,11 @@ def test_tie_split_accuracy_matches_bayes_updates() -> None:
     df = ac.evaluate(
         problem,
         ["random"],
-        n_views=3,
+        max_views=3,
         hypotheses=np.full(6, 1),
         observations=obs,
         random_orderings=20,
-        seed=4,
+        rng=4,
     )
     df = df.sort_values(["policy", "episode", "step"], kind="stable").reset_index(drop=True)
     got = _tie_split_accuracy(df, np.log(np.clip(problem.likelihood, 1e-300, None)), 1)

@@ -254,7 +254,7 @@ def _fit_candidates(
             continue
         try:
             fitted[spec.name] = mvc.fit_candidate(
-                spec, data, n_samples=n_samples, tau=cfg.tau, rng=rng
+                spec, data, n_samples=n_samples, tau=cfg.temper, rng=rng
             )
         except (Error, ImportError) as exc:
             log.notes.append(f"replicate {r}: model {spec.name} skipped: {exc}")

@@ -4,7 +4,7 @@ Wired into the top-level CLI as::
 
     activeclass benchmark multiview --manifest FILE --out DIR [--setting known|unknown|both]
         [--split sparse|interleaved|cross|manifest] [--train-spacing DEG] [--episodes E]
-        [--replicates R] [--model auto|NAME] [--tau T] ...
+        [--replicates R] [--model auto|NAME] [--temper T] ...
     activeclass benchmark turntable [--data DIR] [--out DIR] [the same options]
 
 Both are presets of the one real-data experiment ``multiview``

@@ -23,6 +23,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from activeclass._deprecation import add_old_flag
 from activeclass.errors import InvalidArgument
 from activeclass.experiments.multiview import candidates as mvc
 from activeclass.experiments.multiview.policies import DEFAULT_POLICIES
@@ -139,9 +140,10 @@ class MultiviewConfig:
         metavar="NAMES",
         default_factory=mvc.default_candidates,
     )
-    tau: float | None = _option(
+    temper: float | None = _option(
         help="tempering exponent of soft models (default: fitted on training folds)",
         parse=float,
+        old_flag="--tau",  # the old spelling; --tau is a loss threshold everywhere else
     )
     n_samples: int | None = _option(
         help="Monte Carlo samples per (view, class) of soft models (default 16 known, 8 "
@@ -221,8 +223,8 @@ class MultiviewConfig:
         for name in ("max_views", "lookahead_episodes", "ec2_episodes"):
             at_least(name, 1, optional=True)
         at_least("n_samples", 2, optional=True)
-        if self.tau is not None and not (math.isfinite(self.tau) and self.tau > 0):
-            raise InvalidArgument(f"tau: must be > 0, got {self.tau!r}")
+        if self.temper is not None and not (math.isfinite(self.temper) and self.temper > 0):
+            raise InvalidArgument(f"temper: must be > 0, got {self.temper!r}")
         ts = self.train_spacing
         if ts is not None and not (math.isfinite(ts) and 0 < ts <= 180):
             raise InvalidArgument(f"train_spacing: must be in (0, 180] degrees, got {ts!r}")
@@ -335,6 +337,8 @@ def add_arguments(parser: argparse.ArgumentParser, defaults: Mapping[str, Any]) 
             metavar=md["metavar"],
             help=text.replace("%", "%%"),
         )
+        if md.get("old_flag"):
+            add_old_flag(parser, md["old_flag"], flag, dest=f.name, type=md["parse"] or str)
 
 
 def config_from_args(args: argparse.Namespace, preset: str | None = None) -> MultiviewConfig:

@@ -191,9 +191,9 @@ def _run_policy(
             df = ac.evaluate(
                 problem,
                 [policy],
-                n_views=n_views,
+                max_views=n_views,
                 n_episodes=len(sel),
-                seed=run.seed,
+                rng=run.seed,
                 hypotheses=hyp,
                 observations=obs,
                 random_orderings=1,

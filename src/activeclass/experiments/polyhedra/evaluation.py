@@ -75,10 +75,10 @@ def evaluate_object(
     obs = outcomes(test.counts[h], test.margin[h]).T  # (R, M)
     correct = test.counts[h, :, :, h].T.astype(float)  # (R, M)
     kwargs: dict[str, Any] = {
-        "n_views": problem.n_views,
+        "max_views": problem.n_views,
         "n_episodes": obs.shape[0],
         "random_orderings": cfg.n_random * obs.shape[0],
-        "seed": seed,
+        "rng": seed,
         "hypotheses": np.full(obs.shape[0], h),
         "observations": obs,
         "metrics": {"correct_correspondences": correct},
