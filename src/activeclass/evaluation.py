@@ -292,6 +292,31 @@ def _check_inputs(
             f"metrics: expected a mapping of name -> array, got {type(metrics).__name__}"
         )
 
+    obs, inst_h, n_inst = _instances(problem, hypotheses, observations)
+    if n_episodes is None:
+        n_episodes = n_inst if obs is not None else 100
+    check_int("n_episodes", n_episodes, minimum=1)
+
+    met = _metrics(problem, metrics, n_inst if obs is not None else None)
+    check_evaluation_size(problem, pols, int(n_episodes), random_orderings, t_max, batch_size)
+    return _Inputs(
+        policies=pols,
+        rule=rule,
+        t_max=t_max,
+        n_episodes=int(n_episodes),
+        random_orderings=int(random_orderings),
+        observations=obs,
+        hypotheses=inst_h,
+        metrics=met,
+    )
+
+
+def _instances(
+    problem: Problem, hypotheses: ArrayLike | None, observations: ArrayLike | None
+) -> tuple[NDArray[Any] | None, NDArray[np.intp] | None, int]:
+    """The recorded outcomes (checked against the model) and true hypothesis of each
+    instance when replaying, or the true hypotheses to cycle (``None``: drawn from the prior);
+    returns ``(observations, hypotheses, n_instances)``."""
     obs: NDArray[Any] | None = None
     inst_h: NDArray[np.intp] | None
     if observations is not None:
@@ -334,16 +359,20 @@ def _check_inputs(
                 "model cannot explain what it shows; give it a positive prior"
             )
         n_inst = 0
-    if n_episodes is None:
-        n_episodes = n_inst if obs is not None else 100
-    check_int("n_episodes", n_episodes, minimum=1)
+    return obs, inst_h, n_inst
 
+
+def _metrics(
+    problem: Problem, metrics: Mapping[str, ArrayLike] | None, n_inst: int | None
+) -> dict[str, NDArray[np.float64]]:
+    """Each metric as an ``(n_instances, M)`` array when replaying (``n_inst`` given) or
+    ``(N, M)`` when sampling, finite, summable and not named like a standard column."""
     met: dict[str, NDArray[np.float64]] = {}
     for k, v in (metrics or {}).items():
         arr = as_float_array(f"metrics[{k!r}]", v, ndim=2)
-        rows_expected = n_inst if obs is not None else problem.n_hypotheses
+        rows_expected = n_inst if n_inst is not None else problem.n_hypotheses
         if arr.shape != (rows_expected, problem.n_views):
-            what = "n_instances" if obs is not None else "n_hypotheses"
+            what = "n_instances" if n_inst is not None else "n_hypotheses"
             raise InvalidProblem(
                 f"metrics[{k!r}]: expected shape ({what}={rows_expected}, {problem.n_views}), "
                 f"got {arr.shape}"
@@ -353,17 +382,7 @@ def _check_inputs(
         if k in COLUMNS:
             raise InvalidArgument(f"metrics: name {k!r} clashes with a standard column")
         met[k] = arr
-    check_evaluation_size(problem, pols, int(n_episodes), random_orderings, t_max, batch_size)
-    return _Inputs(
-        policies=pols,
-        rule=rule,
-        t_max=t_max,
-        n_episodes=int(n_episodes),
-        random_orderings=int(random_orderings),
-        observations=obs,
-        hypotheses=inst_h,
-        metrics=met,
-    )
+    return met
 
 
 @dataclass(frozen=True, eq=False)

@@ -579,45 +579,9 @@ def read_problem_file(path: str | Path, *, root: str | Path | None = None) -> Pr
     views = _names(p, data, "views", m, "views")
     outcomes = _outcome_names(p, data.get("outcomes"), counts)
 
-    prior = _array(p, data, "prior", arrays)
-    if prior is not None:
-        if prior.shape != (n,):
-            raise ProblemFileError(
-                p, "prior", f"expected {n} entries (one per hypothesis), got shape {prior.shape}"
-            )
-        _check_entries(p, "prior", prior)
-        total = float(prior.sum())
-        if abs(total - 1.0) > PRIOR_TOL:
-            raise ProblemFileError(
-                p, "prior", f"sums to {total:.12g}, must sum to 1 (within {PRIOR_TOL:g})"
-            )
-
-    costs = _array(p, data, "costs", arrays)
-    if costs is not None:
-        if costs.shape not in ((m,), (m, m)):
-            raise ProblemFileError(
-                p,
-                "costs",
-                f"expected {m} per-view costs or a {m} x {m} matrix, got shape {costs.shape}",
-            )
-        _check_entries(p, "costs", costs)
-    start = _array(p, data, "start_costs", arrays)
-    if start is not None:
-        if start.shape != (m,):
-            raise ProblemFileError(
-                p, "start_costs", f"expected {m} entries (one per view), got shape {start.shape}"
-            )
-        _check_entries(p, "start_costs", start)
-
-    loss = _array(p, data, "loss", arrays)
-    if loss is not None:
-        if loss.ndim != 2 or loss.shape[1] != n:
-            raise ProblemFileError(
-                p,
-                "loss",
-                f"expected shape (n_decisions, {n}): one row per decision, one column per hypothesis; got {loss.shape}",
-            )
-        _check_entries(p, "loss", loss)
+    prior = _prior_entry(p, data, arrays, n)
+    costs, start = _cost_entries(p, data, arrays, m)
+    loss = _loss_entry(p, data, arrays, n)
     classes = data.get("classes")
     class_names = data.get("class_names")
     if loss is None and classes is not None:  # the default decisions are the classes
@@ -647,6 +611,58 @@ def read_problem_file(path: str | Path, *, root: str | Path | None = None) -> Pr
     return ProblemFile(
         problem=problem, path=p, description=data.get("description"), outcomes=outcomes
     )
+
+
+def _prior_entry(p: Path, data: dict[str, Any], arrays: Any, n: int) -> Any:
+    """The file's ``prior`` (``None`` when absent): ``n`` entries summing to 1."""
+    prior = _array(p, data, "prior", arrays)
+    if prior is not None:
+        if prior.shape != (n,):
+            raise ProblemFileError(
+                p, "prior", f"expected {n} entries (one per hypothesis), got shape {prior.shape}"
+            )
+        _check_entries(p, "prior", prior)
+        total = float(prior.sum())
+        if abs(total - 1.0) > PRIOR_TOL:
+            raise ProblemFileError(
+                p, "prior", f"sums to {total:.12g}, must sum to 1 (within {PRIOR_TOL:g})"
+            )
+    return prior
+
+
+def _cost_entries(p: Path, data: dict[str, Any], arrays: Any, m: int) -> tuple[Any, Any]:
+    """The file's ``costs`` (per view or a matrix) and ``start_costs`` (``None`` when absent)."""
+    costs = _array(p, data, "costs", arrays)
+    if costs is not None:
+        if costs.shape not in ((m,), (m, m)):
+            raise ProblemFileError(
+                p,
+                "costs",
+                f"expected {m} per-view costs or a {m} x {m} matrix, got shape {costs.shape}",
+            )
+        _check_entries(p, "costs", costs)
+    start = _array(p, data, "start_costs", arrays)
+    if start is not None:
+        if start.shape != (m,):
+            raise ProblemFileError(
+                p, "start_costs", f"expected {m} entries (one per view), got shape {start.shape}"
+            )
+        _check_entries(p, "start_costs", start)
+    return costs, start
+
+
+def _loss_entry(p: Path, data: dict[str, Any], arrays: Any, n: int) -> Any:
+    """The file's ``loss`` (``None`` when absent): one row per decision, ``n`` columns."""
+    loss = _array(p, data, "loss", arrays)
+    if loss is not None:
+        if loss.ndim != 2 or loss.shape[1] != n:
+            raise ProblemFileError(
+                p,
+                "loss",
+                f"expected shape (n_decisions, {n}): one row per decision, one column per hypothesis; got {loss.shape}",
+            )
+        _check_entries(p, "loss", loss)
+    return loss
 
 
 def load_problem(path: str | Path, *, root: str | Path | None = None) -> Problem:

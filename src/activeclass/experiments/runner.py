@@ -252,13 +252,7 @@ def run_all(
     out = Path(out_dir)
     data = resolve_data_dir(data_dir, "data_dir")
     exps = dict(registry() if experiments is None else experiments)
-    if only is not None:
-        for i, name in enumerate(only):
-            if name not in exps:
-                raise InvalidArgument(
-                    f"stages[{i}] = {name!r}: unknown stage (stages: {', '.join(exps)})"
-                )
-    selected = [n for n in exps if only is None or n in set(only)]
+    selected = _selected(exps, only)
     if command is None:
         command = ["activeclass", *sys.argv[1:]] if sys.argv and sys.argv[0] else []
     cmd = command if isinstance(command, str) else shlex.join(str(c) for c in command)
@@ -275,16 +269,7 @@ def run_all(
         "wall_s": None,
         "host": {"platform": platform.platform(), "cpus": os.cpu_count()},
     }
-    records: dict[str, StageRecord] = {}
-    for name, exp in exps.items():
-        if name in selected:
-            records[name] = _pending(name, _title(name, exp))
-        elif name in earlier:
-            records[name] = replace(earlier[name], carried_over=True)
-        else:
-            records[name] = _pending(
-                name, _title(name, exp), "not run", "not selected with --stages"
-            )
+    records = _initial_records(exps, selected, earlier)
     t0 = time.time()
     stream = log if log is not None else sys.stderr
 
@@ -329,6 +314,35 @@ def run_all(
     if interrupted:
         raise KeyboardInterrupt
     return result
+
+
+def _selected(exps: Mapping[str, Any], only: Sequence[str] | None) -> list[str]:
+    """The stages to run, in registry order (``only``'s names checked)."""
+    if only is not None:
+        for i, name in enumerate(only):
+            if name not in exps:
+                raise InvalidArgument(
+                    f"stages[{i}] = {name!r}: unknown stage (stages: {', '.join(exps)})"
+                )
+    return [n for n in exps if only is None or n in set(only)]
+
+
+def _initial_records(
+    exps: Mapping[str, Any], selected: list[str], earlier: Mapping[str, StageRecord]
+) -> dict[str, StageRecord]:
+    """Every stage's record before the run: pending, carried over from ``earlier``, or not
+    run (not selected)."""
+    records: dict[str, StageRecord] = {}
+    for name, exp in exps.items():
+        if name in selected:
+            records[name] = _pending(name, _title(name, exp))
+        elif name in earlier:
+            records[name] = replace(earlier[name], carried_over=True)
+        else:
+            records[name] = _pending(
+                name, _title(name, exp), "not run", "not selected with --stages"
+            )
+    return records
 
 
 def run_one(
