@@ -183,14 +183,7 @@ class ActiveClassificationEnv(gym.Env):
         render_truth: bool = False,
         **unknown: Any,
     ) -> None:
-        if unknown:
-            known = [k for k in inspect.signature(type(self).__init__).parameters][1:-1]
-            bad = sorted(unknown)[0]
-            near = difflib.get_close_matches(bad, known, n=1)
-            raise EnvError(
-                f"{echo(bad)}: unknown keyword argument of ActiveClassificationEnv"
-                + (f"; did you mean {near[0]!r}?" if near else f"; it takes {', '.join(known)}")
-            )
+        self._refuse_unknown(unknown)
         self.problem = demo_problem() if problem is None else problem
         if not isinstance(self.problem, Problem):
             raise EnvError(f"problem: expected an activeclass Problem, got {echo(problem)}")
@@ -238,20 +231,7 @@ class ActiveClassificationEnv(gym.Env):
         self.invalid_penalty = float(invalid_penalty)
         self.render_mode = render_mode
         self.render_truth = bool(render_truth)
-        n_dec = p.n_decisions if decide == "action" else 0
-        self._n_actions = p.n_views + n_dec
-        self.action_space = spaces.Discrete(self._n_actions)
-        belief_space = spaces.Box(0.0, 1.0, shape=(p.n_hypotheses,), dtype=np.float64)
-        if observe_last or observe_taken:
-            parts: dict[str, spaces.Space[Any]] = {"belief": belief_space}
-            if observe_last:
-                parts["last_view"] = spaces.Discrete(p.n_views + 1)
-                parts["last_outcome"] = spaces.Discrete(p.n_outcomes + 1)
-            if observe_taken:
-                parts["taken"] = spaces.MultiBinary(p.n_views)
-            self.observation_space: spaces.Space[Any] = spaces.Dict(parts)
-        else:
-            self.observation_space = belief_space
+        self._make_spaces()
         self._belief: Belief = p.initial_belief()
         self._taken = np.zeros(p.n_views, dtype=bool)
         self._current = -1
@@ -263,6 +243,37 @@ class ActiveClassificationEnv(gym.Env):
         self._done = True
 
     # -- helpers -----------------------------------------------------------------------------
+    def _refuse_unknown(self, unknown: dict[str, Any]) -> None:
+        """An unknown keyword argument, named with the closest one the env takes."""
+        if unknown:
+            known = [k for k in inspect.signature(type(self).__init__).parameters][1:-1]
+            bad = sorted(unknown)[0]
+            near = difflib.get_close_matches(bad, known, n=1)
+            raise EnvError(
+                f"{echo(bad)}: unknown keyword argument of ActiveClassificationEnv"
+                + (f"; did you mean {near[0]!r}?" if near else f"; it takes {', '.join(known)}")
+            )
+
+    def _make_spaces(self) -> None:
+        """The action space (views, then decisions with ``decide='action'``) and the
+        observation space (the belief, with the last view/outcome and the taken mask when
+        asked)."""
+        p = self.problem
+        n_dec = p.n_decisions if self.decide_mode == "action" else 0
+        self._n_actions = p.n_views + n_dec
+        self.action_space = spaces.Discrete(self._n_actions)
+        belief_space = spaces.Box(0.0, 1.0, shape=(p.n_hypotheses,), dtype=np.float64)
+        if self.observe_last or self.observe_taken:
+            parts: dict[str, spaces.Space[Any]] = {"belief": belief_space}
+            if self.observe_last:
+                parts["last_view"] = spaces.Discrete(p.n_views + 1)
+                parts["last_outcome"] = spaces.Discrete(p.n_outcomes + 1)
+            if self.observe_taken:
+                parts["taken"] = spaces.MultiBinary(p.n_views)
+            self.observation_space: spaces.Space[Any] = spaces.Dict(parts)
+        else:
+            self.observation_space = belief_space
+
     def _obs(self) -> Any:
         probs = np.clip(self._belief.probs, 0.0, 1.0)
         if not (self.observe_last or self.observe_taken):
