@@ -54,8 +54,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import entr
 
-from activeclass._validation import as_float_array, check_finite, check_nonnegative
-from activeclass.errors import InvalidProblem, LimitExceeded
+from activeclass._validation import as_float_array, check_finite, check_int, check_nonnegative
+from activeclass.errors import InvalidArgument, InvalidProblem, LimitExceeded
 from activeclass.observation import TabularModel
 
 __all__ = [
@@ -379,10 +379,10 @@ class FeatureModel:
                 + ", ".join(f"feature {k} has {s}" for k, s in enumerate(sizes))
             )
         for name, val, lo in (("exact_limit", exact_limit, 1), ("n_mc_samples", n_mc_samples, 2)):
-            if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
-                raise InvalidProblem(f"{name} = {val!r}: expected an integer >= {lo}")
+            check_int(name, val, minimum=lo)  # options: InvalidArgument
+        check_int("seed", seed)
         if estimator not in ("posterior", "pointwise"):
-            raise InvalidProblem(f"estimator = {estimator!r}: expected 'posterior' or 'pointwise'")
+            raise InvalidArgument(f"estimator = {estimator!r}: expected 'posterior' or 'pointwise'")
         n = sizes[0]
         k_feat = len(feats)
         self._features = feats
@@ -401,7 +401,15 @@ class FeatureModel:
         self._possible = _readonly(q.max(axis=2) > 0)  # (M, K)
         self._maybe_hidden = _readonly(q.min(axis=2) < 1)  # (M, K)
 
-        # Feature blocks, so the likelihood is vectorized per feature kind.
+        kinds, n_values = self._set_blocks(feats, n)
+        self._set_outcome_space(kinds, n_values, k_feat)
+        self._mc_cache: NDArray[np.float64] | None = None
+
+    def _set_blocks(
+        self, feats: tuple[Feature, ...], n: int
+    ) -> tuple[NDArray[np.str_], NDArray[np.intp]]:
+        """Feature blocks, so the likelihood is vectorized per feature kind; returns each
+        feature's kind and each categorical feature's number of values."""
         kinds = np.array([f.kind for f in feats])
         self._cat_idx = np.flatnonzero(kinds == "categorical")
         self._gauss_idx = np.flatnonzero(kinds == "gaussian")
@@ -420,7 +428,13 @@ class FeatureModel:
         self._g_mean = np.array([feats[k].mean for k in self._gauss_idx]).reshape(-1, n)  # type: ignore[union-attr]
         self._g_std = np.array([feats[k].std for k in self._gauss_idx]).reshape(-1, n)  # type: ignore[union-attr]
         self._g_lognorm = -np.log(self._g_std) - 0.5 * _LOG_2PI
+        return kinds, n_values
 
+    def _set_outcome_space(
+        self, kinds: NDArray[np.str_], n_values: NDArray[np.intp], k_feat: int
+    ) -> None:
+        """The joint outcome space per view, which views are enumerated exactly (and their
+        table) and which are estimated by Monte Carlo."""
         # Joint outcome space per view: states of feature k at view m are "hidden" (if possible)
         # and each of its values (if it may be visible); continuous features make it infinite.
         n_states = np.ones((self.n_views, k_feat), dtype=object)
@@ -446,7 +460,6 @@ class FeatureModel:
             self._exact_model = TabularModel(
                 [np.exp(self._enumerated_log_likelihood(int(m))) for m in self._exact_idx]
             )
-        self._mc_cache: NDArray[np.float64] | None = None
 
     # -- description -------------------------------------------------------------------------
     @property
