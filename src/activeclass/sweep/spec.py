@@ -490,50 +490,9 @@ def parse_sweep(
     episodes = [int(e) for e in (eps if isinstance(eps, list) else [eps])]
     configs: list[tuple[dict[str, Any], str | None]] = []
 
-    if "problems" in data:
-        stops = data["stop"] if isinstance(data["stop"], list) else [data["stop"]]
-        probs = [
-            s
-            for i, src in enumerate(data["problems"])
-            for s in _sources(src, f"problems[{i}]", base, source, allow_imports, check_sources)
-        ]
-        pols = [
-            p
-            for i, pol in enumerate(data["policies"])
-            for p in _policies(pol, f"policies[{i}]", source)
-        ]
-        _check_count(
-            len(probs) * len(pols) * len(stops) * len(episodes) * len(seeds), "the grid", source
-        )
-        for (prob, path), pol, stop, n_eps, seed in itertools.product(
-            probs, pols, stops, episodes, seeds
-        ):
-            cfg = {
-                **common,
-                "problem": prob,
-                "policy": pol,
-                "stop": dict(stop),
-                "episodes": n_eps,
-                "seed": seed,
-            }
-            configs.append((cfg, path))
-    for i, t in enumerate(data.get("trials", [])):
-        where = f"trials[{i}]"
-        sources = _sources(
-            t["problem"], f"{where}.problem", base, source, allow_imports, check_sources
-        )
-        _check_count(len(configs) + len(sources), where, source)
-        for prob, path in sources:
-            for pol in _policies(t["policy"], f"{where}.policy", source):
-                cfg = {
-                    **common,
-                    "problem": prob,
-                    "policy": pol,
-                    "stop": dict(t["stop"]),
-                    "episodes": int(t.get("episodes", episodes[0])),
-                    "seed": int(t.get("seed", seeds[0])),
-                }
-                configs.append((cfg, path))
+    where = (base, source, allow_imports, check_sources)
+    configs += _grid_configs(data, common, episodes, seeds, where)
+    configs += _listed_configs(data, common, episodes, seeds, where, len(configs))
 
     trials: dict[str, Trial] = {}
     for cfg, path in configs:
@@ -553,3 +512,79 @@ def parse_sweep(
         path=None if source.startswith("<") else source,
         imports=tuple(imports),
     )
+
+
+_Where = tuple[Path, str, Collection[str], bool]  # base_dir, source, allow_imports, check_sources
+_Config = tuple[dict[str, Any], "str | None"]
+
+
+def _grid_configs(
+    data: Mapping[str, Any],
+    common: dict[str, Any],
+    episodes: list[int],
+    seeds: Sequence[int],
+    where: _Where,
+) -> list[_Config]:
+    """The ``problems x policies x stop x episodes x seeds`` grid's trial configs."""
+    base, source, allow_imports, check_sources = where
+    configs: list[_Config] = []
+    if "problems" not in data:
+        return configs
+    stops = data["stop"] if isinstance(data["stop"], list) else [data["stop"]]
+    probs = [
+        s
+        for i, src in enumerate(data["problems"])
+        for s in _sources(src, f"problems[{i}]", base, source, allow_imports, check_sources)
+    ]
+    pols = [
+        p
+        for i, pol in enumerate(data["policies"])
+        for p in _policies(pol, f"policies[{i}]", source)
+    ]
+    _check_count(
+        len(probs) * len(pols) * len(stops) * len(episodes) * len(seeds), "the grid", source
+    )
+    for (prob, path), pol, stop, n_eps, seed in itertools.product(
+        probs, pols, stops, episodes, seeds
+    ):
+        cfg = {
+            **common,
+            "problem": prob,
+            "policy": pol,
+            "stop": dict(stop),
+            "episodes": n_eps,
+            "seed": seed,
+        }
+        configs.append((cfg, path))
+    return configs
+
+
+def _listed_configs(
+    data: Mapping[str, Any],
+    common: dict[str, Any],
+    episodes: list[int],
+    seeds: Sequence[int],
+    where: _Where,
+    n_before: int,
+) -> list[_Config]:
+    """The configs of the ``trials`` list (counted with the ``n_before`` of the grid)."""
+    base, source, allow_imports, check_sources = where
+    configs: list[_Config] = []
+    for i, t in enumerate(data.get("trials", [])):
+        at = f"trials[{i}]"
+        sources = _sources(
+            t["problem"], f"{at}.problem", base, source, allow_imports, check_sources
+        )
+        _check_count(n_before + len(configs) + len(sources), at, source)
+        for prob, path in sources:
+            for pol in _policies(t["policy"], f"{at}.policy", source):
+                cfg = {
+                    **common,
+                    "problem": prob,
+                    "policy": pol,
+                    "stop": dict(t["stop"]),
+                    "episodes": int(t.get("episodes", episodes[0])),
+                    "seed": int(t.get("seed", seeds[0])),
+                }
+                configs.append((cfg, path))
+    return configs
