@@ -4,7 +4,8 @@ policy exactly by expanding its tree over every outcome.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +21,8 @@ __all__ = [
     "FixedSequencePolicy",
     "OptimalTreePolicy",
     "PolicyNode",
+    "StepValues",
+    "evaluate_by_step",
     "evaluate_exactly",
 ]
 
@@ -261,6 +264,221 @@ def evaluate_exactly(
             break
         fr = fr.children(problem, kids, chosen[kids])
     return ExactEvaluation(exp_cost, exp_loss, met_p, _build_tree(levels))
+
+
+@dataclass(frozen=True)
+class StepValues:
+    """Exact values of a deterministic policy after each number of views, given each true
+    hypothesis.
+
+    Row ``k`` is the state after ``k`` views (row 0: the prior); a path the policy stopped
+    earlier keeps its last decision, cost and metric, as the harness's curves carry a stopped
+    episode forward (:func:`activeclass.report.curves_from_frame`).
+
+    Attributes
+    ----------
+    n_views : int ndarray of shape (K + 1,)
+        ``0 .. K``, where ``K`` is the requested number of views or, when the tree was cut at
+        ``max_nodes`` (``truncate=True``), the last depth expanded in full.
+    correct : ndarray of shape (K + 1, N)
+        ``P(decision is a best one for h | h)``: accuracy given the true hypothesis.
+    loss : ndarray of shape (K + 1, N)
+        Expected realized loss of the decision given ``h``.
+    views, cost : ndarray of shape (K + 1, N)
+        Expected views taken and travel cost given ``h``.
+    metrics : dict of name -> ndarray of shape (K + 1, N)
+        Expected cumulative per-view metric given ``h`` (as :func:`activeclass.evaluate`'s
+        ``metrics=``, a value per (true hypothesis, view) summed over the views taken).
+    n_nodes : int
+        Nodes expanded.
+    complete : bool
+        Whether every requested depth was expanded (``False`` only with ``truncate=True``).
+    """
+
+    n_views: NDArray[np.intp]
+    correct: NDArray[np.float64]
+    loss: NDArray[np.float64]
+    views: NDArray[np.float64]
+    cost: NDArray[np.float64]
+    metrics: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    n_nodes: int = 0
+    complete: bool = True
+
+
+def _decision_credit(
+    problem: Problem, b: NDArray[np.float64], ties: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per node ``(S, N)``: the credit of its decision for each true hypothesis (1 when it is
+    a best decision; with ``ties="split"`` and the 0/1 loss, ``[h in T] / |T|`` over the tied
+    posterior maxima ``T``) and the decision's loss ``loss[d, h]``."""
+    loss = problem.loss
+    dec = (b @ loss.T).argmin(axis=1)  # the harness's Bayes decision, ties to the lowest index
+    if ties == "split":
+        top = b.max(axis=1, keepdims=True)
+        tied = b >= top * (1.0 - 1e-9)  # the log-space tie of 1e-9 the experiments use
+        credit = tied / tied.sum(axis=1, keepdims=True)
+    else:  # a best decision for h (the 0/1 loss: d == h, or h's class on a grouped problem)
+        credit = (loss[dec] <= loss.min(axis=0)[None, :] + 1e-12).astype(np.float64)
+    return credit, loss[dec]
+
+
+def evaluate_by_step(
+    problem: Problem,
+    policy: Policy | str,
+    *,
+    n_views: int,
+    world: NDArray[np.float64] | None = None,
+    metrics: Mapping[str, NDArray[np.float64]] | None = None,
+    ties: str = "first",
+    max_nodes: int = 200_000,
+    truncate: bool = False,
+    rng: np.random.Generator | None = None,
+) -> StepValues:
+    """Accuracy, loss, views, cost and metrics of a deterministic policy after ``0..n_views``
+    views, given each true hypothesis, by expanding its tree over every outcome.
+
+    The policy plans on ``problem`` (its beliefs are the problem's posteriors); the outcomes
+    follow ``world`` (default the problem's own likelihood: the model's prediction). With a
+    ``world`` measured elsewhere (e.g. outcome frequencies of test data), the values are what
+    the policy gets when the views are conditionally independent with those frequencies. Value
+    at depth ``k``: :math:`\\sum_{\\text{nodes}} P_{world}(\\text{path} \\mid h)\\,
+    v(\\text{node}, h)`, over the nodes at depth ``k`` and the leaves above it.
+
+    Parameters
+    ----------
+    problem : Problem
+        A tabular problem.
+    policy : Policy or registry name
+        Must not depend on ``ctx.u``; a view it returns as ``-1`` stops the path.
+    n_views : int
+        Deepest number of views.
+    world : ndarray of shape (M, O, N), optional
+        Outcome probabilities of the world; an outcome it gives positive probability must have
+        positive probability under the problem too (else the belief could not be updated).
+    metrics : mapping of name -> ndarray of shape (N, M), optional
+        Per-(true hypothesis, view) values, summed over the views a path takes.
+    ties : {"first", "split"}
+        ``"first"``: the harness's ``correct`` (the decision, ties to the lowest index);
+        ``"split"`` (0/1 loss): a tie among ``t`` classes counts ``1/t`` for each.
+    max_nodes : int
+        Largest tree expanded.
+    truncate : bool, default False
+        When the next depth would pass ``max_nodes``: ``False`` raises ``LimitExceeded``,
+        ``True`` returns the depths expanded so far (``complete=False``).
+    rng : numpy.random.Generator, optional
+        Passed to ``policy.reset``; default a fixed seed.
+
+    Examples
+    --------
+    One view that reports the truth with probability 0.9 (accuracy 0.9 after it, 0.5 before):
+
+    >>> import activeclass as ac
+    >>> p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]]])
+    >>> evaluate_by_step(p, "ig-adaptive", n_views=1).correct.round(3).tolist()
+    [[1.0, 0.0], [0.9, 0.9]]
+    """
+    from activeclass.policies import make
+
+    if not problem.is_tabular:
+        raise InvalidProblem("problem: exact evaluation needs a tabular likelihood")
+    if problem.allow_revisit:
+        raise InvalidProblem("problem: exact evaluation by step needs allow_revisit=False")
+    if isinstance(n_views, bool) or not isinstance(n_views, (int, np.integer)) or n_views < 0:
+        raise InvalidProblem(f"n_views = {n_views!r}: expected an integer >= 0")
+    if ties not in ("first", "split"):
+        raise InvalidProblem(f"ties = {ties!r}: expected 'first' or 'split'")
+    if ties == "split" and (not problem.has_default_loss or problem.has_classes):
+        raise InvalidProblem(
+            "ties = 'split' needs the 0/1 loss on ungrouped hypotheses (decisions are the "
+            "hypotheses)"
+        )
+    lik = problem.likelihood
+    n = problem.n_hypotheses
+    w = lik if world is None else np.asarray(world, dtype=np.float64)
+    if w.shape != lik.shape:
+        raise InvalidProblem(f"world: expected shape {lik.shape}, got {w.shape}")
+    if not np.isfinite(w).all() or (w < 0).any():
+        raise InvalidProblem("world: probabilities must be finite and >= 0")
+    if ((w > 0) & (lik <= 0)).any():
+        m, o, h = (int(x[0]) for x in np.nonzero((w > 0) & (lik <= 0)))
+        raise InvalidProblem(
+            f"world[{m}, {o}, {h}] > 0 where the problem's likelihood is 0: the belief could "
+            "not be updated on that outcome"
+        )
+    met = {}
+    for name, arr in (metrics or {}).items():
+        a = np.asarray(arr, dtype=np.float64)
+        if a.shape != (n, problem.n_views):
+            raise InvalidProblem(
+                f"metrics[{name!r}]: expected shape ({n}, {problem.n_views}), got {a.shape}"
+            )
+        met[name] = a
+    n_views = int(min(n_views, problem.n_views))
+    pol = make(policy)
+    if pol.stochastic:
+        raise InvalidProblem(f"policy {pol.name!r} is stochastic; exact evaluation needs a tree")
+    pol.reset(problem, rng=np.random.default_rng(0) if rng is None else rng)
+
+    fr = _Frontier.root(problem)
+    p_w = np.ones((1, n))  # P_world(path | h) per node
+    cum = {k: np.zeros((1, n)) for k in met}  # cumulative metric per node and true h
+    rows: dict[str, list[NDArray[np.float64]]] = {
+        k: [] for k in ("correct", "loss", "views", "cost", *[f"m:{x}" for x in met])
+    }
+    done = {k: np.zeros(n) for k in rows}  # totals of the paths that stopped above
+    total = 0
+    complete = True
+    for step in range(n_views + 1):
+        credit, dec_loss = _decision_credit(problem, fr.b, ties)
+        here = {
+            "correct": credit,
+            "loss": dec_loss,
+            "views": np.full(credit.shape, float(step)),
+            "cost": np.broadcast_to(fr.cost[:, None], credit.shape),
+            **{f"m:{x}": cum[x] for x in met},
+        }
+        for k, v in here.items():
+            rows[k].append(done[k] + (p_w * v).sum(axis=0))
+        if step == n_views:
+            break
+        avail = fr.available(problem, None)
+        chosen = _choices(pol, problem, fr, avail, avail.any(axis=1), step, None)
+        leaf = chosen < 0
+        for k, v in here.items():
+            done[k] = done[k] + (p_w[leaf] * v[leaf]).sum(axis=0)
+        kids = np.flatnonzero(~leaf)
+        if kids.size == 0:  # every path stopped: later depths repeat the totals
+            for _ in range(step + 1, n_views + 1):
+                for k in rows:
+                    rows[k].append(done[k].copy())
+            break
+        v = chosen[kids]
+        po = (fr.b[kids, None, :] * lik[v]).sum(-1)  # (K, O), as _Frontier.children
+        ki, oi = np.nonzero(po > 0)
+        if total + fr.b.shape[0] + ki.size > max_nodes:
+            if not truncate:
+                raise LimitExceeded(
+                    f"max_nodes = {max_nodes}: the policy tree is larger by depth {step + 1}; "
+                    "evaluate by sampling (ac.evaluate) instead"
+                )
+            complete = False
+            break
+        total += fr.b.shape[0]
+        p_w = p_w[kids][ki] * w[v[ki], oi]
+        cum = {x: cum[x][kids][ki] + met[x][:, v[ki]].T for x in met}
+        fr = fr.children(problem, kids, v)
+    depth = len(rows["correct"])
+    out = {k: np.asarray(r) for k, r in rows.items()}
+    return StepValues(
+        n_views=np.arange(depth, dtype=np.intp),
+        correct=out["correct"],
+        loss=out["loss"],
+        views=out["views"],
+        cost=out["cost"],
+        metrics={x: out[f"m:{x}"] for x in met},
+        n_nodes=total + fr.b.shape[0],
+        complete=complete,
+    )
 
 
 @dataclass(frozen=True)
