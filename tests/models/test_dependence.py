@@ -86,3 +86,18 @@ def test_merge_keeps_hidden_states_and_checks_groups() -> None:
         merge_features(x, [[0, 1], [0]], kinds="categorical")
     with pytest.raises(ac.InvalidProblem, match="feature 5 out of range"):
         merge_features(x, [[0, 5]], kinds="categorical")
+
+
+def test_all_pairs_at_once_equals_the_pair_by_pair_count(monkeypatch: pytest.MonkeyPatch) -> None:
+    import activeclass.models.dependence as dep
+
+    rng = np.random.default_rng(5)
+    y = rng.integers(3, size=400)
+    a = rng.integers(4, size=400)
+    x = np.c_[a, (a + (rng.random(400) < 0.2)) % 4, rng.integers(3, size=400), y % 2].astype(float)
+    fast = conditional_mutual_information(x, y, kinds="categorical")
+    monkeypatch.setattr(dep, "_MAX_JOINT_CODES", 0)  # the pair-by-pair reference
+    slow = conditional_mutual_information(x, y, kinds="categorical")
+    for f, s in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(f, s, rtol=1e-12, atol=1e-15)
+    assert fast[0][0, 1] > 0.5 > 0.05 > fast[0][0, 2]

@@ -95,6 +95,47 @@ def _cmi_pair(
     return cmi, float(min((w * h_a).sum(), (w * h_b).sum()))
 
 
+#: Largest ``K * R`` (features x codes) for which every pair is counted at once
+#: (:func:`_cmi_all_pairs` holds one ``(K R) x (K R)`` co-occurrence matrix per class).
+_MAX_JOINT_CODES = 2048
+
+
+def _cmi_all_pairs(
+    codes: NDArray[np.int64], y: NDArray[np.intp], n_h: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`_cmi_pair` for every pair at once, when no value is hidden: per class, the
+    co-occurrence counts of all (feature, code) pairs are one matrix product of one-hot codes."""
+    n, k = codes.shape
+    r = int(codes.max()) + 1
+    onehot = np.zeros((n, k * r))
+    onehot[np.arange(n)[:, None], np.arange(k)[None, :] * r + codes] = 1.0
+    mi = np.zeros((k, k))
+    h_single = np.zeros(k)
+    n_all = 0.0
+    for h in range(n_h):  # classes: few, each one product
+        rows = onehot[y == h]
+        n_cls = float(rows.shape[0])
+        if n_cls == 0:
+            continue
+        joint = (rows.T @ rows).reshape(k, r, k, r).transpose(0, 2, 1, 3)  # (K, K, R, R)
+        single = rows.sum(axis=0).reshape(k, r)  # (K, R)
+        h_ab = _entropy_counts(joint.reshape(k, k, r * r), 2)
+        h_a = _entropy_counts(single, 1)
+        occ_ab = (joint > 0).reshape(k, k, r * r).sum(axis=2) - 1
+        occ_a = (single > 0).sum(axis=1) - 1
+        mm = (occ_a[:, None] + occ_a[None, :] - occ_ab) / (2 * n_cls)
+        mi += n_cls * (h_a[:, None] + h_a[None, :] - h_ab + mm)
+        h_single += n_cls * h_a
+        n_all += n_cls
+    cmi = np.maximum(mi / n_all, 0.0)
+    np.fill_diagonal(cmi, 0.0)
+    hmin = np.minimum(h_single[:, None], h_single[None, :]) / n_all
+    with np.errstate(divide="ignore", invalid="ignore"):
+        norm = np.where(hmin > 0, np.minimum(cmi / hmin, 1.0), np.nan)
+    np.fill_diagonal(norm, np.nan)
+    return cmi, norm
+
+
 def conditional_mutual_information(
     X: ArrayLike,
     y: ArrayLike,
@@ -126,6 +167,8 @@ def conditional_mutual_information(
         raise InvalidProblem(f"n_bins = {n_bins!r}: expected an integer >= 2")
     codes = _discretize(data.X, data.kinds, int(n_bins))
     k = codes.shape[1]
+    if (codes >= 0).all() and k * (int(codes.max()) + 1) <= _MAX_JOINT_CODES:
+        return _cmi_all_pairs(codes, data.y, data.n_hypotheses)
     cmi = np.zeros((k, k))
     norm = np.full((k, k), np.nan)
     for i in range(k):  # K (K - 1) / 2 pairs, each one bincount
