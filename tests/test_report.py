@@ -164,3 +164,17 @@ def test_write_evaluation_writes_table_figures_and_summary(tmp_path: Path) -> No
         assert h["views_to_accuracy_0.9"] == views_to_reach(c, 0.9)
     with pytest.raises(ac.InvalidProblem, match="metrics: no column 'nope'"):
         write_evaluation(df, tmp_path / "p", experiment="toy", metrics=["nope"])
+
+
+def test_wide_table_is_the_pivot_to_the_bit() -> None:
+    from activeclass._curves import _wide
+
+    rng = np.random.default_rng(0)
+    rows = [(ep, t, rng.random()) for ep in (3, 0, 7) for t in range(int(rng.integers(2, 5)))]
+    g = pd.DataFrame(rows, columns=["episode", "step", "_v"])
+    pivot = g.pivot_table(index="episode", columns="step", values="_v", aggfunc="last")
+    pd.testing.assert_frame_equal(_wide(g), pivot)
+    dup = pd.concat([g, g.assign(_v=g["_v"] + 1)])  # repeated pairs: the pivot itself ("last")
+    pd.testing.assert_frame_equal(
+        _wide(dup), dup.pivot_table(index="episode", columns="step", values="_v", aggfunc="last")
+    )

@@ -74,10 +74,17 @@ def curves_from_frame(
             )
     name = label or metric
     out: list[dict[str, Any]] = []
-    for key, g in df.groupby(group, sort=False):
-        # (episode x step) table of the metric
-        vals = g[["episode", "step"]].assign(_v=g[metric].astype(float))
-        wide = vals.pivot_table(index="episode", columns="step", values="_v", aggfunc="last")
+    # the columns used, without df.attrs: pandas deep-copies attrs on every operation
+    frame = pd.DataFrame(
+        {
+            "_g": df[group].to_numpy(),
+            "episode": df["episode"].to_numpy(),
+            "step": df["step"].to_numpy(),
+            "_v": df[metric].astype(float).to_numpy(),
+        }
+    )
+    for key, g in frame.groupby("_g", sort=False):
+        wide = _wide(g)
         if carry_forward:
             last = int(wide.columns.max())
             if steps is not None and len(steps):
@@ -103,6 +110,34 @@ def curves_from_frame(
             }
         )
     return out
+
+
+def _wide(g: Any) -> Any:
+    """The (episode x step) table of ``g._v``, as ``pivot_table(aggfunc="last")`` makes it.
+
+    When every (episode, step) pair is unique and no value is NaN (the harness's tables) the
+    frame is built from numpy directly, with the same values, labels and memory layout as the
+    pivot (so every statistic computed from it is the same to the last bit); otherwise it is
+    the pivot itself.
+    """
+    import pandas as pd
+
+    ep = g["episode"].to_numpy()
+    st = g["step"].to_numpy()
+    v = g["_v"].to_numpy()
+    eps, row = np.unique(ep, return_inverse=True)
+    steps, col = np.unique(st, return_inverse=True)
+    if np.isnan(v).any() or np.unique(row * steps.size + col).size != v.size:
+        vals = g[["episode", "step", "_v"]]
+        return vals.pivot_table(index="episode", columns="step", values="_v", aggfunc="last")
+    table = np.full((eps.size, steps.size), np.nan)
+    table[row, col] = v
+    return pd.DataFrame(
+        table,
+        index=pd.Index(eps, name="episode"),
+        columns=pd.Index(steps, name="step"),
+        copy=False,  # the pivot's layout: the block is this array transposed
+    )
 
 
 def find_curve(curves: Sequence[Mapping[str, Any]], **match: Any) -> Mapping[str, Any]:
