@@ -36,10 +36,13 @@ from activeclass.experiments.polyhedra.features import (
 from activeclass.experiments.polyhedra.geometry import add_noise
 
 __all__ = [
+    "ALPHA_GRID",
     "CorrespondenceTable",
     "ObservationFit",
+    "choose_alpha",
     "extract_templates",
     "fit_observation_model",
+    "loo_log_likelihood",
     "match_counts",
     "matched_keypoints",
     "measure_correspondences",
@@ -286,7 +289,62 @@ class ObservationFit:
         return [*self.classes, "none"]
 
 
-def fit_observation_model(table: CorrespondenceTable, *, alpha: float = 1.0) -> ObservationFit:
+#: The smoothing values :func:`choose_alpha` compares: 41 log-spaced from 0.001 to 10.
+ALPHA_GRID: tuple[float, ...] = tuple(float(a) for a in np.geomspace(1e-3, 10.0, 41))
+
+
+def _confusion(table: CorrespondenceTable) -> np.ndarray:
+    """Outcome counts of the renders, ``(M, N + 1, N)`` int64 (see :func:`fit_observation_model`)."""
+    n = len(table.classes)
+    obs = outcomes(table.counts, table.margin)  # (N, M, R)
+    onehot = obs[..., None] == np.arange(n + 1)  # (N, M, R, N+1)
+    return onehot.sum(axis=2).transpose(1, 2, 0).astype(np.int64)
+
+
+def loo_log_likelihood(confusion_counts: np.ndarray, alphas: Sequence[float]) -> np.ndarray:
+    """Mean leave-one-render-out log-likelihood of the training outcomes, per smoothing value.
+
+    Render ``r`` of class ``h`` at view ``m`` is predicted by the smoothed confusion of the
+    other renders of its (view, class) cell,
+    :math:`(C_{m,o,h} - 1 + \\alpha) / (R - 1 + \\alpha (N + 1))`; the mean is over every
+    training render (nats per render).
+
+    Parameters
+    ----------
+    confusion_counts : ndarray of shape (M, N + 1, N)
+        As :attr:`ObservationFit.confusion_counts`, at least two renders per cell.
+    alphas : sequence of float
+        Smoothing values, each > 0.
+
+    Returns
+    -------
+    ndarray of shape (len(alphas),)
+    """
+    conf = np.asarray(confusion_counts, dtype=np.float64)
+    renders = conf.sum(axis=1, keepdims=True)  # (M, 1, N)
+    if (renders < 2).any():
+        raise InvalidProblem("confusion_counts: leave-one-out needs at least 2 renders per cell")
+    a = np.asarray(alphas, dtype=np.float64)
+    if a.ndim != 1 or not (a > 0).all():
+        raise InvalidProblem(f"alphas: expected positive numbers, got {alphas!r}")
+    k = conf.shape[1]
+    num = conf[None] - 1.0 + a[:, None, None, None]  # (A, M, O, N)
+    den = renders[None] - 1.0 + a[:, None, None, None] * k
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(conf[None] > 0, conf[None] * np.log(num / den), 0.0)
+    return np.asarray(terms.sum(axis=(1, 2, 3)) / renders.sum())
+
+
+def choose_alpha(table: CorrespondenceTable, grid: Sequence[float] = ALPHA_GRID) -> float:
+    """The smoothing of :data:`ALPHA_GRID` (or ``grid``) with the best leave-one-render-out
+    log-likelihood on ``table`` (training renders only; :func:`loo_log_likelihood`)."""
+    scores = loo_log_likelihood(_confusion(table), grid)
+    return float(grid[int(np.argmax(scores))])
+
+
+def fit_observation_model(
+    table: CorrespondenceTable, *, alpha: float | str = 1.0
+) -> ObservationFit:
     """Learn expected correspondences and the smoothed confusion model from training renders.
 
     .. math:: P(o \\mid h, m) = \\frac{C_{m,o,h} + \\alpha}{R + \\alpha (N + 1)}
@@ -298,19 +356,22 @@ def fit_observation_model(table: CorrespondenceTable, *, alpha: float = 1.0) -> 
     ----------
     table : CorrespondenceTable
         Training renders.
-    alpha : float, default 1.0
-        Additive (Laplace) smoothing, > 0 so no outcome is impossible.
+    alpha : float or "cv", default 1.0
+        Additive (Laplace) smoothing, > 0 so no outcome is impossible; ``"cv"`` chooses it by
+        leave-one-render-out log-likelihood on ``table`` (:func:`choose_alpha`).
 
     Returns
     -------
     ObservationFit
     """
+    if isinstance(alpha, str):
+        if alpha != "cv":
+            raise InvalidProblem(f"alpha must be a number > 0 or 'cv', got {alpha!r}")
+        alpha = choose_alpha(table)
     if not alpha > 0:
         raise InvalidProblem(f"alpha must be > 0, got {alpha!r}")
     n = len(table.classes)
-    obs = outcomes(table.counts, table.margin)  # (N, M, R)
-    onehot = obs[..., None] == np.arange(n + 1)  # (N, M, R, N+1)
-    conf = onehot.sum(axis=2).transpose(1, 2, 0).astype(np.int64)  # (M, N+1, N)
+    conf = _confusion(table)
     lik = (conf + alpha) / (table.n_renders + alpha * (n + 1))
     return ObservationFit(
         classes=table.classes,
