@@ -32,6 +32,9 @@ TINY = PolyhedraConfig(
     n_train=2,
     n_test=2,
     n_random=3,
+    predict_nodes=200,
+    predict_episodes=10,
+    check_permutations=2,
 )
 POLICIES = {"random", "score-nonadaptive", "score-oracle", "ig-nonadaptive", "ig-adaptive"}
 
@@ -85,8 +88,43 @@ def test_tiny_run_writes_documented_outputs(tmp_path: Path) -> None:
     gain = head["gain_over_random_correct_correspondences"]["ig-nonadaptive"]["pooled"]
     assert {"best_relative_gain", "at_n_views"} <= set(gain)
     assert set(head["accuracy"]["4b"]["cube"]["ig-adaptive"]) == {"3_views", "6_views"}
-    assert "35%" in (out / "report.md").read_text()
-    assert summary.out_dir == out and len(summary.files) == 6
+    report = (out / "report.md").read_text()
+    assert "35%" in report
+    assert summary.out_dir == out and len(summary.files) == 7
+    # the model's predicted curves beside the measured ones (issue 23 item 7)
+    assert (out / "fig_predicted_vs_measured.png").stat().st_size > 0
+    pvm = data["predicted_vs_measured"]
+    pred = {
+        (r["experiment"], r["test_object"], r["policy"], r["metric"]): r for r in pvm["predicted"]
+    }
+    for exp in ("4a", "4b"):
+        for obj in ("cube", "tetrahedron"):
+            for p in POLICIES:
+                r = pred[(exp, obj, p, "predicted_accuracy")]
+                assert r["n_views"][0] == 0 and all(0 <= m <= 1 for m in r["mean"])
+                assert set(r["method"]) <= {"exact", "simulated"}
+    # the measured records are the summary's accuracy curves, with clustered s.e.
+    meas = {
+        (r["experiment"], r["test_object"], r["policy"], r["metric"]): r for r in pvm["measured"]
+    }
+    for c in data["curves"]:
+        m = meas.get((c["experiment"], c["test_object"], c["policy"], c["metric"]))
+        if m is not None:
+            np.testing.assert_allclose(m["mean"], c["mean"])
+    for row in pvm["comparison"]:
+        np.testing.assert_allclose(
+            row["difference"], np.subtract(row["measured"], row["predicted"])
+        )
+    tie = head["predicted_vs_measured"]["five_class_tie"]
+    assert tie["n_views"] == 2 and {"predicted", "test_world", "measured"} <= set(
+        tie["all classes"]
+    )
+    checks = data["model_checks"]
+    assert {"dependence", "calibration", "calibration_cv_alpha", "shift", "adaptivity_gap"} <= set(
+        checks
+    )
+    assert "## Which assumption breaks? (model checks)" in report
+    assert "Predicted by the learned model vs measured" in report
 
 
 def test_cache_reuse_gives_identical_results(tmp_path: Path) -> None:
@@ -124,6 +162,8 @@ def test_cli_quick_flag_with_tiny_overrides(tmp_path: Path, capsys: pytest.Captu
 def test_cli_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert main(["--out", str(tmp_path), "--n-train", "0", "--no-progress"]) == 2
     assert "n_train must be a positive integer, got 0" in capsys.readouterr().err
+    assert main(["--out", str(tmp_path), "--alpha", "-1", "--no-progress"]) == 2
+    assert "expected a number > 0 or 'cv', got '-1'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -133,6 +173,11 @@ def test_cli_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture) ->
         ({"n_random": 1.5}, "n_random must be a positive integer"),
         ({"test_objects": ("sphere",)}, r"test_objects\[0\] = 'sphere'"),
         ({"distance": 0.5}, "distance must exceed 1 m"),
+        ({"alpha": "loo"}, "alpha must be a number > 0 or 'cv'"),
+        ({"alpha": 0.0}, "alpha must be a number > 0 or 'cv'"),
+        ({"alpha": "cv", "n_train": 1}, "needs n_train >= 2"),
+        ({"predict_views": 0}, "predict_views must be a positive integer or None"),
+        ({"predict_nodes": True}, "predict_nodes must be a positive integer"),
     ],
 )
 def test_bad_settings_are_invalid_arguments_not_problems(change, match) -> None:

@@ -91,7 +91,7 @@ def test_batched_harness_equals_one_episode_reference() -> None:
 
 
 def test_tie_split_accuracy_matches_bayes_updates() -> None:
-    from activeclass.experiments.polyhedra.evaluation import _tie_split_accuracy
+    from activeclass.experiments.predicted import tie_split_accuracy
 
     # view 2 is uninformative, so an episode that takes it first is still tied after one view
     problem = _problem()
@@ -107,7 +107,7 @@ def test_tie_split_accuracy_matches_bayes_updates() -> None:
         seed=4,
     )
     df = df.sort_values(["policy", "episode", "step"], kind="stable").reset_index(drop=True)
-    got = _tie_split_accuracy(df, np.log(np.clip(problem.likelihood, 1e-300, None)), 1)
+    got = tie_split_accuracy(problem, df)
     expected = []
     for _, ep in df.groupby("episode", sort=True):
         b = problem.initial_belief()

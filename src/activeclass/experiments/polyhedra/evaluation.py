@@ -1,8 +1,11 @@
-"""Evaluation of the polyhedra experiment: the learned problem replayed through ``ac.evaluate``."""
+"""Evaluation of the polyhedra experiment: the learned problem replayed through ``ac.evaluate``
+(the measured curves), and the same problem's own prediction of them (:func:`predict`)."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -14,23 +17,38 @@ from activeclass.experiments.polyhedra.correspondence import (
     ObservationFit,
     outcomes,
 )
+from activeclass.experiments.predicted import measured_curves, predict_curves, tie_split_accuracy
 
-__all__ = ["EXTRAS", "evaluate_object", "single_view_accuracy"]
+__all__ = [
+    "EXTRAS",
+    "PREDICTED_METRICS",
+    "ObjectEvaluation",
+    "Prediction",
+    "evaluate_object",
+    "predict",
+    "single_view_accuracy",
+]
 
 
-def _policies(fit: ObservationFit, true_class: int) -> list[Any]:
-    """The core policies for one test object (the extras are added by the caller)."""
+def _policies(fit: ObservationFit, true_class: int | None) -> list[Any]:
+    """The core policies for one test object (the extras are added by the caller); without a
+    true class, the ones that do not need it (no ``score-oracle``)."""
     import activeclass as ac
     from activeclass.experiments.polyhedra.policies import (
         CorrespondenceScore,
         OracleCorrespondenceScore,
     )
 
+    oracle = (
+        []
+        if true_class is None
+        else [OracleCorrespondenceScore(fit.expected_correct, fit.expected_false, true_class)]
+    )
     return [
         ac.policies.make("random"),
         CorrespondenceScore(fit.expected_correct, fit.expected_false, adaptive=False),
         CorrespondenceScore(fit.expected_correct, fit.expected_false, adaptive=True),
-        OracleCorrespondenceScore(fit.expected_correct, fit.expected_false, true_class),
+        *oracle,
         ac.policies.make("ig-nonadaptive"),
         ac.policies.make("ig-adaptive"),
     ]
@@ -55,6 +73,36 @@ def _curves_from(df: Any, experiment: str, test_object: str, metric: str) -> lis
     )
 
 
+#: The measured metrics set beside the model's prediction (:func:`predict`).
+PREDICTED_METRICS = ("accuracy", "correct_correspondences")
+
+
+@dataclass(frozen=True)
+class ObjectEvaluation:
+    """One test object's replay (:func:`evaluate_object`).
+
+    Attributes
+    ----------
+    curves : list of dict
+        Rows of ``summary.json``'s ``curves`` (mean and sd per policy and number of views).
+    measured : list of dict
+        :func:`activeclass.experiments.predicted.measured_curves` records of
+        :data:`PREDICTED_METRICS` (means with standard errors clustered by test instance).
+    skipped : list of str
+        The extra policies that were skipped, each with its reason.
+    table : pandas.DataFrame
+        The replay's table (with the tie-split ``accuracy`` column).
+    seconds : float
+        Wall time of the evaluation.
+    """
+
+    curves: list[dict[str, Any]] = field(repr=False)
+    measured: list[dict[str, Any]] = field(repr=False)
+    skipped: list[str]
+    table: Any = field(repr=False)
+    seconds: float
+
+
 def evaluate_object(
     fit: ObservationFit,
     test: CorrespondenceTable,
@@ -62,12 +110,8 @@ def evaluate_object(
     cfg: PolyhedraConfig,
     experiment: str,
     seed: int,
-) -> tuple[list[dict[str, Any]], list[str], float]:
-    """Replay one true class's test renders under every policy through :func:`activeclass.evaluate`.
-
-    Returns the curves (rows of ``summary.json``), the extra policies that were skipped (each
-    with its reason), and the wall time of the evaluation in seconds.
-    """
+) -> ObjectEvaluation:
+    """Replay one true class's test renders under every policy through :func:`activeclass.evaluate`."""
     import activeclass as ac
 
     problem = ac.Problem(fit.likelihood, hypotheses=list(fit.classes), views=cfg.views.names())
@@ -103,7 +147,7 @@ def evaluate_object(
         .reset_index(drop=True)
     )
     df["accuracy_first_index"] = df["correct"].astype(float)
-    df["accuracy"] = _tie_split_accuracy(df, np.log(fit.likelihood), h)
+    df["accuracy"] = tie_split_accuracy(problem, df)
     # episodes whose outcomes so far carried no information: the posterior is still the prior
     # (so the decision is the prior's, ties going to the first hypothesis)
     prior_entropy = float(ac.entropy(problem.initial_belief()))
@@ -116,37 +160,92 @@ def evaluate_object(
         "belief_at_prior",
     ):
         curves += _curves_from(df, experiment, name, metric)
-    return curves, skipped, elapsed
+    steps = range(1, int(df["step"].max()) + 1)
+    measured = [
+        rec
+        for metric in PREDICTED_METRICS
+        for rec in measured_curves(df, metric, experiment=experiment, test_object=name, steps=steps)
+    ]
+    return ObjectEvaluation(curves, measured, skipped, df, elapsed)
 
 
-def _tie_split_accuracy(df: Any, log_lik: np.ndarray, true_class: int) -> np.ndarray:
-    """Accuracy of the Bayes decision with ties split evenly: ``[h in T] / |T|`` per row.
+@dataclass(frozen=True)
+class Prediction:
+    """The learned model's prediction of one experiment's curves (:func:`predict`).
 
-    ``T`` is the set of hypotheses whose posterior is within 1e-9 (log) of the largest. The
-    harness's decision breaks ties by the lowest index, which would favour whichever class is
-    listed first whenever the views taken so far carried no information. The posterior is
-    recomputed from the recorded (view, outcome) pairs under a uniform prior.
-
-    Parameters
+    Attributes
     ----------
-    df : DataFrame
-        Rows sorted by (policy, episode, step); episodes may stop early (e.g. EC2 once every
-        edge is cut).
-    log_lik : ndarray of shape (M, O, N)
-    true_class : int
+    records : list of dict
+        :func:`activeclass.experiments.predicted.predict_curves` records, per test object in
+        the replay's policy order.
+    skipped : list of str
+        Extra policies not predicted, each with its reason.
+    problem : Problem
+        The learned problem the policies planned on.
+    policies : dict of name -> Policy
+        The policies that ran (the test-object-free ones), reusable on ``problem``.
+    seconds : dict of name -> float
+        Wall time of each policy's prediction.
     """
-    step = df["step"].to_numpy()
-    views = df["view"].to_numpy().astype(np.intp)
-    outs = df["outcome"].to_numpy().astype(np.intp)
-    contrib = np.where((step > 0)[:, None], log_lik[np.maximum(views, 0), np.maximum(outs, 0)], 0.0)
-    # rows are grouped by episode (each starting at step 0): cumulative sums within groups
-    total = np.cumsum(contrib, axis=0)
-    start = np.flatnonzero(step == 0)
-    group = np.cumsum(step == 0) - 1
-    before = np.vstack([np.zeros((1, log_lik.shape[2])), total[start[1:] - 1]])
-    log_post = total - before[group]  # (R, N), up to a constant
-    tied = log_post >= log_post.max(axis=1, keepdims=True) - 1e-9
-    return tied[:, true_class] / tied.sum(axis=1)
+
+    records: list[dict[str, Any]] = field(repr=False)
+    skipped: list[str]
+    problem: Any = field(repr=False)
+    policies: dict[str, Any] = field(repr=False)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+
+def predict(
+    fit: ObservationFit, cfg: PolyhedraConfig, experiment: str, objects: Sequence[str], seed: int
+) -> Prediction:
+    """The learned model's own prediction of every replayed policy's curves, per test object.
+
+    The policies of :func:`evaluate_object` plan on the same problem, and the outcomes are the
+    model's (:func:`activeclass.experiments.predicted.predict_curves`): accuracy with ties
+    split, and the correct correspondences the model expects (its ``expected_correct``).
+    Exact through the depth whose tree fits in ``cfg.predict_nodes``, simulated beyond.
+    """
+    import activeclass as ac
+
+    problem = ac.Problem(fit.likelihood, hypotheses=list(fit.classes), views=cfg.views.names())
+    n_views = cfg.predict_views or problem.n_views
+    kw: dict[str, Any] = {
+        "experiment": experiment,
+        "n_views": n_views,
+        "metrics": {"correct_correspondences": fit.expected_correct.T},
+        "ties": "split",
+        "max_nodes": cfg.predict_nodes,
+        "n_episodes": cfg.predict_episodes,
+        "seed": seed,
+    }
+    index = {obj: fit.classes.index(obj) for obj in objects}
+    shared = _policies(fit, None)
+    skipped: list[str] = []
+    for extra in EXTRAS if cfg.extras and cfg.predict_extras else ():
+        try:
+            shared.append(ac.policies.make(extra))
+        except ac.Error as exc:
+            skipped.append(f"{extra}: {exc}")
+    records = []
+    ran = {}
+    seconds: dict[str, float] = {}
+    for pol in shared:  # one tree per policy serves every test object
+        t0 = time.perf_counter()
+        try:
+            records += predict_curves(problem, [pol], test_objects=index, **kw)
+            ran[pol.name] = pol
+        except ac.Error as exc:
+            skipped.append(f"{pol.name}: {exc}")
+        seconds[pol.name] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for obj, h in index.items():  # the oracle is told the test object
+        oracle = [p for p in _policies(fit, h) if p.name == "score-oracle"]
+        records += predict_curves(problem, oracle, test_objects={obj: h}, **kw)
+    seconds["score-oracle"] = time.perf_counter() - t0
+    order = [p.name for p in _policies(fit, 0)] + list(EXTRAS)
+    rank = {name: i for i, name in enumerate(order)}
+    records.sort(key=lambda r: (list(index).index(r["test_object"]), rank.get(r["policy"], 99)))
+    return Prediction(records, skipped, problem, ran, seconds)
 
 
 def single_view_accuracy(fit: ObservationFit) -> dict[str, float]:

@@ -30,7 +30,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from activeclass.experiments.polyhedra import evaluation, figures, stages
+from activeclass.experiments import predicted as pv
+from activeclass.experiments.polyhedra import checks, evaluation, figures, stages
 from activeclass.experiments.polyhedra import headline as hl
 from activeclass.experiments.polyhedra.config import TWO_CLASSES, PolyhedraConfig
 from activeclass.experiments.polyhedra.correspondence import fit_observation_model
@@ -160,23 +161,37 @@ def _run(
     tests = {"4a": test.subset(TWO_CLASSES), "4b": test}
     seeds = eval_ss.generate_state(2 * len(cfg.test_objects))
     curves: list[dict[str, Any]] = []
+    measured: list[dict[str, Any]] = []
     skipped: list[str] = []  # "name: reason", once per name
     from tqdm.auto import tqdm
+
+    def skip(reasons: list[str]) -> None:
+        seen = {x.split(":")[0] for x in skipped}
+        skipped.extend(x for x in reasons if x.split(":")[0] not in seen)
 
     jobs = [
         (exp, obj) for exp in ("4a", "4b") for obj in cfg.test_objects if obj in fits[exp].classes
     ]
-    with timer.timed("planning"):
+    with timer.timed("planning", "replay"):
         for i, (exp, obj) in enumerate(
             tqdm(jobs, desc="polyhedra planning", disable=not progress, leave=False)
         ):
             fit = fits[exp]
-            c, sk, _ = evaluation.evaluate_object(
+            ev = evaluation.evaluate_object(
                 fit, tests[exp], fit.classes.index(obj), cfg, exp, int(seeds[i])
             )
-            curves += c
-            seen = {x.split(":")[0] for x in skipped}
-            skipped += [x for x in sk if x.split(":")[0] not in seen]
+            curves += ev.curves
+            measured += ev.measured
+            skip(ev.skipped)
+    predictions: dict[str, evaluation.Prediction] = {}
+    with timer.timed("planning", "predicted_curves"):
+        for exp in ("4a", "4b"):
+            objs = [obj for e, obj in jobs if e == exp]
+            predictions[exp] = evaluation.predict(fits[exp], cfg, exp, objs, seed)
+            skip(predictions[exp].skipped)
+    predicted = [r for p in predictions.values() for r in p.records]
+    with timer.timed("planning", "model_checks"):
+        model_checks = _model_checks(train, test, fits, tests, predictions, cfg, jobs, seed)
 
     with timer.timed("figures"):
         figs = [
@@ -211,8 +226,23 @@ def _run(
             out / "examples_features.png",
         )
         figs.append(ex_path)
+        figs.append(
+            pv.plot_predicted_vs_measured(
+                predicted,
+                measured,
+                out / "fig_predicted_vs_measured.png",
+                title="Predicted by the learned model (dashed) and measured on the test renders "
+                "(solid): accuracy, ties split",
+                ylabel="accuracy",
+                policies=[p for p in _PREDICTED_FIGURE if any(r["policy"] == p for r in predicted)],
+                max_views=cfg.predict_views or cfg.views.n_views,
+                bounds=(-0.02, 1.02),
+            )
+        )
 
     head = hl.headline(curves, cfg, detector)
+    comparison = pv.compare(predicted, measured)
+    head["predicted_vs_measured"] = hl.predicted_headline(comparison, model_checks)
     model = {
         "views": cfg.views.names(),
         "expected_correct_5": fits["4b"].expected_correct.tolist(),
@@ -238,7 +268,20 @@ def _run(
         "cached_stages": cache.hits,
         "wall_time_s": wall,
         "figures": [str(f.name) for f in figs],
-        "notes": hl.notes(head, cfg, model),
+        "notes": hl.notes(head, cfg, model, model_checks),
+        "predicted_vs_measured": {
+            "settings": {
+                "n_views": cfg.predict_views or cfg.views.n_views,
+                "max_nodes": cfg.predict_nodes,
+                "n_episodes_simulated": cfg.predict_episodes,
+                "ties": "split",
+                "seconds": {exp: p.seconds for exp, p in predictions.items()},
+            },
+            "predicted": predicted,
+            "measured": measured,
+            "comparison": comparison,
+        },
+        "model_checks": model_checks,
     }
     summary = {"curves": curves, "headline": head, "seed": int(seed), **extra}
     write_summary(out / "summary.json", curves, head, seed=int(seed), **extra)
@@ -247,6 +290,68 @@ def _run(
     (out / "report.md").write_text(hl.report_md(summary, paper, exp.claims(summary)))
     files = (*figs, out / "summary.json", out / "report.md")
     return Summary(out_dir=out, curves=curves, headline=head, files=files, wall_time_s=wall)
+
+
+def _alpha_arg(text: str) -> float | str:
+    """``--alpha``: ``cv`` or a positive number."""
+    if text == "cv":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0 or 'cv', got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0 or 'cv', got {text!r}")
+    return value
+
+
+#: The policies of the predicted-vs-measured figure (the rest are in ``summary.json``).
+_PREDICTED_FIGURE = ("random", "score-adaptive", "ig-nonadaptive", "ig-adaptive", "lookahead-2")
+
+
+def _model_checks(
+    train: Any,
+    test: Any,
+    fits: dict[str, Any],
+    tests: dict[str, Any],
+    predictions: dict[str, evaluation.Prediction],
+    cfg: PolyhedraConfig,
+    jobs: list[tuple[str, str]],
+    seed: int,
+) -> dict[str, Any]:
+    """:mod:`~activeclass.experiments.polyhedra.checks` on this run's renders: the views'
+    dependence given the class (test and training renders), the five-class model's
+    calibration on the test renders, the training-vs-test shift per cell, and the adaptivity
+    gap predicted, in the test world and measured."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 23, 7]))
+    cv_fits = {
+        "4a": fit_observation_model(train.subset(TWO_CLASSES), alpha="cv"),
+        "4b": fit_observation_model(train, alpha="cv"),
+    }
+    out: dict[str, Any] = {
+        "alpha": {exp: fit.alpha for exp, fit in fits.items()},
+        "dependence": {
+            "test": checks.dependence(test, n_permutations=cfg.check_permutations, rng=rng),
+            "train": checks.dependence(train, n_permutations=cfg.check_permutations, rng=rng),
+        },
+        "calibration": checks.calibration(fits["4b"], test),
+        # the same model with the smoothing chosen on the training renders, for comparison
+        "calibration_cv_alpha": checks.calibration(cv_fits["4b"], test),
+        "shift": checks.shift(train, test, rng=rng),
+        "adaptivity_gap": {},
+    }
+    for exp in ("4a", "4b"):
+        objs = [obj for e, obj in jobs if e == exp]
+        pred = predictions[exp]
+        out["adaptivity_gap"][exp] = checks.adaptivity_gap(
+            pred.problem,
+            tests[exp],
+            objs,
+            policies=pred.policies,
+            seed=seed,
+            worlds={"predicted_alpha_cv": cv_fits[exp].likelihood},
+        )
+    return out
 
 
 # --------------------------------------------------------------------------- the paper's claims
@@ -308,6 +413,14 @@ class PolyhedraExperiment(Experiment):
             help="optional spatial gate on correspondences, pixels (default off)",
         )
         parser.add_argument(
+            "--alpha",
+            type=_alpha_arg,
+            default=None,
+            metavar="ALPHA",
+            help="smoothing of the learned confusion model: a number > 0 (default 1.0), or cv "
+            "(chosen by leave-one-render-out log-likelihood on the training renders)",
+        )
+        parser.add_argument(
             "--no-extras",
             dest="extras",
             action="store_const",
@@ -346,6 +459,16 @@ class PolyhedraExperiment(Experiment):
                     for pol, a in per_pol.items()
                 )
                 lines.append(f"{exp} {obj} accuracy at 3/6 views: {cells}")
+        tie = get_in(head, "predicted_vs_measured", "five_class_tie") or {}
+        if "all classes" in tie:
+            v = tie["all classes"]
+            lines.append(
+                f"4b ig-adaptive - ig-nonadaptive accuracy at {tie['n_views']} views, every "
+                f"class: predicted {fmt(v['predicted'], digits=3, signed=True)}, test world "
+                f"{fmt(v['test_world'], digits=3, signed=True)}, measured "
+                f"{fmt(v['measured'], digits=3, signed=True)} (s.e. "
+                f"{fmt(v['measured_se'], digits=3)})"
+            )
         return lines
 
     def claims(self, summary: Mapping[str, Any]) -> list[ClaimRow]:

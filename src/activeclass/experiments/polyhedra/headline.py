@@ -11,7 +11,7 @@ import numpy as np
 from activeclass.experiments.polyhedra.config import PolyhedraConfig
 from activeclass.report import fmt
 
-__all__ = ["find", "headline", "notes", "report_md"]
+__all__ = ["find", "headline", "notes", "predicted_headline", "report_md"]
 
 if TYPE_CHECKING:
     from activeclass.experiments.protocol import ClaimRow
@@ -238,14 +238,150 @@ def report_md(summary: dict[str, Any], paper: dict[str, str], rows: Sequence[Cla
             )
     if summary["skipped_policies"]:
         lines += ["", "Not run: " + "; ".join(summary["skipped_policies"]) + "."]
+    lines += _predicted_md(summary)
     lines += ["", "## Where we differ from the paper, and why", ""]
     lines += [f"- {note}" for note in summary["notes"]]
     lines += ["", "Figures: " + ", ".join(f"`{Path(f).name}`" for f in summary["figures"]), ""]
     return "\n".join(lines)
 
 
-def notes(head: dict[str, Any], cfg: PolyhedraConfig, model: dict[str, Any]) -> list[str]:
-    """Plain-language notes for ``report.md`` on how this run differs from the paper's setting."""
+def predicted_headline(
+    comparison: Sequence[dict[str, Any]], checks: dict[str, Any], n_views: Sequence[int] = (2, 3)
+) -> dict[str, Any]:
+    """The headline's ``predicted_vs_measured``: per experiment, test object and policy, the
+    model's predicted accuracy (ties split) beside the measured one at ``n_views`` views
+    (with ``z`` of measured - predicted); and ``five_class_tie``, the 4b adaptivity gap
+    (ig-adaptive minus ig-nonadaptive) at 2 views predicted, in the test world and measured."""
+    acc: dict[str, Any] = {}
+    for r in comparison:
+        if r["metric"] != "accuracy":
+            continue
+        at = {int(k): i for i, k in enumerate(r["n_views"])}
+        acc.setdefault(r["experiment"], {}).setdefault(r["test_object"], {})[r["policy"]] = {
+            f"{k}_views": {
+                "predicted": r["predicted"][at[k]],
+                "measured": r["measured"][at[k]],
+                "z": r["z"][at[k]],
+            }
+            for k in n_views
+            if k in at
+        }
+    gap = checks["adaptivity_gap"]["4b"]
+    i = gap["n_views"].index(2) if 2 in gap["n_views"] else 0
+    tie: dict[str, Any] = {"n_views": gap["n_views"][i]}
+    for obj, v in gap.items():
+        if isinstance(v, dict):
+            tie[obj] = {
+                key: v[key][i]
+                for key in ("predicted", "predicted_alpha_cv", "test_world", "measured")
+                if key in v
+            }
+            tie[obj]["measured_se"] = v["measured_se"][i]
+    return {"accuracy": acc, "five_class_tie": tie}
+
+
+def _predicted_md(summary: dict[str, Any]) -> list[str]:
+    """``report.md``'s sections on the model's predicted curves and the model checks."""
+    pvm = summary.get("predicted_vs_measured")
+    checks = summary.get("model_checks")
+    if not pvm or not checks:
+        return []
+    from activeclass.experiments.predicted import markdown_table
+
+    rows = [r for r in pvm["comparison"] if r["metric"] == "accuracy"]
+    lines = [
+        "",
+        "## Predicted by the learned model vs measured on the test renders",
+        "",
+        "The planners' own model predicts each policy's accuracy (ties split): exact over "
+        f"every outcome through the depth whose policy tree fits in {pvm['settings']['max_nodes']} "
+        "nodes, simulated on worlds drawn from the model beyond it "
+        f"({pvm['settings']['n_episodes_simulated']} episodes per test object). Measured: the "
+        "test renders, s.e. clustered by test instance. Figure: `fig_predicted_vs_measured.png`.",
+        "",
+        *markdown_table(rows, n_views=(1, 2, 3, 4)),
+        "",
+        "## Which assumption breaks? (model checks)",
+        "",
+    ]
+    dep, cal, sh = checks["dependence"], checks["calibration"], checks["shift"]
+    for role in ("test", "train"):
+        d = dep[role]
+        lines.append(
+            f"- Views of one {role} instance given its class: mean pairwise I(O_m; O_m' | H) "
+            f"{d['mean_pair_cmi_nats']:.4f} nats against {_dec(d['null_mean'])} "
+            f"(sd {fmt(d['null_sd'], digits=4)}) for independent views (permutation null, "
+            f"{d['n_permutations']} shuffles; p = {d['p_value']:.2f})."
+        )
+    lines.append(
+        f"- Calibration of the five-class model (alpha {cal['alpha']:.3g}) on the test renders: "
+        f"expected calibration error {cal['expected_calibration_error']:.3f}; each cell's most "
+        f"likely outcome is forecast at {cal['modal_forecast']:.3f} on average and seen in "
+        f"{cal['modal_frequency']:.3f} of the test renders; test log loss "
+        f"{cal['test_log_loss_nats']:.3f} nats per render."
+    )
+    cv = checks.get("calibration_cv_alpha")
+    if cv is not None:
+        lines.append(
+            f"- The same model with the smoothing chosen by leave-one-render-out log-likelihood "
+            f"on the training renders (alpha {cv['alpha']:.3g}; not used by the planners): "
+            f"expected calibration error {cv['expected_calibration_error']:.3f}, modal forecast "
+            f"{cv['modal_forecast']:.3f} against {cv['modal_frequency']:.3f} seen, test log loss "
+            f"{cv['test_log_loss_nats']:.3f} nats per render."
+        )
+    cells = "; ".join(
+        f"{c['class']} at view {c['view']}: train {c['train']}, test {c['test']} (p {c['p']:.3g})"
+        for c in sh["cells"][:4]
+    )
+    lines.append(
+        f"- Training vs test outcome counts per (view, class): {sh['n_below_level']} of "
+        f"{sh['n_cells']} testable cells differ at p < {sh['level']} "
+        f"({sh['expected_below_level']:.1f} expected by chance)"
+        + (f": {cells} (outcomes {', '.join(sh['outcomes'])})." if cells else ".")
+    )
+    gap = checks["adaptivity_gap"]
+    lines += [
+        "",
+        "Adaptivity gap (ig-adaptive minus ig-nonadaptive accuracy, ties split), each cell "
+        "A / B / C / D (s.e.): A predicted by the planners' model; B the same planners with "
+        "outcomes from the model re-fitted with the smoothing chosen on the training renders "
+        "(alpha cv); C with the test renders' outcome frequencies, views independent (test "
+        "world); D measured on the test renders (paired s.e.):",
+        "",
+        "| experiment | test objects | "
+        + " | ".join(f"{k} views" for k in gap["4b"]["n_views"])
+        + " |",
+        "|---|---|" + "---|" * len(gap["4b"]["n_views"]),
+    ]
+    for exp, g in gap.items():
+        for obj, v in g.items():
+            if not isinstance(v, dict):
+                continue
+            cv = v.get("predicted_alpha_cv", [float("nan")] * len(v["predicted"]))
+            cells = [
+                f"{p:+.3f} / {c:+.3f} / {t:+.3f} / {m:+.3f} ({s:.3f})"
+                for p, c, t, m, s in zip(
+                    v["predicted"],
+                    cv,
+                    v["test_world"],
+                    v["measured"],
+                    v["measured_se"],
+                    strict=True,
+                )
+            ]
+            lines.append(f"| {exp} | {obj} ({v['n_instances']}) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def notes(
+    head: dict[str, Any],
+    cfg: PolyhedraConfig,
+    model: dict[str, Any],
+    checks: dict[str, Any] | None = None,
+) -> list[str]:
+    """Plain-language notes for ``report.md`` on how this run differs from the paper's setting
+    (and, given the model checks, where the learned model's prediction departs from the test
+    renders)."""
     notes = []
     if head["detector"] != "surf":
         notes.append(
@@ -311,4 +447,54 @@ def notes(head: dict[str, Any], cfg: PolyhedraConfig, model: dict[str, Any]) -> 
         "orderings); for accuracy they are of 0/1 outcomes, so they are wide, and the figures "
         "clip them to [0, 1]."
     )
+    if checks:
+        notes.append(_gap_note(checks))
     return notes
+
+
+def _gap_note(checks: dict[str, Any]) -> str:
+    """The five-class tie in numbers, and which assumption the model checks point at (each
+    clause follows from the numbers it quotes, so it holds for any run)."""
+    g = checks["adaptivity_gap"]["4b"]
+    ks = g["n_views"]
+    i = ks.index(2) if 2 in ks else 0
+    v = g["all classes"]
+    pred, tw, meas, se = (v[k][i] for k in ("predicted", "test_world", "measured", "measured_se"))
+    cv = v.get("predicted_alpha_cv", [None] * len(ks))[i]
+    dep = checks["dependence"]["test"]
+    cal, cal_cv = checks["calibration"], checks.get("calibration_cv_alpha")
+    text = (
+        f"Five classes, ig-adaptive minus ig-nonadaptive accuracy at {ks[i]} views over every "
+        f"class's test renders: the planners' model predicts {pred:+.3f}, the test renders "
+        f"measure {meas:+.3f} (s.e. {se:.3f}). "
+    )
+    if se > 0 and abs(tw - meas) <= 2 * se:
+        text += (
+            f"The same planners with outcomes drawn independently per view from the test "
+            f"renders' frequencies reach {tw:+.3f}, within 2 s.e. of the measurement, so "
+            "treating the views as independent given the class is not what breaks"
+        )
+    else:
+        text += (
+            f"With outcomes drawn independently per view from the test renders' frequencies "
+            f"the gap is {tw:+.3f}, not the measured one, so the views' dependence matters"
+        )
+    text += (
+        f" (pairwise I(O_m; O_m' | H) {dep['mean_pair_cmi_nats']:.4f} nats against "
+        f"{_dec(dep['null_mean'])} for independent views, p = {dep['p_value']:.2f}). "
+    )
+    under = cal["modal_forecast"] < cal["modal_frequency"]
+    text += (
+        f"The learned likelihoods (alpha {cal['alpha']:.3g}) forecast each cell's most likely "
+        f"outcome at {cal['modal_forecast']:.3f} where the test renders show it "
+        f"{cal['modal_frequency']:.3f} of the time ("
+        + ("under-confident" if under else "over-confident")
+        + f", expected calibration error {cal['expected_calibration_error']:.3f})"
+    )
+    if cal_cv is not None and cv is not None:
+        text += (
+            f"; with the smoothing chosen on the training renders (alpha {cal_cv['alpha']:.3g},"
+            f" calibration error {cal_cv['expected_calibration_error']:.3f}) the same planners "
+            f"are predicted at {cv:+.3f}"
+        )
+    return text + ". Details: the model-check sections of report.md."
