@@ -95,16 +95,16 @@ def tie_split_accuracy(problem: Problem, df: Any) -> NDArray[np.float64]:
             "problem: tie-split accuracy needs a tabular likelihood, ungrouped hypotheses and "
             "the 0/1 loss"
         )
-    with np.errstate(divide="ignore"):
-        log_lik = np.log(problem.likelihood)
+    # clipped, so an impossible outcome is a finite -690 and sums stay finite within episodes
+    log_lik = np.log(np.clip(problem.likelihood, 1e-300, None))
     step = df["step"].to_numpy()
     views = df["view"].to_numpy().astype(np.intp)
     outs = df["outcome"].to_numpy().astype(np.intp)
     contrib = np.where((step > 0)[:, None], log_lik[np.maximum(views, 0), np.maximum(outs, 0)], 0.0)
     prior = problem.prior
     if not np.all(prior == prior[0]):
-        with np.errstate(divide="ignore"):
-            contrib = contrib + np.where((step == 0)[:, None], np.log(prior)[None, :], 0.0)
+        log_prior = np.log(np.clip(prior, 1e-300, None))
+        contrib = contrib + np.where((step == 0)[:, None], log_prior[None, :], 0.0)
     # rows are grouped by episode (each starting at step 0): cumulative sums within groups
     total = np.cumsum(contrib, axis=0)
     start = np.flatnonzero(step == 0)
