@@ -28,7 +28,8 @@ Records (JSON-ready dicts, written into ``summary.json``)
     ``"simulated"``; ``n_episodes[i]`` 0 where exact); measured curve: the same keys with
     ``metric: "<name>"``, ``source: "measured"`` and ``n_instances``; :func:`compare` rows:
     ``{experiment, test_object, policy, metric, n_views, predicted, predicted_se, measured,
-    measured_se, difference, difference_se, z}`` with ``difference = measured - predicted``.
+    measured_se, method, difference, difference_se, z}`` with ``difference = measured -
+    predicted`` (an experiment's ``summary.json`` keeps these rows: they hold both curves).
 
 The experiments call it the same way: ``predict_curves`` on the problem their planners use,
 ``measured_curves`` on their replay table, ``compare``, then :func:`plot_predicted_vs_measured`
@@ -478,7 +479,8 @@ def compare(
     -------
     list of dict
         ``{experiment, test_object, policy, metric, n_views, predicted, predicted_se, measured,
-        measured_se, difference, difference_se, z}`` (lists over ``n_views``; ``z`` is None
+        measured_se, method, difference, difference_se, z}`` (lists over ``n_views``;
+        ``method`` the prediction's, ``"exact"`` or ``"simulated"`` per point; ``z`` is None
         where the difference's s.e. is 0).
     """
     by_key = {(m["experiment"], m["test_object"], m["policy"], m["metric"]): m for m in measured}
@@ -506,6 +508,7 @@ def compare(
                 "predicted_se": ps.tolist(),
                 "measured": mm.tolist(),
                 "measured_se": ms.tolist(),
+                "method": [p["method"][i] for i, _ in idx] if "method" in p else None,
                 "difference": diff.tolist(),
                 "difference_se": dse.tolist(),
                 "z": [None if s == 0 else float(d / s) for d, s in zip(diff, dse, strict=True)],

@@ -94,27 +94,24 @@ def test_tiny_run_writes_documented_outputs(tmp_path: Path) -> None:
     # the model's predicted curves beside the measured ones (issue 23 item 7)
     assert (out / "fig_predicted_vs_measured.png").stat().st_size > 0
     pvm = data["predicted_vs_measured"]
-    pred = {
-        (r["experiment"], r["test_object"], r["policy"], r["metric"]): r for r in pvm["predicted"]
+    rows = {
+        (r["experiment"], r["test_object"], r["policy"], r["metric"]): r for r in pvm["comparison"]
     }
     for exp in ("4a", "4b"):
         for obj in ("cube", "tetrahedron"):
             for p in POLICIES:
-                r = pred[(exp, obj, p, "predicted_accuracy")]
-                assert r["n_views"][0] == 0 and all(0 <= m <= 1 for m in r["mean"])
+                r = rows[(exp, obj, p, "accuracy")]
+                assert r["n_views"] == list(range(1, 9))
+                assert all(0 <= m <= 1 for m in r["predicted"])
                 assert set(r["method"]) <= {"exact", "simulated"}
-    # the measured records are the summary's accuracy curves, with clustered s.e.
-    meas = {
-        (r["experiment"], r["test_object"], r["policy"], r["metric"]): r for r in pvm["measured"]
-    }
+                np.testing.assert_allclose(
+                    r["difference"], np.subtract(r["measured"], r["predicted"])
+                )
+    # the measured side is the summary's accuracy curves (with s.e. clustered by instance)
     for c in data["curves"]:
-        m = meas.get((c["experiment"], c["test_object"], c["policy"], c["metric"]))
-        if m is not None:
-            np.testing.assert_allclose(m["mean"], c["mean"])
-    for row in pvm["comparison"]:
-        np.testing.assert_allclose(
-            row["difference"], np.subtract(row["measured"], row["predicted"])
-        )
+        r = rows.get((c["experiment"], c["test_object"], c["policy"], c["metric"]))
+        if r is not None:
+            np.testing.assert_allclose(r["measured"], c["mean"])
     tie = head["predicted_vs_measured"]["five_class_tie"]
     assert tie["n_views"] == 2 and {"predicted", "test_world", "measured"} <= set(
         tie["all classes"]

@@ -277,8 +277,6 @@ def _run(
                 "ties": "split",
                 "seconds": {exp: p.seconds for exp, p in predictions.items()},
             },
-            "predicted": predicted,
-            "measured": measured,
             "comparison": comparison,
         },
         "model_checks": model_checks,
