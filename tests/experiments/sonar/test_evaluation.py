@@ -52,3 +52,39 @@ def test_orderings_use_an_estimated_target_position_when_none_is_given(tiny_data
         "random",
         "initial",
     }
+
+
+def test_predicted_pixels_are_the_regressors_along_each_ordering(tiny_data) -> None:  # type: ignore[no-untyped-def]
+    from activeclass.experiments.sonar.evaluation import NOT_PREDICTED, predict_sonar
+
+    settings = SonarSettings.tiny()
+    res, problem = run_orderings(tiny_data, settings, seed=1)
+    pred = predict_sonar(tiny_data, res, problem, None, settings, seed=1)
+    direct = orderings(
+        res.predicted,
+        tiny_data.test.poses,
+        res.target_position,
+        rng=np.random.default_rng(0),
+        n_random=settings.n_random,
+    )
+    by_name = {p["policy"]: p for p in pred.predicted}
+    assert set(by_name) == set(ORDERING_POLICIES)
+    for name in ("predicted-informativeness", "initial", "min-distance", "max-angle"):
+        expected = cumulative_curves(direct[name], res.predicted)[0]
+        np.testing.assert_allclose(by_name[name]["mean"][1:], expected)
+        assert max(by_name[name]["se"]) == pytest.approx(0.0, abs=1e-9)
+    rnd = by_name["random"]
+    assert rnd["mean"][-1] == pytest.approx(res.predicted.sum())
+    # the measured side is the harness's curve of correct pixels
+    meas = {m["policy"]: m for m in pred.measured}
+    curve = next(c for c in res.curves if c["policy"] == "initial")
+    np.testing.assert_allclose(meas["initial"]["mean"], curve["mean"])
+    assert meas["random"]["se"][-1] == pytest.approx(0.0, abs=1e-9)  # every ordering ends equal
+    assert 0 < meas["random"]["se"][3]  # over the random orderings of the one pass
+    from activeclass.report import views_to_reach
+
+    v = pred.headline["views_to_target"]["15_pixels"]["predicted-informativeness"]
+    best = next(c for c in res.curves if c["policy"] == "predicted-informativeness")
+    assert v["measured"] == views_to_reach(best, 15.0)
+    assert v["predicted"] == views_to_reach(by_name["predicted-informativeness"], 15.0)
+    assert "path-rh" in NOT_PREDICTED and "detection" not in pred.headline

@@ -33,6 +33,8 @@ def test_run_end_to_end_writes_figures_and_summary(tmp_path: Path) -> None:
         "detection.png",
         "summary.json",
         "orderings.csv",
+        "predicted_vs_measured.png",
+        "detection_predicted_vs_measured.png",
     ):
         assert (out / name).stat().st_size > 0, name
     doc = json.loads((out / "summary.json").read_text())
@@ -54,6 +56,16 @@ def test_run_end_to_end_writes_figures_and_summary(tmp_path: Path) -> None:
     det = hl["detection"]["policies"]
     assert {r["policy"] for r in det} >= {"ig-adaptive", "cost-aware", "path-rh", "random"}
     assert all(0 <= r["error_rate"] <= 1 for r in det)
+    # the model's prediction beside the measurement: headline, and the curves in comparison
+    pvm = hl["predicted_vs_measured"]
+    assert set(pvm["views_to_target"]["15_pixels"]) == set(ORDERING_POLICIES)
+    assert "path-rh" not in pvm["detection"] and "ig-adaptive" in pvm["detection"]
+    errors = pvm["detection"]["ig-adaptive"]["absent"]["error_rate"]
+    assert 0 <= errors["predicted"] <= 1 and errors["measured"] == pytest.approx(
+        next(r for r in det if r["policy"] == "ig-adaptive")["false_alarm_rate"]
+    )
+    rows = doc["predicted_vs_measured"]["comparison"]
+    assert {r["experiment"] for r in rows} == {"sonar-orderings", "sonar-detection"}
 
 
 def test_cli_runs_the_same_pipeline_on_a_log_directory(tmp_path: Path, tiny_data) -> None:  # type: ignore[no-untyped-def]

@@ -32,9 +32,14 @@ from activeclass.report import curves_from_frame
 from activeclass.report import views_to_reach as report_views_to_reach
 
 __all__ = [
+    "NOT_PREDICTED",
     "DetectionResult",
     "OrderingResult",
+    "SonarPrediction",
+    "detection_policies",
+    "detection_stop",
     "ordering_policies",
+    "predict_sonar",
     "run_detection",
     "run_orderings",
 ]
@@ -200,6 +205,27 @@ class DetectionResult:
     table: pd.DataFrame = field(repr=False)
 
 
+def detection_policies(
+    ordering: OrderingResult, poses: np.ndarray, settings: SonarSettings
+) -> list[ac.policies.Policy]:
+    """Part 2's policies: the orderings, then the planners."""
+    P = ac.policies
+    return [
+        *ordering_policies(ordering.predicted, poses, ordering.target_position),
+        P.GreedyInformationGain(adaptive=True),
+        P.GreedyExpectedLoss(),
+        P.CostAware(),
+        P.PathRecedingHorizon(settings.path_horizon),
+    ]
+
+
+def detection_stop(problem: ac.Problem, settings: SonarSettings) -> ac.stopping.StopRule:
+    """Part 2's stop rule: expected loss at most ``loss_threshold``, or every view taken."""
+    return ac.stopping.ExpectedLossBelow(settings.loss_threshold) | ac.stopping.MaxViews(
+        problem.n_views
+    )
+
+
 def run_detection(
     data: SonarExperimentData,
     problem: ac.Problem,
@@ -216,17 +242,8 @@ def run_detection(
         raise InvalidProblem("the detection experiment needs clean-test passes (target absent)")
     obs = np.stack([outcome_bins(d.images, thr, settings.outcome_edges) for d in present + absent])
     hyp = np.r_[np.ones(len(present), int), np.zeros(len(absent), int)]
-    P = ac.policies
-    pols = ordering_policies(ordering.predicted, data.test.poses, ordering.target_position)
-    pols += [
-        P.GreedyInformationGain(adaptive=True),
-        P.GreedyExpectedLoss(),
-        P.CostAware(),
-        P.PathRecedingHorizon(settings.path_horizon),
-    ]
-    stop = ac.stopping.ExpectedLossBelow(settings.loss_threshold) | ac.stopping.MaxViews(
-        problem.n_views
-    )
+    pols = detection_policies(ordering, data.test.poses, settings)
+    stop = detection_stop(problem, settings)
     df = ac.evaluate(
         problem,
         pols,
@@ -257,4 +274,155 @@ def run_detection(
         )
     return DetectionResult(
         summary=pd.DataFrame(rows), n_present=len(present), n_absent=len(absent), table=df
+    )
+
+
+# -- the model's prediction beside the measurement (issue 23 item 7) ----------------------
+
+
+@dataclass(frozen=True)
+class SonarPrediction:
+    """The learned model's prediction of both parts, beside what the test passes measured.
+
+    Attributes
+    ----------
+    predicted, measured : list of dict
+        :func:`activeclass.experiments.predicted.predict_curves` and
+        :func:`~activeclass.experiments.predicted.measured_curves` records: part 1
+        (``experiment="sonar-orderings"``) the cumulative correct target pixels per ordering,
+        predicted from the pose-kernel regressor's per-frame prediction (the planners'
+        informativeness model) and the detection problem's outcome law; part 2
+        (``experiment="sonar-detection"``, test objects ``present``/``absent``) accuracy and
+        views taken under the detection stop rule, predicted by simulating the planners on
+        the detection problem's own outcomes.
+    comparison : list of dict
+        :func:`~activeclass.experiments.predicted.compare` of the two.
+    headline : dict
+        Views to each target per ordering, and per detection policy the error rate and mean
+        views after stopping, predicted and measured.
+    settings : dict
+        Episodes simulated per part.
+    """
+
+    predicted: list[dict[str, Any]] = field(repr=False)
+    measured: list[dict[str, Any]] = field(repr=False)
+    comparison: list[dict[str, Any]] = field(repr=False)
+    headline: dict[str, Any]
+    settings: dict[str, Any]
+
+
+#: Detection policies whose prediction is not simulated, with the reason (measured on the
+#: tiny settings: 19 of the 20 s the prediction took, against 0.6 s for the whole replay).
+NOT_PREDICTED = {"path-rh": "its per-episode path search makes the simulation ~30x the replay"}
+
+
+def predict_sonar(
+    data: SonarExperimentData,
+    ordering: OrderingResult,
+    problem: ac.Problem,
+    detection: DetectionResult | None,
+    settings: SonarSettings,
+    *,
+    seed: int,
+    detection_episodes: int = 25,
+) -> SonarPrediction:
+    """The model's predicted curves of part 1 (and of part 2 when it ran) beside the measured ones.
+
+    Part 1's measured standard error is over the random orderings of the one test pass (the
+    fixed orderings have none): there is one test instance, so no error over test data can be
+    estimated. Part 2's is clustered by test pass.
+    """
+    from activeclass.experiments.predicted import compare, measured_curves, predict_curves
+
+    m = problem.n_views
+    pols = ordering_policies(ordering.predicted, data.test.poses, ordering.target_position)
+    metric = np.stack([np.zeros(m), np.asarray(ordering.predicted, dtype=float)])  # (N, M)
+    predicted = predict_curves(
+        problem,
+        pols,
+        experiment="sonar-orderings",
+        n_views=m,
+        test_objects={"present": 1},
+        metrics={"correct_target_pixels": metric},
+        quantities=(),
+        max_nodes=1,  # the pixel metric does not depend on outcomes: simulate every depth
+        n_episodes=settings.n_random,
+        seed=seed,
+    )
+    table = ordering.table.drop(columns=["instance"], errors="ignore")  # se over orderings
+    measured = measured_curves(
+        table.rename(columns={"correct_pixels": "correct_target_pixels"}),
+        "correct_target_pixels",
+        experiment="sonar-orderings",
+        test_object="present",
+    )
+    head: dict[str, Any] = {"views_to_target": {}}
+    for tname, tval in ordering.targets.items():
+        row = {}
+        for p in predicted:
+            meas = next(c for c in measured if c["policy"] == p["policy"])
+            row[p["policy"]] = {
+                "predicted": report_views_to_reach(p, tval) if tval > 0 else None,
+                "measured": report_views_to_reach(meas, tval) if tval > 0 else None,
+            }
+        head["views_to_target"][tname] = row
+    n_det = 0
+    if detection is not None:
+        df = detection.table
+        names = list(dict.fromkeys(df["policy"]))
+        det_pols = [
+            p
+            for p in detection_policies(ordering, data.test.poses, settings)
+            if p.name in names and p.name not in NOT_PREDICTED
+        ]
+        det_pred = predict_curves(
+            problem,
+            det_pols,
+            experiment="sonar-detection",
+            n_views=m,
+            test_objects={"present": 1, "absent": 0},
+            quantities=("accuracy", "views"),
+            stop=detection_stop(problem, settings),
+            n_episodes=detection_episodes,
+            seed=seed,
+        )
+        n_det = detection_episodes
+        det_meas = []
+        for obj, h in (("present", 1), ("absent", 0)):
+            sub = df[df["hypothesis"] == h].assign(accuracy=lambda d: d["correct"].astype(float))
+            sub = sub.assign(views=sub["step"].astype(float))
+            for col in ("accuracy", "views"):
+                det_meas += measured_curves(
+                    sub, col, experiment="sonar-detection", test_object=obj, steps=range(m + 1)
+                )
+        predicted += det_pred
+        measured += det_meas
+        det_head: dict[str, Any] = {}
+        for p in det_pred:
+            meas = next(
+                c
+                for c in det_meas
+                if (c["test_object"], c["policy"], c["metric"])
+                == (p["test_object"], p["policy"], p["metric"].removeprefix("predicted_"))
+            )
+            q = p["metric"].removeprefix("predicted_")
+            key = "error_rate" if q == "accuracy" else "mean_views"
+            val = (lambda x: 1.0 - x) if q == "accuracy" else (lambda x: x)
+            det_head.setdefault(p["policy"], {}).setdefault(p["test_object"], {})[key] = {
+                "predicted": val(p["mean"][-1]),
+                "predicted_se": p["se"][-1],
+                "measured": val(meas["mean"][-1]),
+                "measured_se": meas["se"][-1],
+            }
+        head["detection"] = det_head
+    return SonarPrediction(
+        predicted=predicted,
+        measured=measured,
+        comparison=compare(predicted, measured),
+        headline=head,
+        settings={
+            "orderings_episodes_simulated": settings.n_random,
+            "detection_episodes_simulated_per_class": n_det,
+            "not_predicted": [f"{k}: {v}" for k, v in NOT_PREDICTED.items()],
+        },
     )

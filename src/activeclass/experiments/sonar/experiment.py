@@ -52,6 +52,8 @@ from activeclass.experiments.sonar.data import SonarExperimentData, make_experim
 from activeclass.experiments.sonar.evaluation import (
     DetectionResult,
     OrderingResult,
+    SonarPrediction,
+    predict_sonar,
     run_detection,
     run_orderings,
 )
@@ -208,7 +210,10 @@ def run(
     Writes ``performance.png``/``.svg`` (the paper's Figure 5 layout), ``strip.png`` (test
     frames by predicted informativeness, Figure 6), ``examples.png`` (simulated frames with
     masks), ``detection.png`` (when target-absent passes exist), ``orderings.csv``,
-    ``detection.csv`` and ``summary.json``.
+    ``detection.csv``, ``summary.json``, and the model's prediction beside the measurement
+    (:func:`~activeclass.experiments.sonar.evaluation.predict_sonar`):
+    ``predicted_vs_measured.png`` and ``detection_predicted_vs_measured.png``, with the records
+    in ``summary.json``'s ``predicted_vs_measured`` and the headline's.
 
     Parameters
     ----------
@@ -256,7 +261,12 @@ def run(
             hl.alternative_count(data, res, settings),
             hl.models_predictor(data, res, settings),
         )
+    with timer.timed("planning", "predicted_curves"):
+        pred = predict_sonar(data, res, problem, det, settings, seed=seed)
+    with timer.timed("figures"):
+        _predicted_figures(out, pred)
     headline = hl.headline(data, res, det, settings, alternatives)
+    headline["predicted_vs_measured"] = pred.headline
     if repeats > 1 and data_dir is None:
         headline["across_seeds"] = across_seeds(
             settings, list(range(seed, seed + repeats)), known={seed: res}, timer=timer
@@ -278,8 +288,38 @@ def run(
             "sonar": None if cfg is None else asdict(cfg),
         },
         timings=timer.summary(),
+        predicted_vs_measured={
+            "settings": pred.settings,
+            "comparison": pred.comparison,
+        },
     )
     return headline
+
+
+def _predicted_figures(out: Path, pred: SonarPrediction) -> None:
+    """``predicted_vs_measured.png`` (part 1: correct target pixels per ordering) and, when
+    part 2 ran, ``detection_predicted_vs_measured.png`` (accuracy against views taken)."""
+    from activeclass.experiments.predicted import plot_predicted_vs_measured
+
+    plot_predicted_vs_measured(
+        pred.predicted,
+        pred.measured,
+        out / "predicted_vs_measured.png",
+        metric="correct_target_pixels",
+        ylabel="correct target pixels",
+        title="Predicted by the pose-kernel model (dashed) and measured on the test pass (solid)",
+    )
+    if any(p["experiment"] == "sonar-detection" for p in pred.predicted):
+        det = [p for p in pred.predicted if p["experiment"] == "sonar-detection"]
+        plot_predicted_vs_measured(
+            det,
+            pred.measured,
+            out / "detection_predicted_vs_measured.png",
+            metric="accuracy",
+            ylabel="accuracy (stopped episodes keep their decision)",
+            title="Detection: predicted by the detection problem (dashed), measured (solid)",
+            bounds=(-0.02, 1.02),
+        )
 
 
 def _load_data(
@@ -394,6 +434,21 @@ class SonarExperiment(Experiment):
             cells = ", ".join(f"{k}={fmt(v)}" for k, v in row.items())
             red = fmt(get_in(head, "reduction_vs_random", tname), pct=True)
             lines.append(f"views to {tname} ({fmt(target)} px): {cells}; reduction vs random {red}")
+        pvm = get_in(head, "predicted_vs_measured", "views_to_target", "15_pixels") or {}
+        if pvm:
+            cells = ", ".join(
+                f"{k} {fmt(v.get('predicted'))}/{fmt(v.get('measured'))}" for k, v in pvm.items()
+            )
+            lines.append(f"views to 15_pixels, predicted by the model/measured: {cells}")
+        for pol, per in (get_in(head, "predicted_vs_measured", "detection") or {}).items():
+            cells = "; ".join(
+                f"{obj} error {fmt(v['error_rate']['predicted'], digits=2)}/"
+                f"{fmt(v['error_rate']['measured'], digits=2)}, views "
+                f"{fmt(v['mean_views']['predicted'], digits=1)}/"
+                f"{fmt(v['mean_views']['measured'], digits=1)}"
+                for obj, v in per.items()
+            )
+            lines.append(f"detection {pol}, predicted/measured: {cells}")
         acr = get_in(head, "across_seeds")
         if acr:
             lines.append(f"across seeds {acr['seeds']}:")
