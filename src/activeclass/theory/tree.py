@@ -442,7 +442,7 @@ def evaluate_by_step(
         if step == n_views:
             break
         avail = fr.available(problem, None)
-        chosen = _choices(pol, problem, fr, avail, avail.any(axis=1), step, None)
+        chosen = _choices(pol, problem, fr, avail, np.asarray(avail.any(axis=1)), step, None)
         leaf = chosen < 0
         for k, v in here.items():
             done[k] = done[k] + (p_w[leaf] * v[leaf]).sum(axis=0)

@@ -358,7 +358,7 @@ def _predicted_md(summary: dict[str, Any]) -> list[str]:
             if not isinstance(v, dict):
                 continue
             cv = v.get("predicted_alpha_cv", [float("nan")] * len(v["predicted"]))
-            cells = [
+            row = [
                 f"{p:+.3f} / {c:+.3f} / {t:+.3f} / {m:+.3f} ({s:.3f})"
                 for p, c, t, m, s in zip(
                     v["predicted"],
@@ -369,7 +369,7 @@ def _predicted_md(summary: dict[str, Any]) -> list[str]:
                     strict=True,
                 )
             ]
-            lines.append(f"| {exp} | {obj} ({v['n_instances']}) | " + " | ".join(cells) + " |")
+            lines.append(f"| {exp} | {obj} ({v['n_instances']}) | " + " | ".join(row) + " |")
     return lines
 
 
@@ -497,4 +497,15 @@ def _gap_note(checks: dict[str, Any]) -> str:
             f" calibration error {cal_cv['expected_calibration_error']:.3f}) the same planners "
             f"are predicted at {cv:+.3f}"
         )
+        if se > 0 and abs(cv - meas) > abs(pred - meas) and abs(tw - meas) <= 2 * se:
+            sh = checks["shift"]
+            text += (
+                ", further from the measurement: the calibration as a whole is not what breaks "
+                "either. What the test world has and the model lacks is the test frequencies of "
+                "the few cells the planners' second view hinges on; training and test counts "
+                f"differ in {sh['n_below_level']} of {sh['n_cells']} cells at p < {sh['level']} "
+                f"({sh['expected_below_level']:.1f} expected by chance): no sign of a shift, so "
+                "what differs is consistent with the sampling noise of the learned cells (not "
+                "tested further here)"
+            )
     return text + ". Details: the model-check sections of report.md."
