@@ -11,16 +11,21 @@ from activeclass.experiments.sonar.evaluation import run_orderings
 from activeclass.experiments.sonar.pipeline import cumulative_curves, orderings
 
 
-def test_harness_curves_equal_direct_orderings(tiny_data) -> None:  # type: ignore[no-untyped-def]
-    settings = SonarSettings.tiny()
-    res, problem = run_orderings(tiny_data, settings, seed=1)
-    direct = orderings(
+def _direct_orderings(data, res, settings):  # type: ignore[no-untyped-def]
+    """The orderings computed directly (no harness), as the harness's seed-0 random ones."""
+    return orderings(
         res.predicted,
-        tiny_data.test.poses,
+        data.test.poses,
         res.target_position,
         rng=np.random.default_rng(0),
         n_random=settings.n_random,
     )
+
+
+def test_harness_curves_equal_direct_orderings(tiny_data) -> None:  # type: ignore[no-untyped-def]
+    settings = SonarSettings.tiny()
+    res, problem = run_orderings(tiny_data, settings, seed=1)
+    direct = _direct_orderings(tiny_data, res, settings)
     by_name = {c["policy"]: c for c in res.curves}
     assert set(by_name) == set(ORDERING_POLICIES)
     for name in ("predicted-informativeness", "initial", "min-distance", "max-angle"):
@@ -60,13 +65,7 @@ def test_predicted_pixels_are_the_regressors_along_each_ordering(tiny_data) -> N
     settings = SonarSettings.tiny()
     res, problem = run_orderings(tiny_data, settings, seed=1)
     pred = predict_sonar(tiny_data, res, problem, None, settings, seed=1)
-    direct = orderings(
-        res.predicted,
-        tiny_data.test.poses,
-        res.target_position,
-        rng=np.random.default_rng(0),
-        n_random=settings.n_random,
-    )
+    direct = _direct_orderings(tiny_data, res, settings)
     by_name = {p["policy"]: p for p in pred.predicted}
     assert set(by_name) == set(ORDERING_POLICIES)
     for name in ("predicted-informativeness", "initial", "min-distance", "max-angle"):
