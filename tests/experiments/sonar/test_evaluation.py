@@ -60,9 +60,23 @@ def test_orderings_use_an_estimated_target_position_when_none_is_given(tiny_data
 
 
 def test_predicted_pixels_are_the_regressors_along_each_ordering(tiny_data) -> None:  # type: ignore[no-untyped-def]
-    from activeclass.experiments.sonar.evaluation import NOT_PREDICTED, predict_sonar
+    from dataclasses import replace
 
+    from activeclass.experiments.sonar.evaluation import NOT_PREDICTED, predict_sonar
+    from activeclass.experiments.sonar.pipeline import PoseKernelRegressor
+    from activeclass.experiments.sonar.problem import train_counts
+
+    # by default the orderings regress labelled pixels: the prediction regresses correct ones
     settings = SonarSettings.tiny()
+    res, problem = run_orderings(tiny_data, settings, seed=1)
+    pred = predict_sonar(tiny_data, res, problem, None, settings, seed=1)
+    values = train_counts(tiny_data.train, res.threshold.threshold, "correct")
+    own = PoseKernelRegressor.fit(tiny_data.train.poses, values).predict(tiny_data.test.poses)
+    rnd = next(p for p in pred.predicted if p["policy"] == "random")
+    assert rnd["mean"][-1] == pytest.approx(own.sum()) and own.sum() != pytest.approx(
+        res.predicted.sum()
+    )
+    settings = replace(settings, count="correct")  # the orderings' regressor is the prediction
     res, problem = run_orderings(tiny_data, settings, seed=1)
     pred = predict_sonar(tiny_data, res, problem, None, settings, seed=1)
     direct = _direct_orderings(tiny_data, res, settings)

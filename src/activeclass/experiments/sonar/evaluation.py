@@ -328,6 +328,11 @@ def predict_sonar(
 ) -> SonarPrediction:
     """The model's predicted curves of part 1 (and of part 2 when it ran) beside the measured ones.
 
+    Part 1's prediction is of correct target pixels: the pose-kernel regressor of the
+    training frames' correct pixels (the orderings' own regressor when ``settings.count`` is
+    ``"correct"``; the default regresses labelled pixels, which rank frames but are not on the
+    measured scale).
+
     Part 1's measured standard error is over the random orderings of the one test pass (the
     fixed orderings have none): there is one test instance, so no error over test data can be
     estimated. Part 2's is clustered by test pass.
@@ -336,7 +341,15 @@ def predict_sonar(
 
     m = problem.n_views
     pols = ordering_policies(ordering.predicted, data.test.poses, ordering.target_position)
-    metric = np.stack([np.zeros(m), np.asarray(ordering.predicted, dtype=float)])  # (N, M)
+    # the orderings rank frames by ``settings.count``; the measured metric is *correct* target
+    # pixels, so unless that is what was regressed, the same kind of pose-kernel regressor is
+    # fitted to the training frames' correct pixels (training data only) to predict it
+    if settings.count == "correct":
+        per_frame = np.asarray(ordering.predicted, dtype=float)
+    else:
+        values = train_counts(data.train, ordering.threshold.threshold, "correct")
+        per_frame = PoseKernelRegressor.fit(data.train.poses, values).predict(data.test.poses)
+    metric = np.stack([np.zeros(m), per_frame])  # (N, M)
     predicted = predict_curves(
         problem,
         pols,
