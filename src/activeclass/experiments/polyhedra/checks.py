@@ -32,7 +32,14 @@ from activeclass.experiments.polyhedra.correspondence import (
     outcomes,
 )
 
-__all__ = ["GAP_POLICIES", "adaptivity_gap", "calibration", "dependence", "shift"]
+__all__ = [
+    "CALIBRATION_EDGES",
+    "GAP_POLICIES",
+    "adaptivity_gap",
+    "calibration",
+    "dependence",
+    "shift",
+]
 
 #: The pair whose accuracy difference is the adaptivity gap of the paper's Figure 4b.
 GAP_POLICIES = ("ig-adaptive", "ig-nonadaptive")
