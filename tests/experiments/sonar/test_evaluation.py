@@ -63,19 +63,19 @@ def test_predicted_pixels_are_the_regressors_along_each_ordering(tiny_data) -> N
     from dataclasses import replace
 
     from activeclass.experiments.sonar.evaluation import NOT_PREDICTED, predict_sonar
-    from activeclass.experiments.sonar.pipeline import PoseKernelRegressor
     from activeclass.experiments.sonar.problem import train_counts
 
     # by default the orderings regress labelled pixels: the prediction regresses correct ones
     settings = SonarSettings.tiny()
     res, problem = run_orderings(tiny_data, settings, seed=1)
     pred = predict_sonar(tiny_data, res, problem, None, settings, seed=1)
-    values = train_counts(tiny_data.train, res.threshold.threshold, "correct")
-    own = PoseKernelRegressor.fit(tiny_data.train.poses, values).predict(tiny_data.test.poses)
-    rnd = next(p for p in pred.predicted if p["policy"] == "random")
-    assert rnd["mean"][-1] == pytest.approx(own.sum()) and own.sum() != pytest.approx(
-        res.predicted.sum()
+    thr = res.threshold.threshold
+    frac = (
+        train_counts(tiny_data.train, thr, "correct").sum()
+        / train_counts(tiny_data.train, thr, "labelled").sum()
     )
+    rnd = next(p for p in pred.predicted if p["policy"] == "random")
+    assert 0 < frac < 1 and rnd["mean"][-1] == pytest.approx(frac * res.predicted.sum())
     settings = replace(settings, count="correct")  # the orderings' regressor is the prediction
     res, problem = run_orderings(tiny_data, settings, seed=1)
     pred = predict_sonar(tiny_data, res, problem, None, settings, seed=1)

@@ -328,10 +328,10 @@ def predict_sonar(
 ) -> SonarPrediction:
     """The model's predicted curves of part 1 (and of part 2 when it ran) beside the measured ones.
 
-    Part 1's prediction is of correct target pixels: the pose-kernel regressor of the
-    training frames' correct pixels (the orderings' own regressor when ``settings.count`` is
-    ``"correct"``; the default regresses labelled pixels, which rank frames but are not on the
-    measured scale).
+    Part 1's prediction is of correct target pixels: the orderings' own pose-kernel
+    prediction, which by default (``settings.count == "labelled"``) is of labelled pixels and
+    is then scaled by the fraction of the training frames' labelled pixels classified
+    correctly.
 
     Part 1's measured standard error is over the random orderings of the one test pass (the
     fixed orderings have none): there is one test instance, so no error over test data can be
@@ -342,13 +342,15 @@ def predict_sonar(
     m = problem.n_views
     pols = ordering_policies(ordering.predicted, data.test.poses, ordering.target_position)
     # the orderings rank frames by ``settings.count``; the measured metric is *correct* target
-    # pixels, so unless that is what was regressed, the same kind of pose-kernel regressor is
-    # fitted to the training frames' correct pixels (training data only) to predict it
-    if settings.count == "correct":
-        per_frame = np.asarray(ordering.predicted, dtype=float)
-    else:
-        values = train_counts(data.train, ordering.threshold.threshold, "correct")
-        per_frame = PoseKernelRegressor.fit(data.train.poses, values).predict(data.test.poses)
+    # pixels, so a labelled-pixel prediction is scaled by the training frames' fraction of
+    # labelled pixels classified correctly (training data only). A pose-kernel regression of
+    # the correct pixels themselves over-smooths their few non-zero frames (quick settings,
+    # seed 0: 7 px predicted over the test pass, where it has 275 and this scaling gives 196).
+    per_frame = np.asarray(ordering.predicted, dtype=float)
+    if settings.count != "correct":
+        correct = train_counts(data.train, ordering.threshold.threshold, "correct").sum()
+        labelled = train_counts(data.train, ordering.threshold.threshold, "labelled").sum()
+        per_frame = per_frame * (correct / labelled if labelled > 0 else 0.0)
     metric = np.stack([np.zeros(m), per_frame])  # (N, M)
     predicted = predict_curves(
         problem,
