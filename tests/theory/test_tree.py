@@ -90,7 +90,7 @@ def _by_enumeration(
     obs = np.tile(vecs, (n, 1))
     truth = np.repeat(np.arange(n), len(vecs))
     weight = np.prod(world[np.arange(m)[None, :], obs, truth[:, None]], axis=1)  # (E,)
-    df = ac.evaluate(p, [policy], n_views=k, hypotheses=truth, observations=obs, seed=0)
+    df = ac.evaluate(p, [policy], max_views=k, hypotheses=truth, observations=obs, rng=0)
     wide = df.pivot(index="episode", columns="step", values="correct").to_numpy(float)
     acc = np.stack([(weight[truth == h, None] * wide[truth == h]).sum(axis=0) for h in range(n)])
     return acc.T, weight
@@ -104,7 +104,7 @@ def test_evaluate_by_step_matches_enumerating_every_outcome(policy: str) -> None
     world = random_noisy_instance(3, 4, rng=np.random.default_rng(4)).likelihood
     for w in (None, world):
         ref, _ = _by_enumeration(p, policy, 3, p.likelihood if w is None else w)
-        sv = evaluate_by_step(p, policy, n_views=3, world=w)
+        sv = evaluate_by_step(p, policy, max_views=3, world=w)
         assert sv.correct.shape == (4, 3) and sv.complete
         np.testing.assert_allclose(sv.correct, ref, atol=1e-12)
         np.testing.assert_allclose(sv.views, np.arange(4)[:, None] * np.ones((1, 3)))
@@ -123,8 +123,8 @@ def test_evaluate_by_step_splits_ties_and_sums_metrics() -> None:
     )
     p = ac.Problem(lik)
     order = ac.policies.FixedOrder()
-    first = evaluate_by_step(p, order, n_views=3)
-    split = evaluate_by_step(p, order, n_views=3, ties="split", metrics={"v": np.ones((3, 3))})
+    first = evaluate_by_step(p, order, max_views=3)
+    split = evaluate_by_step(p, order, max_views=3, ties="split", metrics={"v": np.ones((3, 3))})
     # prior, and after the uninformative view: a three-way tie
     np.testing.assert_allclose(first.correct[:2], [[1, 0, 0], [1, 0, 0]])
     np.testing.assert_allclose(split.correct[:2], np.full((2, 3), 1 / 3))
@@ -138,19 +138,19 @@ def test_evaluate_by_step_truncates_and_refuses() -> None:
     from activeclass.theory.tree import evaluate_by_step
 
     p = random_noisy_instance(3, 6, rng=np.random.default_rng(0))
-    cut = evaluate_by_step(p, "ig-adaptive", n_views=6, max_nodes=20, truncate=True)
+    cut = evaluate_by_step(p, "ig-adaptive", max_views=6, max_nodes=20, truncate=True)
     assert not cut.complete and cut.correct.shape[0] - 1 < 6 and cut.n_nodes <= 20
-    full = evaluate_by_step(p, "ig-adaptive", n_views=6)
+    full = evaluate_by_step(p, "ig-adaptive", max_views=6)
     np.testing.assert_allclose(cut.correct, full.correct[: cut.correct.shape[0]])
     with pytest.raises(LimitExceeded, match="max_nodes"):
-        evaluate_by_step(p, "ig-adaptive", n_views=6, max_nodes=20)
+        evaluate_by_step(p, "ig-adaptive", max_views=6, max_nodes=20)
     with pytest.raises(InvalidProblem, match="stochastic"):
-        evaluate_by_step(p, "random", n_views=2)
+        evaluate_by_step(p, "random", max_views=2)
     with pytest.raises(InvalidProblem, match="ties"):
-        evaluate_by_step(p, "ig-adaptive", n_views=2, ties="last")
+        evaluate_by_step(p, "ig-adaptive", max_views=2, ties="last")
     with pytest.raises(InvalidProblem, match=r"world\[0, 1, 0\]"):
         lik = p.likelihood.copy()
         lik[0, 1, 0], lik[0, 0, 0] = 0.0, 1.0
-        evaluate_by_step(ac.Problem(lik), "ig-adaptive", n_views=1, world=p.likelihood)
+        evaluate_by_step(ac.Problem(lik), "ig-adaptive", max_views=1, world=p.likelihood)
     with pytest.raises(InvalidProblem, match="metrics"):
-        evaluate_by_step(p, "ig-adaptive", n_views=1, metrics={"x": np.ones((2, 2))})
+        evaluate_by_step(p, "ig-adaptive", max_views=1, metrics={"x": np.ones((2, 2))})

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._validation import root_seed
 from activeclass.errors import InvalidArgument, InvalidProblem
 from activeclass.policies import Policy, make
 from activeclass.problem import Problem
@@ -233,7 +234,7 @@ def _exact(
     problem: Problem,
     policy: Policy,
     *,
-    n_views: int,
+    max_views: int,
     world: NDArray[np.float64] | None,
     metrics: Mapping[str, NDArray[np.float64]],
     ties: str,
@@ -249,7 +250,7 @@ def _exact(
     sv = evaluate_by_step(
         problem,
         policy,
-        n_views=n_views,
+        max_views=max_views,
         world=world,
         metrics=metrics,
         ties=ties,
@@ -267,7 +268,7 @@ def _simulated(
     policy: Policy,
     classes: NDArray[np.intp],
     *,
-    n_views: int,
+    max_views: int,
     stop: StopRule | None,
     world: NDArray[np.float64] | None,
     metrics: Mapping[str, NDArray[np.float64]],
@@ -275,16 +276,16 @@ def _simulated(
     n_episodes: int,
     seed: int,
 ) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    """Per quantity and metric, ``(mean, se)`` each ``(n_views + 1, N)`` (NaN for classes
+    """Per quantity and metric, ``(mean, se)`` each ``(max_views + 1, N)`` (NaN for classes
     not simulated), from ``n_episodes`` episodes per class of ``classes``."""
     from activeclass.evaluation import evaluate
 
     total = n_episodes * classes.size
     truth = np.tile(classes, n_episodes)
     kw: dict[str, Any] = {
-        "n_views": None if stop is not None else n_views,
+        "max_views": None if stop is not None else max_views,
         "stop": stop,
-        "seed": seed,
+        "rng": seed,
         "n_episodes": total,
         "random_orderings": total,
     }
@@ -300,7 +301,7 @@ def _simulated(
         df = evaluate(problem, [policy], hypotheses=truth, observations=obs, metrics=met, **kw)
     if ties == "split":
         df["correct"] = tie_split_accuracy(problem, df)
-    width = n_views + 1
+    width = max_views + 1
     truth_of = df.groupby("episode", sort=True)["hypothesis"].first().to_numpy()
     res = {}
     n = problem.n_hypotheses
@@ -322,7 +323,7 @@ def predict_curves(
     policies: Sequence[str | Policy],
     *,
     experiment: str,
-    n_views: int,
+    max_views: int,
     test_objects: Mapping[str, int | str | ArrayLike] | None = None,
     metrics: Mapping[str, ArrayLike] | None = None,
     quantities: Sequence[str] = ("accuracy",),
@@ -331,9 +332,9 @@ def predict_curves(
     world: ArrayLike | None = None,
     max_nodes: int = 2_000,
     n_episodes: int = 200,
-    seed: int = 0,
+    rng: np.random.Generator | int = 0,
 ) -> list[dict[str, Any]]:
-    """The model's predicted curve of every policy, per test object, after ``0..n_views`` views.
+    """The model's predicted curve of every policy, per test object, after ``0..max_views`` views.
 
     Parameters
     ----------
@@ -344,7 +345,7 @@ def predict_curves(
         does).
     experiment : str
         Written into every record.
-    n_views : int
+    max_views : int
         Deepest number of views (with ``stop``: the most views an episode may take).
     test_objects : mapping of name -> hypothesis (index or name) or weights of shape (N,)
         Whose accuracy to predict: one class, or a mixture (e.g. the test set's class mix).
@@ -366,8 +367,8 @@ def predict_curves(
         Largest policy tree expanded for the exact values.
     n_episodes : int, default 200
         Simulated episodes per true class beyond the exact depth.
-    seed : int, default 0
-        Seed of the simulation.
+    rng : int >= 0 or numpy.random.Generator, default 0
+        The simulation's randomness (a root seed, as :func:`activeclass.evaluate`'s).
 
     Returns
     -------
@@ -379,19 +380,22 @@ def predict_curves(
     --------
     >>> import activeclass as ac
     >>> p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]], [[0.6, 0.4], [0.4, 0.6]]])
-    >>> rec = predict_curves(p, ["ig-adaptive"], experiment="toy", n_views=2)[0]
+    >>> rec = predict_curves(p, ["ig-adaptive"], experiment="toy", max_views=2)[0]
     >>> rec["metric"], rec["method"], [round(m, 3) for m in rec["mean"]]
     ('predicted_accuracy', ['exact', 'exact', 'exact'], [0.5, 0.9, 0.9])
     """
+    seed = root_seed("rng", rng)
     for q in quantities:
         if q not in QUANTITIES:
             raise InvalidArgument(f"quantities: {q!r} is not one of {QUANTITIES}")
-    if isinstance(n_views, bool) or not isinstance(n_views, (int, np.integer)) or n_views < 0:
-        raise InvalidArgument(f"n_views = {n_views!r}: expected an integer >= 0")
+    if isinstance(max_views, bool) or not isinstance(max_views, (int, np.integer)) or max_views < 0:
+        raise InvalidArgument(f"max_views = {max_views!r}: expected an integer >= 0")
     for name, value in (("max_nodes", max_nodes), ("n_episodes", n_episodes)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise InvalidArgument(f"{name} = {value!r}: expected an integer >= 1")
-    n_views = int(min(n_views, problem.n_views)) if not problem.allow_revisit else int(n_views)
+    max_views = (
+        int(min(max_views, problem.n_views)) if not problem.allow_revisit else int(max_views)
+    )
     objects = {None: problem.prior} if test_objects is None else dict(test_objects)
     weights = {k: _weights(problem, str(k), v) for k, v in objects.items()}
     classes = np.flatnonzero(np.any([w > 0 for w in weights.values()], axis=0)).astype(np.intp)
@@ -406,7 +410,7 @@ def predict_curves(
         met[k] = arr
     w_arr = None if world is None else np.asarray(world, dtype=np.float64)
     names = [*quantities, *met]
-    width = n_views + 1
+    width = max_views + 1
     records: dict[tuple[Any, str], list[dict[str, Any]]] = {}
     for pol in [make(p) for p in policies]:
         exact = None
@@ -414,7 +418,7 @@ def predict_curves(
             exact = _exact(
                 problem,
                 pol,
-                n_views=n_views,
+                max_views=max_views,
                 world=w_arr,
                 metrics=met,
                 ties=ties,
@@ -423,12 +427,12 @@ def predict_curves(
             )
         depth = -1 if exact is None else exact["accuracy"].shape[0] - 1
         sim = None
-        if depth < n_views:
+        if depth < max_views:
             sim = _simulated(
                 problem,
                 pol,
                 classes,
-                n_views=n_views,
+                max_views=max_views,
                 stop=stop,
                 world=w_arr,
                 metrics=met,
@@ -518,19 +522,19 @@ def compare(
 
 
 def markdown_table(
-    rows: Sequence[Mapping[str, Any]], *, n_views: Sequence[int], digits: int = 3
+    rows: Sequence[Mapping[str, Any]], *, steps: Sequence[int], digits: int = 3
 ) -> list[str]:
     """Lines of a Markdown table of :func:`compare` rows: one line per (experiment, test
     object, policy, metric), one cell ``predicted / measured (difference, s.e.)`` per number of
-    views in ``n_views``."""
+    views in ``steps``."""
     head = "| experiment | test object | policy | metric | " + " | ".join(
-        f"{k} views: predicted / measured (measured - predicted, s.e.)" for k in n_views
+        f"{k} views: predicted / measured (measured - predicted, s.e.)" for k in steps
     )
-    lines = [head + " |", "|---|---|---|---|" + "---|" * len(n_views)]
+    lines = [head + " |", "|---|---|---|---|" + "---|" * len(steps)]
     for r in rows:
         at = {int(k): i for i, k in enumerate(r["n_views"])}
         cells = []
-        for k in n_views:
+        for k in steps:
             if k not in at:
                 cells.append("n/a")
                 continue

@@ -277,7 +277,7 @@ class StepValues:
 
     Attributes
     ----------
-    n_views : int ndarray of shape (K + 1,)
+    n_taken : int ndarray of shape (K + 1,)
         ``0 .. K``, where ``K`` is the requested number of views or, when the tree was cut at
         ``max_nodes`` (``truncate=True``), the last depth expanded in full.
     correct : ndarray of shape (K + 1, N)
@@ -295,7 +295,7 @@ class StepValues:
         Whether every requested depth was expanded (``False`` only with ``truncate=True``).
     """
 
-    n_views: NDArray[np.intp]
+    n_taken: NDArray[np.intp]
     correct: NDArray[np.float64]
     loss: NDArray[np.float64]
     views: NDArray[np.float64]
@@ -326,7 +326,7 @@ def evaluate_by_step(
     problem: Problem,
     policy: Policy | str,
     *,
-    n_views: int,
+    max_views: int,
     world: NDArray[np.float64] | None = None,
     metrics: Mapping[str, NDArray[np.float64]] | None = None,
     ties: str = "first",
@@ -350,7 +350,7 @@ def evaluate_by_step(
         A tabular problem.
     policy : Policy or registry name
         Must not depend on ``ctx.u``; a view it returns as ``-1`` stops the path.
-    n_views : int
+    max_views : int
         Deepest number of views.
     world : ndarray of shape (M, O, N), optional
         Outcome probabilities of the world; an outcome it gives positive probability must have
@@ -374,7 +374,7 @@ def evaluate_by_step(
 
     >>> import activeclass as ac
     >>> p = ac.Problem([[[0.9, 0.1], [0.1, 0.9]]])
-    >>> evaluate_by_step(p, "ig-adaptive", n_views=1).correct.round(3).tolist()
+    >>> evaluate_by_step(p, "ig-adaptive", max_views=1).correct.round(3).tolist()
     [[1.0, 0.0], [0.9, 0.9]]
     """
     from activeclass.policies import make
@@ -383,8 +383,8 @@ def evaluate_by_step(
         raise InvalidProblem("problem: exact evaluation needs a tabular likelihood")
     if problem.allow_revisit:
         raise InvalidProblem("problem: exact evaluation by step needs allow_revisit=False")
-    if isinstance(n_views, bool) or not isinstance(n_views, (int, np.integer)) or n_views < 0:
-        raise InvalidProblem(f"n_views = {n_views!r}: expected an integer >= 0")
+    if isinstance(max_views, bool) or not isinstance(max_views, (int, np.integer)) or max_views < 0:
+        raise InvalidProblem(f"max_views = {max_views!r}: expected an integer >= 0")
     if ties not in ("first", "split"):
         raise InvalidProblem(f"ties = {ties!r}: expected 'first' or 'split'")
     if ties == "split" and (not problem.has_default_loss or problem.has_classes):
@@ -413,7 +413,7 @@ def evaluate_by_step(
                 f"metrics[{name!r}]: expected shape ({n}, {problem.n_views}), got {a.shape}"
             )
         met[name] = a
-    n_views = int(min(n_views, problem.n_views))
+    max_views = int(min(max_views, problem.n_views))
     pol = make(policy)
     if pol.stochastic:
         raise InvalidProblem(f"policy {pol.name!r} is stochastic; exact evaluation needs a tree")
@@ -428,7 +428,7 @@ def evaluate_by_step(
     done = {k: np.zeros(n) for k in rows}  # totals of the paths that stopped above
     total = 0
     complete = True
-    for step in range(n_views + 1):
+    for step in range(max_views + 1):
         credit, dec_loss = _decision_credit(problem, fr.b, ties)
         here = {
             "correct": credit,
@@ -439,7 +439,7 @@ def evaluate_by_step(
         }
         for k, v in here.items():
             rows[k].append(done[k] + (p_w * v).sum(axis=0))
-        if step == n_views:
+        if step == max_views:
             break
         avail = fr.available(problem, None)
         chosen = _choices(pol, problem, fr, avail, np.asarray(avail.any(axis=1)), step, None)
@@ -448,7 +448,7 @@ def evaluate_by_step(
             done[k] = done[k] + (p_w[leaf] * v[leaf]).sum(axis=0)
         kids = np.flatnonzero(~leaf)
         if kids.size == 0:  # every path stopped: later depths repeat the totals
-            for _ in range(step + 1, n_views + 1):
+            for _ in range(step + 1, max_views + 1):
                 for k in rows:
                     rows[k].append(done[k].copy())
             break
@@ -470,7 +470,7 @@ def evaluate_by_step(
     depth = len(rows["correct"])
     out = {k: np.asarray(r) for k, r in rows.items()}
     return StepValues(
-        n_views=np.arange(depth, dtype=np.intp),
+        n_taken=np.arange(depth, dtype=np.intp),
         correct=out["correct"],
         loss=out["loss"],
         views=out["views"],

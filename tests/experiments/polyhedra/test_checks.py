@@ -105,8 +105,8 @@ def test_adaptivity_gap_is_the_models_own_when_the_test_world_is_the_model() -> 
     conf = fit_observation_model(test).confusion_counts
     problem = ac.Problem(conf / conf.sum(axis=1, keepdims=True), hypotheses=list(CLASSES))
     gap = adaptivity_gap(problem, test, ["cube"], n_views=2)
-    a = evaluate_by_step(problem, "ig-adaptive", n_views=2, ties="split").correct
-    b = evaluate_by_step(problem, "ig-nonadaptive", n_views=2, ties="split").correct
+    a = evaluate_by_step(problem, "ig-adaptive", max_views=2, ties="split").correct
+    b = evaluate_by_step(problem, "ig-nonadaptive", max_views=2, ties="split").correct
     np.testing.assert_allclose(gap["cube"]["predicted"], (a - b)[1:, 0], atol=1e-12)
     np.testing.assert_allclose(gap["all classes"]["test_world"], gap["all classes"]["predicted"])
     assert gap["all classes"]["n_instances"] == 90 and gap["n_views"] == [1, 2]

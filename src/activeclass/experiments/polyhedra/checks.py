@@ -276,11 +276,11 @@ def adaptivity_gap(
     for name, pol in pols.items():
         for key, w in tables.items():
             by_world[key][name] = evaluate_by_step(
-                problem, pol, n_views=k, ties="split", world=w, rng=reset_rng(seed, name)
+                problem, pol, max_views=k, ties="split", world=w, rng=reset_rng(seed, name)
             ).correct
     obs, truth = _instances(test)
     df = ac.evaluate(
-        problem, list(pols.values()), n_views=k, hypotheses=truth, observations=obs, seed=seed
+        problem, list(pols.values()), max_views=k, hypotheses=truth, observations=obs, rng=seed
     )
     df["accuracy"] = tie_split_accuracy(problem, df)
     wide = {

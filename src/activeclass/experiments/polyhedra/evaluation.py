@@ -211,12 +211,12 @@ def predict(
     n_views = cfg.predict_views or problem.n_views
     kw: dict[str, Any] = {
         "experiment": experiment,
-        "n_views": n_views,
+        "max_views": n_views,
         "metrics": {"correct_correspondences": fit.expected_correct.T},
         "ties": "split",
         "max_nodes": cfg.predict_nodes,
         "n_episodes": cfg.predict_episodes,
-        "seed": seed,
+        "rng": seed,
     }
     index = {obj: fit.classes.index(obj) for obj in objects}
     shared = _policies(fit, None)

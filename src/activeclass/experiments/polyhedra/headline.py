@@ -299,7 +299,7 @@ def _predicted_md(summary: dict[str, Any]) -> list[str]:
         f"({pvm['settings']['n_episodes_simulated']} episodes per test object). Measured: the "
         "test renders, s.e. clustered by test instance. Figure: `fig_predicted_vs_measured.png`.",
         "",
-        *markdown_table(rows, n_views=(1, 2, 3, 4)),
+        *markdown_table(rows, steps=(1, 2, 3, 4)),
         "",
         "## Which assumption breaks? (model checks)",
         "",

@@ -356,13 +356,13 @@ def predict_sonar(
         problem,
         pols,
         experiment="sonar-orderings",
-        n_views=m,
+        max_views=m,
         test_objects={"present": 1},
         metrics={"correct_target_pixels": metric},
         quantities=(),
         max_nodes=1,  # the pixel metric does not depend on outcomes: simulate every depth
         n_episodes=settings.n_random,
-        seed=seed,
+        rng=seed,
     )
     table = ordering.table.drop(columns=["instance"], errors="ignore")  # se over orderings
     measured = measured_curves(
@@ -394,12 +394,12 @@ def predict_sonar(
             problem,
             det_pols,
             experiment="sonar-detection",
-            n_views=m,
+            max_views=m,
             test_objects={"present": 1, "absent": 0},
             quantities=("accuracy", "views"),
             stop=detection_stop(problem, settings),
             n_episodes=detection_episodes,
-            seed=seed,
+            rng=seed,
         )
         n_det = detection_episodes
         det_meas = []
