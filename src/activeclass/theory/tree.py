@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from activeclass.belief import Belief
-from activeclass.errors import InvalidProblem, LimitExceeded
+from activeclass.errors import InvalidArgument, InvalidProblem, LimitExceeded
 from activeclass.policies.base import Policy, StepContext
 from activeclass.problem import Problem
 from activeclass.theory._target import Target
@@ -384,7 +384,7 @@ def evaluate_by_step(
     if problem.allow_revisit:
         raise InvalidProblem("problem: exact evaluation by step needs allow_revisit=False")
     if isinstance(max_views, bool) or not isinstance(max_views, (int, np.integer)) or max_views < 0:
-        raise InvalidProblem(f"max_views = {max_views!r}: expected an integer >= 0")
+        raise InvalidArgument(f"max_views = {max_views!r}: expected an integer >= 0")
     if ties not in ("first", "split"):
         raise InvalidProblem(f"ties = {ties!r}: expected 'first' or 'split'")
     if ties == "split" and (not problem.has_default_loss or problem.has_classes):
