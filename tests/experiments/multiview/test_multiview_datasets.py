@@ -204,7 +204,7 @@ def test_one_call_decodes_at_most_max_loaded_pixels(tmp_path, monkeypatch):
                        "decoded"):  # fmt: skip
         load_images(paths, rows=range(10))
     # and as they are decoded (a file that grew after its header was read)
-    monkeypatch.setattr(datasets, "_header_pixels", lambda paths: 0)
+    monkeypatch.setattr(datasets, "_header_pixels", lambda paths, keep_colour=False: 0)
     with pytest.raises(LimitExceeded, match=r"manifest row 5: image .*l5.png.: 4096 more "
                        r"pixels take the images of this call beyond MAX_LOADED_PIXELS"):  # fmt: skip
         load_images(paths, rows=range(10))

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from activeclass.errors import InvalidProblem, LimitExceeded, echo
 
 __all__ = [
+    "COLOUR_MODES",
     "MANIFEST_COLUMNS",
     "MAX_IMAGE_PIXELS",
     "MAX_LOADED_PIXELS",
@@ -487,22 +488,34 @@ def check_files(manifest: Manifest) -> None:
         seen.add(file_part)
 
 
-def load_image(path: str) -> NDArray[np.float64]:
-    """One image as a grayscale float array of shape (height, width) in ``[0, 1]``.
+#: Colour modes of :func:`load_images`: ``gray`` converts every image to grayscale; ``auto``
+#: keeps an image's colour when it has any (an RGB file whose channels differ somewhere) and
+#: reads every other image as grayscale, so a grayscale set loads exactly as under ``gray``.
+COLOUR_MODES = ("gray", "auto")
+
+
+def load_image(path: str, *, colour: str = "gray") -> NDArray[np.float64]:
+    """One image as a float array in ``[0, 1]``: ``(height, width)`` grayscale, or
+    ``(height, width, 3)`` RGB with ``colour="auto"`` when the image has colour.
 
     ``path`` is a PNG/JPEG file (read with Pillow, falling back to OpenCV) or ``file.mat#ROW``
-    (row ``ROW`` of ``X``, a square image stored column-major as MATLAB writes it).
+    (row ``ROW`` of ``X``, a square image stored column-major as MATLAB writes it; always
+    grayscale).
     """
-    return load_images([path])[0]
+    return load_images([path], colour=colour)[0]
 
 
 def load_images(
-    paths: Iterable[str], *, rows: Iterable[int] | None = None
+    paths: Iterable[str], *, rows: Iterable[int] | None = None, colour: str = "gray"
 ) -> list[NDArray[np.float64]]:
     """Load many images (see :func:`load_image`); a MAT file is read once per call.
 
     ``rows`` (the manifest row of each path) makes an error name the row. Images of different
-    sizes and modes are fine (descriptors resample, colour is converted to grayscale).
+    sizes and modes are fine (descriptors resample). ``colour`` is one of
+    :data:`COLOUR_MODES`: ``gray`` (default) converts colour to grayscale; ``auto`` keeps the
+    RGB channels of an image that has colour (a colour pixel counts three towards
+    :data:`MAX_LOADED_PIXELS`) and reads gray images, gray RGB files included, as grayscale,
+    bit for bit as ``gray`` does.
 
     Raises
     ------
@@ -513,9 +526,12 @@ def load_images(
         The images add up to more than :data:`MAX_LOADED_PIXELS` pixels, summed from their
         headers before any is decoded (a MAT file's ``X`` counts once).
     """
+    if colour not in COLOUR_MODES:
+        raise InvalidProblem(f"colour: expected one of {list(COLOUR_MODES)}, got {colour!r}")
+    keep_colour = colour == "auto"
     paths = list(paths)
     row_of = list(range(len(paths))) if rows is None else list(rows)
-    total = _header_pixels(paths)
+    total = _header_pixels(paths, keep_colour)
     if total > MAX_LOADED_PIXELS:
         raise LimitExceeded(
             f"images: the {len(paths)} images of this call hold {total} pixels (from their "
@@ -527,7 +543,7 @@ def load_images(
     budget = [MAX_LOADED_PIXELS]  # pixels left to this call, spent as images are decoded
     for p, row in zip(paths, row_of, strict=True):
         try:
-            out.append(_load_one(p, mats, budget))
+            out.append(_load_one(p, mats, budget, keep_colour))
         except (InvalidProblem, LimitExceeded) as exc:
             if rows is None:
                 raise
@@ -535,9 +551,10 @@ def load_images(
     return out
 
 
-def _header_pixels(paths: list[str]) -> int:
-    """Pixels the images hold, from their headers (nothing decoded); an unreadable file counts
-    0 here (loading it names the error)."""
+def _header_pixels(paths: list[str], keep_colour: bool = False) -> int:
+    """Pixels the images hold, from their headers (nothing decoded; three per pixel of a
+    multi-band image when colour is kept); an unreadable file counts 0 here (loading it names
+    the error)."""
     try:
         from PIL import Image
     except ImportError:  # pragma: no cover - Pillow ships with matplotlib
@@ -549,7 +566,8 @@ def _header_pixels(paths: list[str]) -> int:
         try:
             if frag is None:
                 with Image.open(file_part) as im:
-                    total += im.size[0] * im.size[1]
+                    bands = 3 if keep_colour and _may_have_colour(im) else 1
+                    total += im.size[0] * im.size[1] * bands
             elif file_part not in mats:
                 mats.add(file_part)
                 total += sum(math.prod(sh) for n, sh, _ in _mat_headers(file_part) if n == "X")
@@ -573,7 +591,7 @@ def _spend(budget: list[int], pixels: int, what: str) -> None:
 
 
 def _load_one(
-    p: str, mats: dict[str, NDArray[np.float64]], budget: list[int]
+    p: str, mats: dict[str, NDArray[np.float64]], budget: list[int], keep_colour: bool = False
 ) -> NDArray[np.float64]:
     file_part, frag = _split_fragment(p)
     if frag is not None:
@@ -583,7 +601,12 @@ def _load_one(
         if not 0 <= frag < len(x):
             raise InvalidProblem(f"image {p!r}: row {frag} outside 0..{len(x) - 1}")
         return x[frag]
-    return _read_picture(file_part, budget)
+    return _read_picture(file_part, budget, keep_colour)
+
+
+def _may_have_colour(im: Any) -> bool:
+    """Whether a Pillow image's mode can hold colour (RGB, RGBA, palette, CMYK, YCbCr, ...)."""
+    return im.mode not in ("1", "L", "LA", "La", "I", "I;16", "I;16B", "I;16L", "I;16N", "F")
 
 
 def _read_mat_images(path: str, budget: list[int] | None = None) -> NDArray[np.float64]:
@@ -602,7 +625,9 @@ def _read_mat_images(path: str, budget: list[int] | None = None) -> NDArray[np.f
     return x.reshape(len(x), side, side).transpose(0, 2, 1) / scale  # MATLAB is column-major
 
 
-def _read_picture(path: str, budget: list[int] | None = None) -> NDArray[np.float64]:
+def _read_picture(
+    path: str, budget: list[int] | None = None, keep_colour: bool = False
+) -> NDArray[np.float64]:
     if not os.path.isfile(path):
         raise InvalidProblem(f"image {path!r}: no such file")
     try:
@@ -615,9 +640,19 @@ def _read_picture(path: str, budget: list[int] | None = None) -> NDArray[np.floa
                     f"image {path!r}: {w} x {h} pixels is above the limit of "
                     f"{MAX_IMAGE_PIXELS} (a decompression bomb or not an object image)"
                 )
+            rgb = None
+            if keep_colour and _may_have_colour(im):
+                rgb = np.asarray(im.convert("RGB"))
+                if not (rgb == rgb[..., :1]).all():  # colour somewhere: keep the channels
+                    if budget is not None:
+                        _spend(budget, 3 * w * h, f"image {path!r}")
+                    return rgb.astype(np.float64) / 255.0
             if budget is not None:
                 _spend(budget, w * h, f"image {path!r}")
-            arr = np.asarray(im.convert("L"), dtype=np.float64)
+            if rgb is not None:  # a gray RGB file: its channel is what convert("L") gives
+                arr = rgb[..., 0].astype(np.float64)
+            else:
+                arr = np.asarray(im.convert("L"), dtype=np.float64)
     except ImportError:  # pragma: no cover - Pillow ships with matplotlib
         import cv2
 
