@@ -25,16 +25,17 @@ def test_every_spec_declares_what_it_reads_and_what_it_is() -> None:
     assert list(mvc.CANDIDATES)[:2] == ["templates-wpixels", "kde-pixels"]  # the fit order
     for name, spec in mvc.CANDIDATES.items():
         assert spec.name == name and callable(spec.fit)
-        assert spec.descriptor in DESCRIPTORS
+        assert set(spec.descriptor.split("+")) <= set(DESCRIPTORS)
         assert spec.likelihood in SOFT | set(mvm.MODELS)
-    # the default list: everything but the opt-in densities, in registry order
-    assert mvc.default_candidates() == (
-        "templates-wpixels",
-        "logreg-pixels",
-        "logreg-hog",
-        "confusion",
-        "kernel",
+    # the default list: everything but the opt-in (not self-consistent) densities, in order
+    assert mvc.default_candidates() == tuple(
+        n for n in mvc.CANDIDATES if mvc.CANDIDATES[n].likelihood != "score-kde"
     )
+    assert "kde-pixels" not in mvc.default_candidates()
+    assert [n for n, s in mvc.CANDIDATES.items() if s.needs_colour] == [
+        "ekde-logreg-hog+colour",
+        "logreg-hog+colour",
+    ]
     assert descriptors_of([mvc.candidate("templates-wpixels")]) == ["pixels", "wpixels"]
     with pytest.raises(InvalidArgument, match="candidate: expected one of"):
         mvc.candidate("svm")
@@ -52,7 +53,15 @@ def tiny(turntable_tree: Path) -> mvc.TrainData:
     return train_data(man, split, classes, names, [])
 
 
-@pytest.mark.parametrize("name", [n for n, s in mvc.CANDIDATES.items() if s.descriptor != "hog"])
+GRAY = [n for n, s in mvc.CANDIDATES.items() if s.descriptor != "hog" and not s.needs_colour]
+
+
+def test_colour_descriptors_are_left_out_of_a_grayscale_set(tiny: mvc.TrainData) -> None:
+    assert not tiny.colour
+    assert "hog+colour" not in tiny.train_x and "pixels+hog+lbp" in tiny.train_x
+
+
+@pytest.mark.parametrize("name", GRAY)
 def test_every_candidate_fits_to_its_declared_kind(tiny: mvc.TrainData, name: str) -> None:
     spec = mvc.candidate(name)
     kw = {"n_samples": 4, "tau": None}

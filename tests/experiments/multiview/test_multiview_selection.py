@@ -10,7 +10,7 @@ from activeclass.experiments.multiview.selection import cell_confidence, choose
 
 def test_cell_confidence_of_a_table_is_the_expected_posterior_of_the_truth() -> None:
     lik = np.array([[[0.8, 0.3], [0.2, 0.7]], [[0.5, 0.5], [0.5, 0.5]]])  # (M, O, C)
-    cand = Candidate("t", 1.0, *(np.zeros(1),) * 6, table=lik, params={})  # type: ignore[arg-type]
+    cand = Candidate("t", 1.0, *(np.zeros(1),) * 7, table=lik, params={})  # type: ignore[arg-type]
     got = cell_confidence(cand)
     # view 0, class 0: 0.8 * 0.8/1.1 + 0.2 * 0.2/0.9; uninformative view 1: 1/2
     want00 = 0.8 * 0.8 / 1.1 + 0.2 * 0.2 / 0.9

@@ -251,6 +251,11 @@ def _fit_candidates(
         bar.set_postfix_str(f"fit {spec.name}")
         bar.update(1)
         if spec.descriptor not in data.train_x:
+            if spec.needs_colour and not data.colour:
+                log.notes.append(
+                    f"replicate {r}: model {spec.name} skipped: it reads colour and the "
+                    "training images are grayscale"
+                )
             continue
         try:
             fitted[spec.name] = mvc.fit_candidate(

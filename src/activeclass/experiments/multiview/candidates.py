@@ -6,25 +6,33 @@ likelihood family and the function that fits it on a split's training images. Th
 names the candidates it fits (:func:`default_candidates` unless told); nothing reads a family
 off a name. Adding a candidate is one :func:`register_candidate` call. The built-in ones:
 
-``logreg-pixels``, ``logreg-hog`` (likelihood ``posterior-ratio``)
-    Soft scores: multinomial logistic regression on standardized descriptors; the outcome is its
-    log-probability vector, the likelihood the calibrated posterior over the prior
-    (:class:`activeclass.models.PosteriorRatio`, the same at every view), the temperature fitted
-    on held-out scores.
+``logreg-pixels``, ``logreg-hog``, ``klogreg-pixels+hog+lbp``, ``logreg-hog+colour`` (likelihood ``posterior-ratio``)
+    Soft scores: a classifier (:mod:`~activeclass.experiments.multiview.classifiers`:
+    ``logreg``, multinomial logistic regression on standardized descriptors, or
+    ``kernel-logreg``, the same on random RBF features; the spec's ``classifier``) on a
+    descriptor (``+`` joins descriptors); the outcome is its log-probability vector, the
+    likelihood the calibrated posterior over the prior (:class:`activeclass.models.PosteriorRatio`,
+    the same at every view), the temperature fitted on held-out scores.
+``ekde-pixels``, ``ekde-hog``, ``ekde-klogreg-pixels+hog+lbp``, ``ekde-logreg-hog+colour`` (``empirical-score-kde``)
+    The same classifiers and outcomes; the likelihood is the view-specific density of held-out
+    scores of each class at each view (:class:`activeclass.models.ScoreKDE`, bandwidth and
+    class-level floor chosen by held-out log-loss in the midway geometry) as a self-consistent
+    model (:class:`activeclass.models.EmpiricalScoreModel`): the planner's outcomes are the
+    held-out scores weighted by the density itself, so its gains are exact mutual informations
+    of the model that updates the belief, and its held-out rows (``cv_ll``, ``test_ll``) are
+    the model's own.
 ``kde-pixels``, ``kde-hog`` (``score-kde``, opt-in)
-    The same classifier and outcome; the likelihood is the view-specific density of held-out
-    scores of each class at each view (:class:`activeclass.models.ScoreKDE`), its bandwidth and
-    class-level floor chosen by held-out log-loss in the midway geometry.
-``ekde-pixels``, ``ekde-hog`` (``empirical-score-kde``, opt-in)
-    The same density as a self-consistent model
-    (:class:`activeclass.models.EmpiricalScoreModel`): the planner's outcomes are the held-out
-    scores weighted by the density itself, so its gains are exact mutual informations of the
-    model that updates the belief.
+    The same density with the held-out scores as Monte Carlo samples
+    (:class:`~activeclass.models.SoftScoreModel`): not self-consistent (superseded by
+    ``ekde-*``).
 ``templates-wpixels`` (``pose-templates``)
     Pose-aware templates (:class:`activeclass.models.PoseTemplates`) on whitened 32 x 32 pixel
     PCA, interpolated between training yaws.
 ``confusion``, ``kernel`` (the hard tables of the same names)
     The hard-label 1-NN tables of :mod:`~activeclass.experiments.multiview.model` (baseline).
+
+Candidates whose descriptor reads colour (``colour``, ``hog-rgb``) are fitted only on images
+with colour; on a grayscale set they are skipped with that reason.
 
 Every candidate gives held-out log-likelihoods of the training images at every view
 (``cv_ll``) from folds that hold out a view between two training views (alternate yaws for
@@ -36,6 +44,7 @@ them and chooses one.
 
 from __future__ import annotations
 
+import dataclasses
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -87,6 +96,8 @@ class TrainData:
     n_classes, n_views : int
     offset : float
         Where test views sit between training views (1/2 for the sparse split).
+    colour : bool
+        Whether the training images have colour.
     """
 
     train_x: dict[str, NDArray[np.float64]]
@@ -99,6 +110,7 @@ class TrainData:
     n_classes: int
     n_views: int
     offset: float
+    colour: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,6 +125,8 @@ class Candidate:
     cv_ll : ndarray of shape (n_cv, M, C)
         Held-out log-likelihoods (``tau`` applied) of held-out training images.
     cv_label, cv_view : ndarray of int, shape (n_cv,)
+    cv_group : ndarray of str, shape (n_cv,)
+        The training sequence of each held-out row (the held-out replays' instances).
     test_obs : ndarray
         Outcome of every test image: ``(n_test, D)`` scores or ``(n_test,)`` labels.
     test_ll : ndarray of shape (n_test, M, C)
@@ -121,6 +135,9 @@ class Candidate:
     table : ndarray of shape (M, O, C) or None
         The likelihood table of a hard candidate.
     params : dict
+    cv_obs : ndarray or None
+        The held-out outcomes of the ``cv_ll`` rows, when the model scores them as held out (an
+        :class:`EmpiricalScoreModel`'s atoms); ``None`` otherwise.
     """
 
     name: str
@@ -128,17 +145,39 @@ class Candidate:
     cv_ll: NDArray[np.float64]
     cv_label: NDArray[np.intp]
     cv_view: NDArray[np.intp]
+    cv_group: NDArray[np.str_]
     test_obs: NDArray[Any]
     test_ll: NDArray[np.float64]
     model: Any
     table: NDArray[np.float64] | None
     params: dict[str, float]
+    cv_obs: NDArray[Any] | None = None
 
     def soft(self, pose: str) -> Any:
         """The soft model (a :class:`SoftScoreModel` or an :class:`EmpiricalScoreModel`) for
         ``pose`` (``known`` or ``unknown``)."""
         m = self.model
         return m if pose == "known" else m.with_pose(pose)
+
+    def retempered(self, tau: float) -> Candidate:
+        """The same fit with tempering exponent ``tau``: the model, ``cv_ll`` and ``test_ll``
+        (a hard table, whose likelihood is counted, is returned as it is)."""
+        if self.table is not None or tau == self.tau:
+            return self
+        model = self.model.with_tau(tau)
+        if isinstance(model, EmpiricalScoreModel):  # its normalizer depends on tau
+            assert self.cv_obs is not None  # set by the fit of every empirical model
+            cv_ll, test_ll = _model_rows(model, self.cv_obs), _model_rows(model, self.test_obs)
+        else:
+            cv_ll, test_ll = self.cv_ll * (tau / self.tau), self.test_ll * (tau / self.tau)
+        return dataclasses.replace(
+            self,
+            tau=float(tau),
+            cv_ll=cv_ll,
+            test_ll=test_ll,
+            model=model,
+            params={**self.params, "tau": float(tau)},
+        )
 
 
 def _window(offset: float) -> tuple[int, ...]:
@@ -200,6 +239,10 @@ class CandidateSpec:
         images only and scores its test images (see :func:`fit_candidate`).
     default : bool, default True
         Whether a run fits it unless its config names the candidates.
+    classifier : str, default "logreg"
+        The classifier of the score models
+        (:data:`~activeclass.experiments.multiview.classifiers.CLASSIFIERS`); the templates and
+        hard tables ignore it.
     """
 
     name: str
@@ -207,6 +250,15 @@ class CandidateSpec:
     likelihood: str
     fit: FitFunction
     default: bool = True
+    classifier: str = "logreg"
+
+    @property
+    def needs_colour(self) -> bool:
+        """Whether a part of its descriptor reads colour (fitted on colour images only)."""
+        from activeclass.experiments.multiview.descriptors import make_descriptor
+
+        parts = self.descriptor.split("+")
+        return any(make_descriptor(p).needs_colour for p in parts)
 
 
 def fit_candidate(
@@ -244,7 +296,7 @@ def _fit_posterior_ratio(
     rng: np.random.Generator,
 ) -> Candidate:
     c_n, m_n = data.n_classes, data.n_views
-    reg, temp, cv, test_obs = _logreg_scores(data, spec.descriptor)
+    reg, temp, cv, test_obs = _classifier_scores(data, spec.descriptor, spec.classifier)
     prior = np.bincount(data.label, minlength=c_n) / len(data.label)
     lik = PosteriorRatio(temp, np.log(np.maximum(prior, 1e-12)), m_n)
     cv_ll1 = lik.log_likelihood_all(cv)[:, 0, :]
@@ -259,6 +311,7 @@ def _fit_posterior_ratio(
         t * lik.log_likelihood_all(cv),
         data.label,
         data.view,
+        data.sequence,
         test_obs,
         t * lik.log_likelihood_all(test_obs),
         model,
@@ -304,6 +357,7 @@ def _fit_templates(
         t * tf.cv_log_lik,
         tf.cv_label,
         tf.cv_view,
+        tf.cv_group.astype(str),
         xt,
         t * tf.templates.log_likelihood_all(xt),
         model,
@@ -343,6 +397,7 @@ def _fit_table(
         cv_ll,
         rec.label,
         rec.view,
+        data.sequence,
         pred,
         np.log(fit.likelihood[:, pred, :]).transpose(1, 0, 2),
         TabularModel(fit.likelihood),
@@ -351,33 +406,49 @@ def _fit_table(
     )
 
 
-def _logreg_scores(
-    data: TrainData, desc: str
+def _classifier_scores(
+    data: TrainData, desc: str, classifier: str
 ) -> tuple[float, float, NDArray[np.float64], NDArray[np.float64]]:
     """Regularization and temperature chosen by held-out log-loss, the held-out scores of the
     training images (alternate-yaw folds) and the full fit's scores of the test images.
 
-    Computed once per (data, descriptor): the ``logreg-`` and ``kde-`` candidates share them."""
+    Computed once per (data, descriptor, classifier): the ``posterior-ratio`` and density
+    candidates of one classifier share them."""
     memo = _SCORES.setdefault(data, {})
-    if desc not in memo:
-        memo[desc] = _logreg_scores_uncached(data, desc)
-    return memo[desc]
+    key = (desc, classifier)
+    if key not in memo:
+        memo[key] = _classifier_scores_uncached(data, desc, classifier)
+    return memo[key]
 
 
-#: Per-split memo of :func:`_logreg_scores` (dropped with the split's data).
+#: Per-split memo of :func:`_classifier_scores` (dropped with the split's data).
 _SCORES: weakref.WeakKeyDictionary[
-    TrainData, dict[str, tuple[float, float, NDArray[np.float64], NDArray[np.float64]]]
+    TrainData,
+    dict[tuple[str, str], tuple[float, float, NDArray[np.float64], NDArray[np.float64]]],
 ] = weakref.WeakKeyDictionary()
 
 
-def _logreg_scores_uncached(
-    data: TrainData, desc: str
+def _classifier_scores_uncached(
+    data: TrainData, desc: str, classifier: str
 ) -> tuple[float, float, NDArray[np.float64], NDArray[np.float64]]:
     x, xt = data.train_x[desc], data.test_x[desc]
     fold = mvm._folds(data.sequence, data.yaw)
-    held = heldout_scores("logreg", x, data.label, fold, n_classes=data.n_classes)
-    clf = make_classifier("logreg", held.reg).fit(x, data.label)
+    held = heldout_scores(classifier, x, data.label, fold, n_classes=data.n_classes)
+    clf = make_classifier(classifier, held.reg, n_train=len(x)).fit(x, data.label)
     return held.reg, held.temperature, held.scores, _full_scores(clf, xt, data.n_classes)
+
+
+def _model_rows(model: Any, outcomes: NDArray[Any]) -> NDArray[np.float64]:
+    """``(B, M, C)``: the known-pose model's log-likelihood rows of ``outcomes`` at every view
+    (what its belief update uses)."""
+    m_n = model.n_views
+    return np.stack(
+        [
+            model.log_likelihood(np.full(len(outcomes), m, dtype=np.intp), outcomes)
+            for m in range(m_n)
+        ],
+        axis=1,
+    )
 
 
 def _fit_score_kde(
@@ -393,7 +464,7 @@ def _fit_score_kde(
     density of the other points. The ``empirical-score-kde`` likelihood: the self-consistent
     :class:`~activeclass.models.EmpiricalScoreModel` of the same density."""
     c_n, m_n = data.n_classes, data.n_views
-    reg, temp, cv, test_obs = _logreg_scores(data, spec.descriptor)
+    reg, temp, cv, test_obs = _classifier_scores(data, spec.descriptor, spec.classifier)
     fit = fit_score_kde(
         cv,
         data.label,
@@ -405,36 +476,27 @@ def _fit_score_kde(
     )
     kde = fit.kde
     loo = kde.log_likelihood_points()  # (n, M, C)
+    own_ll = fit.cv_log_lik[np.arange(len(cv)), data.view]
+    t = _tau(tau, own_ll, data.label, data.sequence, rng)
+    params = {"C": reg, "temperature": temp, "bandwidth": kde.bandwidth, "floor": kde.floor}
+    if spec.likelihood == "empirical-score-kde":
+        emp = EmpiricalScoreModel(kde, kde.points, loo, tau=t)
+        # the model's own rows: an atom (every training image's held-out score) is scored by
+        # its leave-one-out row, a test image by the density, both with the model's normalizer
+        return Candidate(
+            spec.name, t, _model_rows(emp, cv), data.label, data.view, data.sequence,
+            test_obs, _model_rows(emp, test_obs), emp, None, {**params, "tau": t}, cv,
+        )  # fmt: skip
     pick = np.empty((m_n, c_n, n_samples), dtype=np.intp)
     for c in range(c_n):
         for m in range(m_n):
             pool = _cell_pool(data.label, data.view, c, m, data.offset, m_n)
             pick[m, c] = pool[np.arange(n_samples) % pool.size]
-    own_ll = fit.cv_log_lik[np.arange(len(cv)), data.view]
-    t = _tau(tau, own_ll, data.label, data.sequence, rng)
-    model: Any = (
-        EmpiricalScoreModel(kde, kde.points, loo, tau=t)
-        if spec.likelihood == "empirical-score-kde"
-        else SoftScoreModel(kde, cv[pick], tau=t, sample_log_lik=loo[pick])
-    )
+    model = SoftScoreModel(kde, cv[pick], tau=t, sample_log_lik=loo[pick])
     return Candidate(
-        spec.name,
-        t,
-        t * fit.cv_log_lik,
-        data.label,
-        data.view,
-        test_obs,
-        t * kde.log_likelihood_all(test_obs),
-        model,
-        None,
-        {
-            "C": reg,
-            "temperature": temp,
-            "bandwidth": kde.bandwidth,
-            "floor": kde.floor,
-            "tau": t,
-        },
-    )
+        spec.name, t, t * fit.cv_log_lik, data.label, data.view, data.sequence, test_obs,
+        t * kde.log_likelihood_all(test_obs), model, None, {**params, "tau": t},
+    )  # fmt: skip
 
 
 def _tau(
@@ -476,19 +538,31 @@ def default_candidates() -> tuple[str, ...]:
     return tuple(name for name, spec in CANDIDATES.items() if spec.default)
 
 
-# ``kde-*`` are opt-in: their training-CV log-loss beats the templates' on the sonar turntable,
-# yet on its test frames they are far less accurate (single view 0.65-0.68 against 0.85-0.88),
-# because the cross-validation's gap is twice the test gap and the templates gain most from the
-# smaller one; by default they would displace the better model (README, real multi-view images).
+# The default list is one list for every data set: each (descriptor, classifier) once with
+# the view-independent likelihood and once with the self-consistent view-specific density, the
+# templates and the hard tables; colour ones are skipped on grayscale sets. ``kde-*`` (not
+# self-consistent, superseded by ``ekde-*``) are opt-in.
+_PHL = "pixels+hog+lbp"
+_HC = "hog+colour"
 for _spec in (
     CandidateSpec("templates-wpixels", "wpixels", "pose-templates", _fit_templates),
     CandidateSpec("kde-pixels", "pixels", "score-kde", _fit_score_kde, default=False),
     CandidateSpec("kde-hog", "hog", "score-kde", _fit_score_kde, default=False),
-    CandidateSpec("ekde-pixels", "pixels", "empirical-score-kde", _fit_score_kde, default=False),
-    CandidateSpec("ekde-hog", "hog", "empirical-score-kde", _fit_score_kde, default=False),
+    CandidateSpec("ekde-pixels", "pixels", "empirical-score-kde", _fit_score_kde),
+    CandidateSpec("ekde-hog", "hog", "empirical-score-kde", _fit_score_kde),
+    CandidateSpec(
+        f"ekde-klogreg-{_PHL}", _PHL, "empirical-score-kde", _fit_score_kde,
+        classifier="kernel-logreg",
+    ),
+    CandidateSpec(f"ekde-logreg-{_HC}", _HC, "empirical-score-kde", _fit_score_kde),
     CandidateSpec("logreg-pixels", "pixels", "posterior-ratio", _fit_posterior_ratio),
     CandidateSpec("logreg-hog", "hog", "posterior-ratio", _fit_posterior_ratio),
+    CandidateSpec(
+        f"klogreg-{_PHL}", _PHL, "posterior-ratio", _fit_posterior_ratio,
+        classifier="kernel-logreg",
+    ),
+    CandidateSpec(f"logreg-{_HC}", _HC, "posterior-ratio", _fit_posterior_ratio),
     CandidateSpec("confusion", "pixels", "confusion", _fit_table),
     CandidateSpec("kernel", "pixels", "kernel", _fit_table),
-):
+):  # fmt: skip
     register_candidate(_spec)
