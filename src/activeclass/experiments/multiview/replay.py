@@ -11,6 +11,7 @@ first-seen view, views are rotations relative to the first look, one problem. A 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,7 +27,7 @@ from activeclass.experiments.multiview.runs import BenchmarkRun
 from activeclass.policies.base import unsupported
 from activeclass.policies.registry import PolicySpec
 
-__all__ = ["RunLog", "expand_unknown", "problems", "replay"]
+__all__ = ["RunLog", "expand_unknown", "problems", "replay", "replay_policies"]
 
 
 @dataclass
@@ -135,19 +136,66 @@ def replay(
     """Every policy of the run on the same planned episodes, one row per (policy, episode,
     step ``1..n_views``); a policy that stops early keeps its last decision."""
     cfg = run.config
+    return replay_policies(
+        cfg.policy_specs(),
+        probs,
+        obs_known,
+        hyp_known,
+        setting=run.setting,
+        n_episodes=cfg.episodes,
+        n_views=n_views,
+        seed=run.seed,
+        rng=rng,
+        log=log,
+        cap=cfg.episode_cap,
+        bar=bar,
+    )
+
+
+def replay_policies(
+    specs: Sequence[PolicySpec],
+    probs: list[ac.Problem],
+    obs_known: NDArray[Any],
+    hyp_known: NDArray[np.intp],
+    *,
+    setting: str,
+    n_episodes: int,
+    n_views: int,
+    seed: int,
+    rng: np.random.Generator,
+    log: RunLog,
+    cap: Callable[[PolicySpec], int | None] | None = None,
+    bar: Any = None,
+) -> pd.DataFrame:
+    """``specs`` on ``n_episodes`` planned episodes of the instances ``obs_known`` ``(I, M,
+    ...)`` (true classes ``hyp_known``), one row per (policy, episode, step ``1..n_views``).
+
+    ``probs`` are the problems of :func:`problems` (one per start view with known pose); a
+    policy that ``log.skipped`` names, or that refuses the problem, is skipped (the reason
+    goes to ``log.skipped``); ``cap(spec)`` limits a policy to the plan's first episodes.
+    The plan (instance, start view) comes from ``rng`` alone, so every policy and every call
+    with the same ``rng`` state faces the same episodes.
+    """
     m = obs_known.shape[1]
-    inst, start = _episode_plan(len(obs_known), m, cfg.episodes, rng)
-    if run.setting == "unknown":
+    inst, start = _episode_plan(len(obs_known), m, n_episodes, rng)
+    if setting == "unknown":
         hyp_u = hyp_known[:, None] * m + np.arange(m)[None, :]
         eps = _Episodes("unknown", inst, start, expand_unknown(obs_known), hyp_u.ravel())
     else:
         eps = _Episodes("known", inst, start, obs_known, hyp_known)
     frames = []
-    for spec in cfg.policy_specs():
-        bar.set_postfix_str(spec.name)
+    for spec in specs:
+        if bar is not None:
+            bar.set_postfix_str(spec.name)
         if spec.name not in log.skipped:
-            frames += _run_policy(run, spec, probs, eps, n_views, log)
-        bar.update(1)
+            n_ep = n_episodes
+            limit = None if cap is None else cap(spec)
+            if limit is not None and limit < n_ep:
+                n_ep = limit
+                log.notes.append(f"{spec.name}: the first {n_ep} episodes of each replicate's plan")
+            frames += _run_policy(spec, probs, eps, n_views, log, n_ep, seed)
+        if bar is not None:
+            bar.update(1)
     if not frames:
         raise InvalidProblem("policies: none of the requested policies could run")
     out = pd.concat(frames, ignore_index=True)
@@ -155,14 +203,16 @@ def replay(
 
 
 def _run_policy(
-    run: BenchmarkRun,
     spec: PolicySpec,
     probs: list[ac.Problem],
     eps: _Episodes,
     n_views: int,
     log: RunLog,
+    n_ep: int,
+    seed: int,
 ) -> list[pd.DataFrame]:
-    """One policy's frames (empty when it is skipped: ``log.skipped`` says why)."""
+    """One policy's frames on the plan's first ``n_ep`` episodes (empty when it is skipped:
+    ``log.skipped`` says why)."""
     name = spec.name
     try:
         policy = spec.make()
@@ -172,12 +222,7 @@ def _run_policy(
     if reason is not None:
         log.skipped[name] = reason
         return []
-    n_ep = run.config.episodes
-    cap = run.config.episode_cap(spec)
-    if cap is not None and cap < n_ep:
-        n_ep = cap
-        log.notes.append(f"{name}: the first {n_ep} episodes of each replicate's plan")
-    if run.setting == "known":  # one problem per start view
+    if eps.setting == "known":  # one problem per start view
         groups = [(p, np.flatnonzero(eps.start[:n_ep] == s)) for s, p in enumerate(probs)]
     else:
         groups = [(probs[0], np.arange(n_ep))]
@@ -193,7 +238,7 @@ def _run_policy(
                 [policy],
                 n_views=n_views,
                 n_episodes=len(sel),
-                seed=run.seed,
+                seed=seed,
                 hypotheses=hyp,
                 observations=obs,
                 random_orderings=1,
