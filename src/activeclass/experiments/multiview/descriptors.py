@@ -34,6 +34,7 @@ never sees test images.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -88,13 +89,18 @@ def luminance(image: NDArray[np.float64]) -> NDArray[np.float64]:
     )
 
 
+@functools.lru_cache(maxsize=256)
 def _area_weights(n_in: int, n_out: int) -> NDArray[np.float64]:
-    """Row-stochastic (n_out, n_in) matrix averaging each output cell's input footprint."""
+    """Row-stochastic (n_out, n_in) matrix averaging each output cell's input footprint
+    (read-only; memoized: a set's images share a few sizes, and building it was most of a
+    resize)."""
     edges = np.linspace(0.0, n_in, n_out + 1)
     lo, hi = edges[:-1, None], edges[1:, None]
     pix = np.arange(n_in)[None, :]
     overlap = np.clip(np.minimum(hi, pix + 1) - np.maximum(lo, pix), 0.0, None)
-    return overlap / overlap.sum(axis=1, keepdims=True)
+    w = overlap / overlap.sum(axis=1, keepdims=True)
+    w.setflags(write=False)
+    return w
 
 
 def area_resize(image: NDArray[np.float64], size: int) -> NDArray[np.float64]:
