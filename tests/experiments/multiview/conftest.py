@@ -62,3 +62,22 @@ def synthetic_manifest(
 def turntable_tree(tmp_path: Path) -> Path:
     pytest.importorskip("PIL")
     return write_turntable(tmp_path / "turntable")
+
+
+@pytest.fixture
+def tiny_candidate(turntable_tree: Path):  # type: ignore[no-untyped-def]
+    """A ``logreg-pixels`` candidate fitted on the tree at 60 degrees: (candidate, classes,
+    view_deg)."""
+    from activeclass.experiments.multiview import candidates as mvc
+    from activeclass.experiments.multiview.datasets import scan_turntable
+    from activeclass.experiments.multiview.splits import make_split
+    from activeclass.experiments.multiview.traindata import train_data
+
+    man = scan_turntable(turntable_tree)
+    split = make_split(man, "sparse", train_spacing=60)
+    classes = tuple(sorted(set(man.table["label"])))
+    data = train_data(man, split, classes, ["pixels"], [])
+    cand = mvc.fit_candidate(
+        "logreg-pixels", data, n_samples=4, tau=None, rng=np.random.default_rng(0)
+    )
+    return cand, classes, split.view_deg

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from activeclass.experiments.multiview.candidates import Candidate
 from activeclass.experiments.multiview.selection import cell_confidence, choose
@@ -21,3 +22,35 @@ def test_choose_takes_the_lowest_training_cv_log_loss_among_the_fitted() -> None
     scores = {"a": {"cv_logloss": 0.7}, "b": {"cv_logloss": 0.4}, "c": {"cv_logloss": 0.1}}
     assert choose(scores, ["a", "b"]) == "b"
     assert choose(scores, list(scores)) == "c"
+
+
+def test_decisions_choose_the_best_passing_model_and_fall_back_when_none_passes() -> None:
+    from activeclass.experiments.multiview.selection import choose_by_decisions
+
+    def d(score: float, rand: float, passes: bool) -> dict:
+        return {"score": score, "random_score": rand, "passes": passes, "z": [0.0] * 4}
+
+    cv = {n: {"cv_logloss": v} for n, v in (("a", 0.1), ("b", 0.5), ("c", 0.9), ("e", 0.0))}
+    dec = {"a": d(0.9, 0.95, False), "b": d(0.8, 0.7, True), "c": d(0.85, 0.6, True),
+           "e": {"error": "InvalidProblem: no rows"}}  # fmt: skip
+    name, why, trusted = choose_by_decisions(dec, cv)
+    assert (name, trusted) == ("c", True) and "2 of 3 candidates passing" in why
+    dec["b"]["passes"] = dec["c"]["passes"] = False
+    name, why, trusted = choose_by_decisions(dec, cv)
+    assert (name, trusted) == ("a", False) and "no candidate passes" in why
+    name, why, trusted = choose_by_decisions({"e": dec["e"]}, cv)  # every replay failed
+    assert name == "e" and "CV log-loss" in why
+
+
+def test_decision_score_on_a_fitted_candidate(tiny_candidate) -> None:  # type: ignore[no-untyped-def]
+    from activeclass.experiments.multiview.selection import decision_score
+
+    cand, classes, view_deg = tiny_candidate
+    s = decision_score(cand, classes, view_deg, seed=0, n_episodes=12)
+    again = decision_score(cand, classes, view_deg, seed=0, n_episodes=12)
+    assert s == again  # the plan comes from the seed alone
+    assert s["n_instances"] >= 1 and len(s["accuracy"]["ig-adaptive"]) == 4
+    assert s["score"] == pytest.approx(np.mean(s["accuracy"]["ig-adaptive"]), abs=1e-9)
+    # the check's statistic is the paired mean over 1..4 views
+    diff = np.mean(s["accuracy"]["ig-adaptive"]) - np.mean(s["accuracy"]["random"])
+    assert s["difference_mean_1_to_k"] == pytest.approx(diff, abs=1e-5)  # curves: 6 digits

@@ -1,10 +1,24 @@
-"""Scoring the fitted candidates and choosing one: calibration, the per-view and per-cell checks.
+"""Scoring the fitted candidates and choosing one: calibration, the per-view and per-cell checks,
+and the decision-focused choice.
 
 Everything here reads a :class:`~activeclass.experiments.multiview.candidates.Candidate`'s
-held-out log-likelihoods: ``cv_ll`` (training folds, the only numbers :func:`choose` uses) and
-``test_ll`` (reported, never used to choose). A new selection rule (say, a decision-focused
-one) is a function of the score dictionaries :func:`score_candidate` returns, as
-:func:`choose` is.
+held-out log-likelihoods: ``cv_ll`` (training folds, the only numbers the choice uses) and
+``test_ll`` (reported, never used to choose).
+
+The default rule (:func:`choose_by_decisions`, ``--model auto``) chooses the model by what the
+planner does with it: :func:`decision_score` replays ``random`` and ``ig-adaptive`` on the
+candidate's held-out training instances (:func:`~.heldout.heldout_replay`: each training image
+seen through the model of the other fold, midway between two training views as a test frame
+is, at twice its angular gap), and scores the candidate by the mean accuracy of
+``ig-adaptive`` at 1..``k`` views. A candidate passes the **planner check** when, on those
+held-out instances, ``ig-adaptive``'s accuracy averaged over 1..``k`` views is not below
+``random``'s by more than one s.e. (paired per episode, clustered by training sequence; one
+statistic, not ``k`` noisy ones) and its training-only per-view information gain does not rank
+the held-out per-view accuracy backwards (Spearman >= 0, or undefined when either is flat). The choice is the best
+passing candidate; when none passes, the **fallback rule**: the candidate with the best
+held-out ``random`` accuracy at 1..``k`` views, flagged ``planner_trusted = False`` (its
+views should then be chosen at random, not by its information gain). :func:`choose`
+(``--model logloss``) is the former rule, the lowest CV single-view log-loss.
 """
 
 from __future__ import annotations
@@ -20,9 +34,12 @@ from activeclass.experiments.multiview import model as mvm
 from activeclass.experiments.multiview.candidates import Candidate
 
 __all__ = [
+    "DECISION_VIEWS",
     "cell_confidence",
     "choose",
+    "choose_by_decisions",
     "class_log_posterior",
+    "decision_score",
     "score_candidate",
     "single_view_accuracy",
 ]
@@ -115,6 +132,121 @@ def cell_confidence(cand: Candidate) -> NDArray[np.float64]:
 def choose(scores: dict[str, dict[str, Any]], candidates: Sequence[str]) -> str:
     """The candidate with the lowest held-out (training CV) single-view log-loss."""
     return min(candidates, key=lambda k: scores[k]["cv_logloss"])
+
+
+#: Views of the decision-focused score (accuracy at 1..k, the paired check at every k).
+DECISION_VIEWS = 4
+#: Episodes of each candidate's held-out replay (per policy).
+DECISION_EPISODES = 200
+
+
+def decision_score(
+    cand: Candidate,
+    classes: tuple[str, ...],
+    view_deg: NDArray[np.float64],
+    *,
+    seed: int,
+    n_episodes: int = DECISION_EPISODES,
+    k: int = DECISION_VIEWS,
+) -> dict[str, Any]:
+    """The planner on the candidate's held-out training instances (training only).
+
+    Returns a dict with ``accuracy`` (policy -> accuracy at 1..k), ``difference``, ``se``,
+    ``z`` (``ig-adaptive`` minus ``random`` at 1..k, s.e. clustered by training sequence),
+    ``difference_mean_1_to_k``, ``se_mean_1_to_k``, ``z_mean_1_to_k`` (the same for the
+    accuracy averaged over 1..k views: the check's statistic),
+    ``views_to_95`` (policy -> views, ``None``: not within ``M`` views), ``spearman_ig_vs_
+    heldout_accuracy`` (training-only per-view IG from the uniform prior against held-out
+    single-view accuracy per view), ``score`` (mean ``ig-adaptive`` accuracy at 1..k),
+    ``passes`` (the planner check, see the module docstring), ``n_instances`` and
+    ``n_sequences_left_out``; or ``{"error": reason}`` when the replay cannot run.
+    """
+    from scipy.stats import spearmanr
+
+    from activeclass.errors import Error
+    from activeclass.experiments.multiview import stats
+    from activeclass.experiments.multiview.heldout import heldout_replay
+    from activeclass.models import cluster_se
+    from activeclass.report import views_to_reach
+
+    m_n = len(view_deg)
+    k = min(k, m_n)
+    try:
+        df, inst = heldout_replay(
+            cand, classes, view_deg, n_episodes=n_episodes, n_views=m_n, seed=seed
+        )
+    except Error as exc:
+        return {"error": f"{type(exc).__name__}: {exc}"}
+    acc: dict[str, list[float]] = {}
+    v95: dict[str, int | None] = {}
+    for c in stats.curves(df, "heldout"):
+        if c["metric"] == "accuracy":
+            acc[c["policy"]] = [float(x) for x in c["mean"][:k]]
+            v95[c["policy"]] = views_to_reach(c, 0.95)
+    paired = [
+        p
+        for p in stats.paired_differences(df, steps=range(1, k + 1))
+        if p["policy"] == "ig-adaptive"
+    ]
+    z = [p["z"] for p in paired]
+    ig = np.asarray(cand.model.information_gain(np.full(len(classes), 1.0 / len(classes))))
+    lp = class_log_posterior(cand.cv_ll, cand.cv_view, "known")
+    right = np.argmax(lp, axis=1) == cand.cv_label
+    acc_v = np.array([right[cand.cv_view == m].mean() for m in range(m_n)])
+    rho = spearmanr(ig, acc_v).statistic if ig.std() > 0 and acc_v.std() > 0 else float("nan")
+    # the check: the mean accuracy over 1..k views, paired per episode, clustered by sequence
+    mean_k = df[df["step"] <= k].groupby(["policy", "episode"])["correct"].mean().unstack(0)
+    seq = df[df["step"] == 1].groupby("episode")["sequence"].first().reindex(mean_k.index)
+    d = (mean_k["ig-adaptive"] - mean_k["random"]).to_numpy(float)
+    se_area = cluster_se(d, seq.to_numpy())
+    z_area = float(d.mean()) / se_area if se_area > 0 else None
+    never_worse = z_area is None or z_area >= -1.0
+    return {
+        "difference_mean_1_to_k": float(d.mean()),
+        "se_mean_1_to_k": float(se_area),
+        "z_mean_1_to_k": z_area,
+        "accuracy": acc,
+        "difference": [p["difference"] for p in paired],
+        "se": [p["se"] for p in paired],
+        "z": z,
+        "views_to_95": v95,
+        "spearman_ig_vs_heldout_accuracy": float(rho),
+        "score": float(np.mean(acc["ig-adaptive"])),
+        "random_score": float(np.mean(acc["random"])),
+        "passes": bool(never_worse and not rho < 0),
+        "n_instances": len(inst.rows),
+        "n_sequences_left_out": inst.n_left_out,
+    }
+
+
+def choose_by_decisions(
+    decisions: dict[str, dict[str, Any]], scores: dict[str, dict[str, Any]]
+) -> tuple[str, str, bool]:
+    """``(name, why, planner_trusted)``: the best passing candidate by held-out ``ig-adaptive``
+    accuracy (ties: lower CV log-loss), else the fallback rule (module docstring). Candidates
+    whose held-out replay failed are left out; when every one failed, the CV log-loss rule."""
+    ok = {n: d for n, d in decisions.items() if "error" not in d}
+    if not ok:
+        name = choose(scores, list(decisions))
+        return name, "no held-out replay could run: lowest CV log-loss", True
+    passing = [n for n, d in ok.items() if d["passes"]]
+    if passing:
+        name = max(passing, key=lambda n: (ok[n]["score"], -scores[n]["cv_logloss"]))
+        d = ok[name]
+        return (
+            name,
+            f"best held-out ig-adaptive accuracy at 1..{len(d['z'])} views "
+            f"({d['score']:.3f}) among the {len(passing)} of {len(ok)} candidates passing "
+            "the planner check",
+            True,
+        )
+    name = max(ok, key=lambda n: (ok[n]["random_score"], -scores[n]["cv_logloss"]))
+    return (
+        name,
+        f"no candidate passes the planner check: best held-out random accuracy "
+        f"({ok[name]['random_score']:.3f}); its information gain should not choose views",
+        False,
+    )
 
 
 def single_view_accuracy(
