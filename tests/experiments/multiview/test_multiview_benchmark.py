@@ -15,6 +15,7 @@ from activeclass.experiments.multiview.cli import main
 from activeclass.experiments.multiview.config import MultiviewConfig
 from activeclass.experiments.multiview.datasets import Manifest, scan_turntable, write_manifest
 from activeclass.experiments.multiview.runs import BenchmarkRun, plan_runs
+from activeclass.experiments.multiview.selection import choose_by_decisions
 from activeclass.report import views_to_reach
 
 FAST = ("random", "ig-first-then-random", "ig-adaptive", "sweep")
@@ -82,9 +83,33 @@ def test_benchmark_on_synthetic_tree(tmp_path: Path, turntable_tree: Path, setti
     offsets = [r["offset_deg"] for r in summary["replicates"]]
     assert offsets == [0.0, 30.0]  # the yaw grid shifts by spacing / replicates
     for rep in summary["replicates"]:
-        # the default model is chosen on the training split: the best CV log-loss
+        # the default model is chosen on the training split by the planner's held-out replay
         models = rep["models"]
-        assert rep["chosen_model"] == min(models, key=lambda k: models[k]["cv_logloss"])
+        held = {k: m["heldout"] for k, m in models.items()}
+        assert rep["selection"]["rule"] == "decisions"
+        name, why, trusted = choose_by_decisions(held, models)
+        assert rep["chosen_model"] == name and rep["selection"]["why"] == why
+        assert rep["selection"]["planner_trusted"] is trusted
+        for h in held.values():
+            if "error" not in h:
+                assert set(h["accuracy"]) == {"random", "ig-adaptive"}
+                assert len(h["z"]) == 4 and h["passes"] in (True, False)
+    # confidence stopping, the planner-value table, predicted against measured, the title
+    stop = summary["stopping"]
+    assert stop["threshold"] == 0.05 and stop["cap"] == 6
+    for p in stop["policies"]:
+        assert 1 <= p["views"] <= 6 and 0 <= p["accuracy"] <= 1 and 0 <= p["reached"] <= 1
+    assert set(summary["planner_value"]) == {
+        "templates-wpixels", "kde-pixels", "logreg-pixels", "confusion",
+    }  # fmt: skip
+    for row in summary["planner_value"].values():
+        assert "error" in row or len(row["random"]) == len(row["z"]) == 4
+    assert set(summary["predicted"]["policies"]) == set(FAST)
+    assert summary["title"].startswith("Multi-view active classification on manifest")
+    report = (tmp_path / "out" / "report.md").read_text()
+    for section in ("Confidence stopping", "Planner value", "Predicted against measured",
+                    "Model selection on held-out"):  # fmt: skip
+        assert section in report
 
 
 def test_benchmark_is_reproducible(tmp_path: Path, turntable_tree: Path) -> None:
@@ -342,6 +367,7 @@ def test_experiment_runs_on_a_shared_data_layout(tmp_path: Path) -> None:
         episodes=6,
         replicates=1,
         policies=("random", "ig-adaptive"),
+        candidates=("logreg-pixels", "confusion"),
         figures=False,
     )
     ctx = protocol.RunContext(out=tmp_path / "out", data_dir=data, progress=False)

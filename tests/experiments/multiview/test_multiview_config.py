@@ -44,6 +44,7 @@ EVERY_OPTION: list[tuple[list[str], str, Any]] = [
         ("random", "lookahead-1-s4", "sweep"),
     ),
     (["--max-views", "3"], "max_views", 3),
+    (["--stop-at", "0.1"], "stop_at", 0.1),
     (["--lookahead-episodes", "9"], "lookahead_episodes", 9),
     (["--ec2-episodes", "11"], "ec2_episodes", 11),
     (["--cross-train", "platform"], "cross_train", "platform"),
@@ -190,6 +191,9 @@ def test_config_rejects_bad_values() -> None:
         ({"train_spacing": 0.0}, "train_spacing"),
         ({"split": "random"}, "split"),
         ({"n_samples": 1}, "n_samples"),
+        ({"stop_at": 0.0}, r"stop_at: must be in \(0, 1\), got 0.0"),
+        ({"stop_at": 1.0}, "stop_at"),
+        ({"stop_at": float("nan")}, "stop_at"),
     ]:
         with pytest.raises(InvalidArgument, match=match):
             MultiviewConfig(**kw)

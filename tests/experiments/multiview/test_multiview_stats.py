@@ -88,3 +88,29 @@ def test_oracle_log_lik_of_unknown_pose_reads_the_rotated_views() -> None:
     known, hk, tk = oracle_log_lik(test_ll, rows, hyp, c, "known")
     assert known.shape == (2, m, c) and known[1, 2, 0] == test_ll[5, 2, 0]
     assert hk.tolist() == [0, 1] and tk.tolist() == [0, 1]
+
+
+def test_stopping_cuts_each_episode_at_its_first_confident_view() -> None:
+    from activeclass.experiments.multiview.stats import stopping
+
+    # two policies, two episodes, three steps; random gets confident at 3 and never, ig at 1
+    rows = []
+    loss = {"random": [[0.5, 0.2, 0.04], [0.5, 0.3, 0.2]], "ig-adaptive": [[0.03, 0.01, 0.0],
+            [0.4, 0.05, 0.01]]}  # fmt: skip
+    right = {"random": [[0, 0, 1], [0, 1, 1]], "ig-adaptive": [[1, 1, 1], [0, 0, 1]]}
+    for pol in loss:
+        for e in range(2):
+            for k in range(1, 4):
+                rows.append((pol, 0, e, k, loss[pol][e][k - 1], bool(right[pol][e][k - 1]),
+                             10.0 * k, f"s{e}"))  # fmt: skip
+    df = pd.DataFrame(rows, columns=["policy", "replicate", "episode", "step", "expected_loss",
+                                     "correct", "cost", "sequence"])  # fmt: skip
+    out = stopping(df, 0.05)
+    assert out["cap"] == 3 and out["threshold"] == 0.05
+    by = {p["policy"]: p for p in out["policies"]}
+    assert by["random"]["views"] == 3.0 and by["random"]["accuracy"] == 1.0  # 3 and the cap
+    assert by["random"]["reached"] == 0.5 and by["random"]["views_difference"] is None
+    assert by["ig-adaptive"]["views"] == 1.5 and by["ig-adaptive"]["accuracy"] == 0.5
+    assert by["ig-adaptive"]["views_difference"] == -1.5
+    assert by["ig-adaptive"]["rotation_difference"] == -15.0
+    assert by["ig-adaptive"]["accuracy_difference"] == -0.5

@@ -9,8 +9,10 @@ test):
    group the test images into instances (a test sequence seen once at every view);
 2. fit every candidate observation model of the config on the training images
    (:mod:`~activeclass.experiments.multiview.candidates`: calibrated soft scores, pose-aware
-   templates, the hard-label tables as a baseline) and keep the one with the best held-out
-   single-view log-loss on the training folds (:mod:`.selection`) -- training data only;
+   templates, the hard-label tables as a baseline) and keep the one the planner does best
+   with on held-out training instances in the test geometry (:mod:`.selection`,
+   :mod:`.heldout`; ``--model logloss``: the best CV single-view log-loss) -- training data
+   only;
 3. replay episodes (:mod:`.replay`): a random test instance, a random start view; the policy
    chooses the views; the outcome of a view is the model's outcome on the real test image
    there. A policy whose ``supports`` refuses the model is skipped with its reason;
@@ -62,9 +64,11 @@ class _Replicate:
     view_deg: NDArray[np.float64]
     classes: tuple[str, ...]
     chosen: str
+    selection: dict[str, Any]
     scores: dict[str, dict[str, Any]]
     single_view_accuracy: float
     frame: pd.DataFrame
+    planner_value: dict[str, tuple[pd.DataFrame | str, float]]
     oracle: list[float]
     n_test_instances: int
     n_train: int
@@ -108,8 +112,12 @@ def run_benchmark(run: BenchmarkRun) -> dict[str, Any]:
         df = df[~df["policy"].isin(partial)]
     curves = stats.curves(df, f"multiview-{run.setting}-{cfg.split}")
     paired = stats.paired_differences(df)
-    headline = _headline(reps, curves, paired)
+    stop = stats.stopping(df, cfg.stop_at)
+    headline = _headline(reps, curves, paired, stop)
     summary = _summary(run, reps, df, paired, log)
+    summary["stopping"] = stop
+    summary["planner_value"] = _planner_value(reps)
+    summary["predicted"] = _predicted(reps, df)
     summary["timings"]["total_s"] = round(time.perf_counter() - t_start, 2)
     summary["timings"]["total_cpu_s"] = round(time.process_time() - cpu_start, 2)
     write_outputs(run, summary, curves, headline, df)
@@ -119,7 +127,10 @@ def run_benchmark(run: BenchmarkRun) -> dict[str, Any]:
 
 
 def _headline(
-    reps: list[_Replicate], curves: list[dict[str, Any]], paired: list[dict[str, Any]]
+    reps: list[_Replicate],
+    curves: list[dict[str, Any]],
+    paired: list[dict[str, Any]],
+    stop: dict[str, Any],
 ) -> dict[str, Any]:
     acc = {c["policy"]: c for c in curves if c["metric"] == "accuracy"}
     k_oracle = min(len(x.oracle) for x in reps)
@@ -142,6 +153,15 @@ def _headline(
             if p["policy"] == "ig-adaptive"
         },
         "chosen_models": [rp.chosen for rp in reps],
+        "stop_at": {
+            p["policy"]: {
+                "views": p["views"],
+                "accuracy": p["accuracy"],
+                "views_difference": p["views_difference"],
+                "views_difference_se": p["views_difference_se"],
+            }
+            for p in stop["policies"]
+        },
     }
 
 
@@ -159,6 +179,8 @@ def _summary(
     z_bar = stats.bonferroni_z(len(comps))
     rep0 = reps[0]
     return {
+        "title": f"Multi-view active classification on {run.dataset}: {run.setting} pose, "
+        f"{run.config.split} split",
         "config": run.record(),
         "dataset": {
             "n_images": len(run.manifest),
@@ -178,6 +200,7 @@ def _summary(
                 "index": rp.index,
                 "offset_deg": rp.offset_deg,
                 "chosen_model": rp.chosen,
+                "selection": rp.selection,
                 "single_view_accuracy": rp.single_view_accuracy,
                 "oracle_accuracy": rp.oracle,
                 "models": rp.scores,
@@ -268,13 +291,168 @@ def _fit_candidates(
     return fitted
 
 
-def _choose(run: BenchmarkRun, fitted: dict[str, mvc.Candidate], scores: dict[str, Any]) -> str:
+def _choose(
+    run: BenchmarkRun,
+    r: int,
+    fitted: dict[str, mvc.Candidate],
+    scores: dict[str, Any],
+    classes: tuple[str, ...],
+    view_deg: NDArray[np.float64],
+) -> tuple[str, dict[str, Any]]:
+    """The model and how it was chosen (``rule``, ``why``, ``planner_trusted``); with
+    ``auto``, every candidate's held-out replay goes to its ``scores[name]["heldout"]``."""
     model = run.config.model
     if model == "auto":
-        return selection.choose(scores, list(fitted))
+        seed = int(np.random.SeedSequence([run.seed, r, 2]).generate_state(1)[0])
+        for name, cand in fitted.items():
+            scores[name]["heldout"] = selection.decision_score(
+                cand,
+                classes,
+                view_deg,
+                seed=seed,
+                n_episodes=min(run.config.episodes, selection.DECISION_EPISODES),
+            )
+        decisions = {n: scores[n]["heldout"] for n in fitted}
+        name, why, trusted = selection.choose_by_decisions(decisions, scores)
+        return name, {"rule": "decisions", "why": why, "planner_trusted": trusted}
+    if model == "logloss":
+        name = selection.choose(scores, list(fitted))
+        return name, {"rule": "logloss", "why": "lowest CV log-loss", "planner_trusted": None}
     if model in fitted:
-        return model
+        return model, {"rule": "given", "why": "--model", "planner_trusted": None}
     raise InvalidProblem(f"model {model!r} could not be fitted on this data (see notes)")
+
+
+#: Policies and views of the planner-value table (item 6 of issue 23).
+_PV_POLICIES = ("random", "ig-adaptive")
+_PV_VIEWS = 4
+
+
+def _planner_value_frames(
+    run: BenchmarkRun,
+    r: int,
+    fitted: dict[str, mvc.Candidate],
+    chosen: str,
+    df: pd.DataFrame,
+    rows: NDArray[np.intp],
+    hyp_known: NDArray[np.intp],
+    classes: tuple[str, ...],
+    split: Split,
+    inst: ReplayInstances,
+) -> dict[str, pd.DataFrame | str]:
+    """``random`` and ``ig-adaptive`` at 1..4 views with every fitted candidate on the
+    replicate's planned test episodes (the chosen model's rows are the run's own), or why they
+    could not run. Reported, never used to choose."""
+    from activeclass.experiments.multiview.replay import replay_policies
+    from activeclass.policies.registry import spec
+
+    out: dict[str, pd.DataFrame | str] = {}
+    n_views = min(_PV_VIEWS, split.n_views)
+    for name, cand in fitted.items():
+        if name == chosen and set(_PV_POLICIES) <= set(df["policy"]):
+            out[name] = df[df["policy"].isin(_PV_POLICIES) & (df["step"] <= n_views)]
+            continue
+        sub = RunLog()
+        try:
+            f = replay_policies(
+                [spec(p) for p in _PV_POLICIES],
+                problems(cand, run.setting, classes, split.view_deg),
+                cand.test_obs[rows],
+                hyp_known,
+                setting=run.setting,
+                n_episodes=run.config.episodes,
+                n_views=n_views,
+                seed=run.seed,
+                rng=np.random.default_rng(np.random.SeedSequence([run.seed, r, 1])),
+                log=sub,
+            )
+        except Error as exc:
+            out[name] = f"{type(exc).__name__}: {exc}"
+            continue
+        if sub.skipped:
+            out[name] = "; ".join(f"{p}: {why}" for p, why in sub.skipped.items())
+            continue
+        f["replicate"] = r
+        f["sequence"] = inst.sequence[np.array([lab in classes for lab in inst.label])][
+            f["instance"].to_numpy()
+        ]
+        out[name] = f
+    return out
+
+
+def _planner_value(reps: list[_Replicate]) -> dict[str, Any]:
+    """The planner-value table: per candidate fitted in every replicate, single-view test
+    accuracy, ``random`` and ``ig-adaptive`` accuracy at 1..4 views pooled over replicates,
+    their paired difference and its z (s.e. clustered by test sequence)."""
+    out: dict[str, Any] = {}
+    names = [n for n in reps[0].planner_value if all(n in rp.planner_value for rp in reps)]
+    for name in names:
+        parts = [rp.planner_value[name] for rp in reps]
+        errors = [f for f, _ in parts if isinstance(f, str)]
+        if errors:
+            out[name] = {"error": errors[0]}
+            continue
+        f = pd.concat([p for p, _ in parts if not isinstance(p, str)], ignore_index=True)
+        steps = sorted(int(k) for k in f["step"].unique())
+        acc = f.groupby(["policy", "step"])["correct"].mean()
+        paired = [
+            p for p in stats.paired_differences(f, steps=steps) if p["policy"] == "ig-adaptive"
+        ]
+        out[name] = {
+            "single_view_accuracy": float(np.mean([a for _, a in parts])),
+            "random": [float(acc["random", k]) for k in steps],
+            "ig-adaptive": [float(acc["ig-adaptive", k]) for k in steps],
+            "difference": [p["difference"] for p in paired],
+            "se": [p["se"] for p in paired],
+            "z": [p["z"] for p in paired],
+        }
+    return out
+
+
+def _predicted(reps: list[_Replicate], df: pd.DataFrame) -> dict[str, Any]:
+    """The chosen model's predicted accuracy at 1..4 views beside the measured one, per policy:
+    ``model`` (the mean of its own max posterior on the test episodes: what it believes its
+    accuracy is), ``heldout`` (``random``/``ig-adaptive`` on its held-out training replay,
+    mean over replicates) and ``measured``; with an explanation of the gaps at 2 views."""
+    pol: dict[str, dict[str, list[float]]] = {}
+    d = df[(df["step"] >= 1) & (df["step"] <= _PV_VIEWS)]
+    for p, g in d.groupby("policy", sort=False):
+        by = g.groupby("step")
+        pol[str(p)] = {
+            "model": (1.0 - by["expected_loss"].mean()).round(6).tolist(),
+            "measured": by["correct"].mean().round(6).tolist(),
+        }
+    held = [rp.scores[rp.chosen].get("heldout", {}) for rp in reps]
+    if all("accuracy" in h for h in held):
+        for p in ("random", "ig-adaptive"):
+            if p in pol:
+                pol[p]["heldout"] = np.mean([h["accuracy"][p] for h in held], axis=0).tolist()
+    text = []
+    for p, rows in pol.items():
+        if p not in ("random", "ig-adaptive") or len(rows["measured"]) < 2:
+            continue
+        gap = rows["model"][1] - rows["measured"][1]
+        text.append(
+            f"{p} at 2 views: the model predicts {rows['model'][1]:.3f}, measured "
+            f"{rows['measured'][1]:.3f} ({'over' if gap > 0 else 'under'}-confident by "
+            f"{abs(gap):.3f})"
+            + (
+                f"; the held-out training replay gives {rows['heldout'][1]:.3f}"
+                if "heldout" in rows
+                else ""
+            )
+        )
+    explanation = (
+        "; ".join(text)
+        + ". An over-confident model counts the views of one object as independent given the "
+        "class (their errors are correlated: the shared nuisance of a test instance), which "
+        "tempering (tau) corrects only on average; the held-out replay sits at twice the test "
+        "frames' angular gap, so it is pessimistic about accuracy, not about the ranking of "
+        "views."
+        if text
+        else "No random/ig-adaptive curves to compare."
+    )
+    return {"policies": pol, "explanation": explanation}
 
 
 def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replicate:
@@ -293,7 +471,7 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
         )
         for k, c in fitted.items()
     }
-    chosen = _choose(run, fitted, scores)
+    chosen, how = _choose(run, r, fitted, scores, classes, split.view_deg)
     cand = fitted[chosen]
     keep = np.array([lab in cidx for lab in inst.label])
     rows = inst.rows[keep]
@@ -307,6 +485,7 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
     df["replicate"] = r
     df["sequence"] = inst.sequence[keep][df["instance"].to_numpy()]
     df["instance"] = r * 1_000_000 + df["instance"].to_numpy()
+    pv = _planner_value_frames(run, r, fitted, chosen, df, rows, hyp_known, classes, split, inst)
     ll, hc, truth = stats.oracle_log_lik(cand.test_ll, rows, hyp_known, len(classes), run.setting)
     return _Replicate(
         index=r,
@@ -314,9 +493,14 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
         view_deg=split.view_deg,
         classes=classes,
         chosen=chosen,
+        selection=how,
         scores=scores,
         single_view_accuracy=selection.single_view_accuracy(cand, test_label, split.test_view),
         frame=df,
+        planner_value={
+            k: (f, selection.single_view_accuracy(fitted[k], test_label, split.test_view))
+            for k, f in pv.items()
+        },
         oracle=stats.hindsight_oracle(ll, hc, truth, k_max=min(4, n_views)),
         n_test_instances=int(keep.sum()),
         n_train=len(split.train),

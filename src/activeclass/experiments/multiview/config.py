@@ -129,7 +129,10 @@ class MultiviewConfig:
         3, help="replicate splits with the training-yaw grid shifted by spacing/R", parse=int
     )
     model: str = _option(
-        "auto", help="auto (best training-CV log-loss) or a candidate name", metavar="NAME"
+        "auto",
+        help="auto (the model ig-adaptive does best with on held-out training instances, "
+        "checked against random), logloss (best training-CV log-loss) or a candidate name",
+        metavar="NAME",
     )
     candidates: tuple[str, ...] = _option(
         help="comma-separated candidate models fitted and reported (any of "
@@ -155,6 +158,14 @@ class MultiviewConfig:
         metavar="NAMES",
     )
     max_views: int | None = _option(help="views per episode (default every view)", parse=int)
+    stop_at: float = _option(
+        0.05,
+        help="confidence stopping reported beside the fixed-k curves: each episode stops at "
+        "the first view where the expected 0/1 loss (1 - max posterior) is at most LOSS, or "
+        "at the view cap (--max-views)",
+        parse=float,
+        metavar="LOSS",
+    )
     lookahead_episodes: int | None = _option(
         help="episode cap per replicate of every lookahead-* policy (default 100)",
         parse=int,
@@ -199,9 +210,10 @@ class MultiviewConfig:
         among("candidates", self.candidates, mvc.CANDIDATES)
         if not self.candidates:
             raise InvalidArgument("candidates: give at least one")
-        if self.model != "auto" and self.model not in mvc.CANDIDATES:
+        if self.model not in ("auto", "logloss") and self.model not in mvc.CANDIDATES:
             raise InvalidArgument(
-                f"model: expected 'auto' or one of {list(mvc.CANDIDATES)}, got {self.model!r}"
+                f"model: expected 'auto', 'logloss' or one of {list(mvc.CANDIDATES)}, got "
+                f"{self.model!r}"
             )
         if not self.policies or len(set(self.policies)) != len(self.policies):
             raise InvalidArgument(f"policies: expected distinct names, got {list(self.policies)}")
@@ -223,6 +235,9 @@ class MultiviewConfig:
         at_least("n_samples", 2, optional=True)
         if self.tau is not None and not (math.isfinite(self.tau) and self.tau > 0):
             raise InvalidArgument(f"tau: must be > 0, got {self.tau!r}")
+        st = self.stop_at
+        if isinstance(st, bool) or not isinstance(st, (int, float)) or not 0 < st < 1:
+            raise InvalidArgument(f"stop_at: must be in (0, 1), got {st!r}")
         ts = self.train_spacing
         if ts is not None and not (math.isfinite(ts) and 0 < ts <= 180):
             raise InvalidArgument(f"train_spacing: must be in (0, 180] degrees, got {ts!r}")

@@ -67,6 +67,10 @@ def markdown(summary: dict[str, Any]) -> str:
     lines = _intro(summary)
     lines += _accuracy_table(summary)
     lines += _paired_table(summary)
+    lines += _stopping_table(summary)
+    lines += _predicted_table(summary)
+    lines += _selection_table(summary)
+    lines += _planner_value_table(summary)
     lines += _models_table(summary)
     if summary["skipped_policies"]:
         lines += ["", "## Skipped policies", ""]
@@ -81,16 +85,35 @@ def markdown(summary: dict[str, Any]) -> str:
 def _intro(summary: dict[str, Any]) -> list[str]:
     cfg, ds, hl = summary["config"], summary["dataset"], summary["headline"]
     return [
-        f"# Multi-view active classification: {cfg['setting']} pose, {cfg['split']} split",
+        f"# {summary['title']}",
         "",
         f"Manifest `{cfg['manifest']}`: {ds['n_images']} images, {ds['n_classes']} classes, "
         f"{ds['n_views']} views {ds['spacing_deg']:g} deg apart, {ds['n_hypotheses']} "
         f"hypotheses; {len(summary['replicates'])} replicate split(s) (yaw grid shifted), "
         f"{cfg['episodes']} episodes per policy and replicate, {ds['n_test_sequences']} test "
-        f"sequences (the clusters of every standard error). Models chosen by training-only "
-        f"cross-validation: {', '.join(hl['chosen_models'])}. Single-view test accuracy of the "
-        f"chosen model: {hl['single_view_accuracy']:.3f}.",
+        f"sequences (the clusters of every standard error). Models chosen on training data only "
+        f"({_rules(summary)}): {', '.join(hl['chosen_models'])}. Single-view test accuracy of "
+        f"the chosen model: {hl['single_view_accuracy']:.3f}.",
     ]
+
+
+def _rules(summary: dict[str, Any]) -> str:
+    """How the replicates' models were chosen, in words."""
+    names = {
+        "decisions": "the planner on held-out training instances",
+        "logloss": "CV log-loss",
+        "given": "given with --model",
+    }
+    rules = dict.fromkeys(names.get(rp["selection"]["rule"], "?") for rp in summary["replicates"])
+    return ", ".join(rules)
+
+
+def _diff_cell(diff: float, se: float) -> str:
+    """A paired difference and its s.e.; ``identical`` when every episode agrees (a difference
+    and s.e. of exactly 0 say nothing about noise: the two policies made the same decisions)."""
+    if diff == 0 and se == 0:
+        return "identical"
+    return f"{diff:+.3f} (s.e. {se:.3f})"
 
 
 def _accuracy_table(summary: dict[str, Any]) -> list[str]:
@@ -134,10 +157,11 @@ def _paired_table(summary: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|---|---|",
     ]
     for p in summary["paired_differences"]:
+        same = p["difference"] == 0 and p["se"] == 0
+        cells = ("identical", "0") if same else (f"{p['difference']:+.3f}", f"{p['se']:.3f}")
         lines.append(
             f"| {p['policy']} | {p['n_views']} | {p['accuracy']:.3f} | "
-            f"{p['accuracy_baseline']:.3f} | {p['difference']:+.3f} | {p['se']:.3f} | "
-            f"{_fmt(p['z'], 2)} |"
+            f"{p['accuracy_baseline']:.3f} | {cells[0]} | {cells[1]} | {_fmt(p['z'], 2)} |"
         )
     mc, ds = summary["multiple_comparisons"], summary["dataset"]
     return [
@@ -170,6 +194,138 @@ def _models_table(summary: dict[str, Any]) -> list[str]:
                 f"{_fmt(s['spearman_ig_vs_test_accuracy'], 2)} | "
                 f"{_fmt(s.get('spearman_cells_vs_test_accuracy'), 2)} |"
             )
+    return lines
+
+
+def _stopping_table(summary: dict[str, Any]) -> list[str]:
+    st = summary.get("stopping")
+    if st is None:
+        return []
+    lines = [
+        "",
+        f"## Confidence stopping (stop at expected 0/1 loss <= {st['threshold']:g}, cap "
+        f"{st['cap']} views)",
+        "",
+        "| policy | mean views | accuracy | rotation (deg) | stopped by confidence | views - random "
+        "| accuracy - random | rotation - random |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for p in st["policies"]:
+        d = [
+            "" if p[f"{n}_difference"] is None
+            else _diff_cell(p[f"{n}_difference"], p[f"{n}_difference_se"])
+            for n in ("views", "accuracy", "rotation")
+        ]  # fmt: skip
+        lines.append(
+            f"| {p['policy']} | {p['views']:.2f} ({p['views_se']:.2f}) | {p['accuracy']:.3f} "
+            f"({p['accuracy_se']:.3f}) | {p['rotation_deg']:.0f} | {p['reached']:.2f} | "
+            + " | ".join(d)
+            + " |"
+        )
+    return [
+        *lines,
+        "",
+        "The same episodes as the fixed-k tables, each cut at its first confident view (a "
+        "policy's choices do not depend on when it stops). Rotation is the travel cost in "
+        "degrees; ig-cost-aware is the policy that weighs it.",
+    ]
+
+
+def _predicted_table(summary: dict[str, Any]) -> list[str]:
+    pred = summary.get("predicted")
+    if not pred:
+        return []
+    lines = [
+        "",
+        "## Predicted against measured accuracy (chosen model)",
+        "",
+        "| policy | source | k=1 | k=2 | k=3 | k=4 |",
+        "|---|---|---|---|---|---|",
+    ]
+    labels = {
+        "model": "model (mean max posterior, test episodes)",
+        "heldout": "held-out training replay",
+        "measured": "measured (test)",
+    }
+    for pol, rows in pred["policies"].items():
+        for src, label in labels.items():
+            if src in rows:
+                lines.append(
+                    f"| {pol} | {label} | " + " | ".join(_fmt(x) for x in rows[src][:4]) + " |"
+                )
+    return [*lines, "", pred["explanation"]]
+
+
+def _selection_table(summary: dict[str, Any]) -> list[str]:
+    lines = [
+        "",
+        "## Model selection on held-out training instances (training only)",
+        "",
+        "| replicate | model | ig-adaptive acc 1..4 | random acc 1..4 | mean diff (s.e.) | "
+        "Spearman(IG, held-out acc per view) | check | score |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    any_rows = False
+    for rp in summary["replicates"]:
+        for k, s in rp["models"].items():
+            h = s.get("heldout")
+            if h is None:
+                continue
+            any_rows = True
+            mark = " **(chosen)**" if k == rp["chosen_model"] else ""
+            if "error" in h:
+                lines.append(f"| {rp['index']} | {k}{mark} | {h['error']} | | | | | |")
+                continue
+            acc = h["accuracy"]
+            lines.append(
+                f"| {rp['index']} | {k}{mark} | "
+                + " ".join(f"{x:.2f}" for x in acc["ig-adaptive"])
+                + " | "
+                + " ".join(f"{x:.2f}" for x in acc["random"])
+                + f" | {_diff_cell(h['difference_mean_1_to_k'], h['se_mean_1_to_k'])} | "
+                f"{_fmt(h['spearman_ig_vs_heldout_accuracy'], 2)} | "
+                f"{'pass' if h['passes'] else 'fail'} | {h['score']:.3f} |"
+            )
+    if not any_rows:
+        return []
+    why = [f"- replicate {rp['index']}: {rp['selection']['why']}" for rp in summary["replicates"]]
+    return [
+        *lines,
+        "",
+        "Each training image is scored by the model of the other fold, midway between two "
+        "training views as a test frame is, at twice the test frames' angular gap "
+        "(interpolation; pessimistic).",
+        "",
+        *why,
+    ]
+
+
+def _planner_value_table(summary: dict[str, Any]) -> list[str]:
+    pv = summary.get("planner_value")
+    if not pv:
+        return []
+    lines = [
+        "",
+        "## Planner value per candidate model (test; reported, never used to choose)",
+        "",
+        "| model | single-view acc | random 1..4 | ig-adaptive 1..4 | ig - random 1..4 (z) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, row in pv.items():
+        if "error" in row:
+            lines.append(f"| {name} | {row['error']} | | | |")
+            continue
+        diffs = " ".join(
+            "same" if d == 0 and z is None else f"{d:+.3f} ({_fmt(z, 1)})"
+            for d, z in zip(row["difference"], row["z"], strict=True)
+        )
+        lines.append(
+            f"| {name} | {row['single_view_accuracy']:.3f} | "
+            + " ".join(f"{x:.3f}" for x in row["random"])
+            + " | "
+            + " ".join(f"{x:.3f}" for x in row["ig-adaptive"])
+            + f" | {diffs} |"
+        )
     return lines
 
 
@@ -213,9 +369,22 @@ def summary_lines(summary: dict[str, Any], out: str) -> list[str]:
     for p in summary["paired_differences"]:
         if p["policy"] in ("ig-adaptive", "ig-first-then-random") and 2 <= p["n_views"] <= 4:
             lines.append(
-                f"  {p['policy']} - random at {p['n_views']} views: {p['difference']:+.3f} "
-                f"(s.e. {p['se']:.3f}, {p['n_clusters']} sequences)"
+                f"  {p['policy']} - random at {p['n_views']} views: "
+                f"{_diff_cell(p['difference'], p['se'])}, {p['n_clusters']} sequences"
             )
+    st = summary.get("stopping")
+    if st is not None:
+        for p in st["policies"]:
+            if p["policy"] in ("random", "ig-adaptive"):
+                vs = (
+                    ""
+                    if p["views_difference"] is None
+                    else f", views vs random {_diff_cell(p['views_difference'], p['views_difference_se'])}"
+                )
+                lines.append(
+                    f"  stop at loss <= {st['threshold']:g}: {p['policy']} {p['views']:.2f} views, "
+                    f"accuracy {p['accuracy']:.3f}{vs}"
+                )
     lines += [f"  skipped {p}: {why}" for p, why in summary["skipped_policies"].items()]
     lines.append(f"  wrote {out}/summary.json, report.md ({summary['timings']['total_s']:.0f} s)")
     return lines

@@ -29,6 +29,7 @@ __all__ = [
     "hindsight_oracle",
     "oracle_log_lik",
     "paired_differences",
+    "stopping",
     "views_intervals",
 ]
 
@@ -242,3 +243,54 @@ def oracle_log_lik(
     absv = (ri[None, :] + ri[:, None]) % m  # [r, s'] -> view
     ll = lt[:, ri[:, None], absv, :].transpose(0, 1, 3, 2).reshape(len(seen), m, -1)
     return ll, np.repeat(np.arange(n_classes), m), np.repeat(hyp_known, m)
+
+
+def stopping(df: pd.DataFrame, threshold: float, *, baseline: str = "random") -> dict[str, Any]:
+    """Confidence stopping: every episode stops at the first step ``k >= 1`` whose expected 0/1
+    loss (``1 - max posterior``, the ``expected_loss`` column) is at most ``threshold``, or at
+    the last step (the view cap).
+
+    Exact from the fixed-budget episodes: a policy's choices do not depend on when it will
+    stop, so the stopped episode is the prefix of the recorded one.
+
+    Returns
+    -------
+    dict
+        ``threshold``, ``cap`` (the last step) and ``policies``: one dict per policy with
+        ``views`` (mean views used), ``views_se``, ``accuracy``, ``accuracy_se``,
+        ``rotation_deg`` (mean rotation spent, the travel cost), ``rotation_deg_se``,
+        ``reached`` (fraction stopped by the threshold, not the cap) and, against
+        ``baseline`` on the same episodes, ``views_difference``, ``views_difference_se``,
+        ``accuracy_difference``, ``accuracy_difference_se``, ``rotation_difference``,
+        ``rotation_difference_se`` (s.e. clustered by test sequence; ``None`` for the
+        baseline itself).
+    """
+    key = ["replicate", "episode"]
+    cap = int(df["step"].max())
+    d = df[df["step"] >= 1].sort_values([*key, "step"])
+    rows: dict[str, pd.DataFrame] = {}
+    for pol, g in d.groupby("policy", sort=False):
+        done = g["expected_loss"].to_numpy(float) <= threshold
+        g = g.assign(_done=done | (g["step"].to_numpy() == cap))
+        first = g[g["_done"]].groupby(key, sort=False).head(1).set_index(key)
+        rows[str(pol)] = first.assign(_reached=first["expected_loss"] <= threshold)
+    base = rows.get(baseline)
+    out = []
+    for pol, r in rows.items():
+        seq = r["sequence"].to_numpy()
+        item: dict[str, Any] = {"policy": pol}
+        for name, col in (("views", "step"), ("accuracy", "correct"), ("rotation_deg", "cost")):
+            x = r[col].to_numpy(float)
+            item[name] = float(x.mean())
+            item[f"{name}_se"] = cluster_se(x, seq)
+        item["reached"] = float(r["_reached"].mean())
+        for name, col in (("views", "step"), ("accuracy", "correct"), ("rotation", "cost")):
+            if base is None or pol == baseline:
+                item[f"{name}_difference"] = item[f"{name}_difference_se"] = None
+                continue
+            common = r.index.intersection(base.index)
+            diff = r.loc[common, col].to_numpy(float) - base.loc[common, col].to_numpy(float)
+            item[f"{name}_difference"] = float(diff.mean())
+            item[f"{name}_difference_se"] = cluster_se(diff, r.loc[common, "sequence"].to_numpy())
+        out.append(item)
+    return {"threshold": float(threshold), "cap": cap, "policies": out}
