@@ -427,28 +427,35 @@ def _predicted(reps: list[_Replicate], df: pd.DataFrame) -> dict[str, Any]:
         for p in ("random", "ig-adaptive"):
             if p in pol:
                 pol[p]["heldout"] = np.mean([h["accuracy"][p] for h in held], axis=0).tolist()
-    text = []
+    text, over, held_low = [], False, False
     for p, rows in pol.items():
         if p not in ("random", "ig-adaptive") or len(rows["measured"]) < 2:
             continue
         gap = rows["model"][1] - rows["measured"][1]
-        text.append(
+        over |= gap > 0
+        line = (
             f"{p} at 2 views: the model predicts {rows['model'][1]:.3f}, measured "
             f"{rows['measured'][1]:.3f} ({'over' if gap > 0 else 'under'}-confident by "
             f"{abs(gap):.3f})"
-            + (
-                f"; the held-out training replay gives {rows['heldout'][1]:.3f}"
-                if "heldout" in rows
-                else ""
-            )
+        )
+        if "heldout" in rows:
+            held_low |= rows["heldout"][1] < rows["measured"][1]
+            line += f"; the held-out training replay gives {rows['heldout'][1]:.3f}"
+        text.append(line)
+    why = []
+    if over:
+        why.append(
+            "where the model is over-confident it counts the views of one object as "
+            "independent given the class, while their errors are correlated (a test "
+            "instance's shared nuisance); tempering (tau) corrects that only on average"
+        )
+    if held_low:
+        why.append(
+            "a held-out replay below the measured curve reflects its twice-as-wide angular "
+            "gap (pessimistic about accuracy)"
         )
     explanation = (
-        "; ".join(text)
-        + ". An over-confident model counts the views of one object as independent given the "
-        "class (their errors are correlated: the shared nuisance of a test instance), which "
-        "tempering (tau) corrects only on average; the held-out replay sits at twice the test "
-        "frames' angular gap, so it is pessimistic about accuracy, not about the ranking of "
-        "views."
+        "; ".join(text) + "." + (" " + "; ".join(why).capitalize() + "." if why else "")
         if text
         else "No random/ig-adaptive curves to compare."
     )

@@ -69,8 +69,6 @@ def score_candidate(
     the test accuracy of the cell), beside ``test_accuracy_sd_across_views`` (how much room the
     per-view check has: when views differ little on average, its correlation is noise).
     """
-    from scipy.stats import spearmanr
-
     out: dict[str, Any] = {"params": cand.params}
     for part, ll, view, lab in (
         ("cv", cand.cv_ll, cand.cv_view, cand.cv_label),
@@ -92,7 +90,7 @@ def score_candidate(
     right = np.argmax(lp_known, axis=1) == test_label
     m_n = cand.test_ll.shape[1]
     acc_v = np.array([right[test_view == m].mean() for m in range(m_n)])
-    rho = spearmanr(ig, acc_v).statistic if ig.std() > 0 and acc_v.std() > 0 else float("nan")
+    rho = _spearman(ig, acc_v)
     out["ig_from_prior_per_view"] = ig.tolist()
     out["test_accuracy_per_view"] = acc_v.tolist()
     out["spearman_ig_vs_test_accuracy"] = float(rho)
@@ -106,10 +104,20 @@ def score_candidate(
                 acc_cell[m, c] = right[sel].mean()
     ok = np.isfinite(acc_cell.ravel())
     a = acc_cell.ravel()[ok]
-    rho_c = spearmanr(conf[ok], a).statistic if a.std() > 0 and conf[ok].std() > 0 else np.nan
+    rho_c = _spearman(conf[ok], a)
     out["spearman_cells_vs_test_accuracy"] = float(rho_c)
     out["test_accuracy_sd_across_views"] = float(acc_v.std())
     return out
+
+
+def _spearman(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    """Spearman's rank correlation; NaN when either side is constant (fewer than two distinct
+    values: a flat side ranks nothing)."""
+    from scipy.stats import spearmanr
+
+    if len(np.unique(a)) < 2 or len(np.unique(b)) < 2:
+        return float("nan")
+    return float(spearmanr(a, b).statistic)
 
 
 def cell_confidence(cand: Candidate) -> NDArray[np.float64]:
@@ -161,8 +169,6 @@ def decision_score(
     ``passes`` (the planner check, see the module docstring), ``n_instances`` and
     ``n_sequences_left_out``; or ``{"error": reason}`` when the replay cannot run.
     """
-    from scipy.stats import spearmanr
-
     from activeclass.errors import Error
     from activeclass.experiments.multiview import stats
     from activeclass.experiments.multiview.heldout import heldout_replay
@@ -193,7 +199,7 @@ def decision_score(
     lp = class_log_posterior(cand.cv_ll, cand.cv_view, "known")
     right = np.argmax(lp, axis=1) == cand.cv_label
     acc_v = np.array([right[cand.cv_view == m].mean() for m in range(m_n)])
-    rho = spearmanr(ig, acc_v).statistic if ig.std() > 0 and acc_v.std() > 0 else float("nan")
+    rho = _spearman(ig, acc_v)
     # the check: the mean accuracy over 1..k views, paired per episode, clustered by sequence
     mean_k = df[df["step"] <= k].groupby(["policy", "episode"])["correct"].mean().unstack(0)
     seq = df[df["step"] == 1].groupby("episode")["sequence"].first().reindex(mean_k.index)
