@@ -383,7 +383,7 @@ def test_experiment_runs_on_a_shared_data_layout(tmp_path: Path) -> None:
         protocol.ExperimentSkipped, match="real multi-view data not found: nothing under"
     ):
         exp.run(protocol.RunContext(out=tmp_path / "o2", data_dir=tmp_path / "nothing"), cfg)
-    assert MultiviewConfig.quick().replicates == 1
+    assert MultiviewConfig.quick().replicates == 1 and not MultiviewConfig.quick().planner_table
 
 
 def _shared_data() -> Path:

@@ -49,6 +49,7 @@ EVERY_OPTION: list[tuple[list[str], str, Any]] = [
     (["--ec2-episodes", "11"], "ec2_episodes", 11),
     (["--cross-train", "platform"], "cross_train", "platform"),
     (["--sweep-step", "2"], "sweep_step", 2),
+    (["--no-planner-table"], "planner_table", False),
     (["--no-figures"], "figures", False),
 ]
 

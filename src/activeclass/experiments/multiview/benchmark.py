@@ -347,6 +347,8 @@ def _planner_value_frames(
     from activeclass.policies.registry import spec
 
     out: dict[str, pd.DataFrame | str] = {}
+    if not run.config.planner_table:
+        return out
     n_views = min(_PV_VIEWS, split.n_views)
     for name, cand in fitted.items():
         if name == chosen and set(_PV_POLICIES) <= set(df["policy"]):

@@ -180,6 +180,12 @@ class MultiviewConfig:
     sweep_step: int = _option(
         1, help="sweep rotation in view bins", parse=int, policy_kwarg=("sweep", "step")
     )
+    planner_table: bool = _option(
+        True,
+        help="no planner-value table (random and ig-adaptive with every fitted candidate on "
+        "the test episodes; the costliest report with unknown pose)",
+        flag="--no-planner-table",
+    )
     figures: bool = _option(True, help="no figures", flag="--no-figures")
 
     def __post_init__(self) -> None:
@@ -244,9 +250,13 @@ class MultiviewConfig:
 
     @classmethod
     def quick(cls) -> MultiviewConfig:
-        """One replicate, 60 episodes, the three policies of the headline."""
+        """One replicate, 60 episodes, the three policies of the headline, no planner-value
+        table."""
         return cls(
-            episodes=60, replicates=1, policies=("random", "ig-first-then-random", "ig-adaptive")
+            episodes=60,
+            replicates=1,
+            policies=("random", "ig-first-then-random", "ig-adaptive"),
+            planner_table=False,
         )
 
     def spacing_of(self, dataset: str) -> float:
