@@ -324,7 +324,9 @@ def test_an_unknown_pose_model_too_large_to_build_is_refused_first():
     from activeclass.errors import LimitExceeded
     from activeclass.models.softscore import PosteriorRatio
 
-    lik = PosteriorRatio(1.0, np.log([0.5, 0.5]), 2000)  # M = 2,000 views, C = 2
-    with pytest.raises(LimitExceeded, match=r"pose='unknown': the Monte Carlo table of shape "
-                                            r"\(2000, 4000, 4000, 1\) has 32000000000 elements"):  # fmt: skip
-        SoftScoreModel(lik, np.zeros((2000, 2, 1, 2)), pose="unknown")
+    # the samples' (M, C, S, M, C) log-likelihoods (the unknown-pose table's generator) are
+    # checked before any is computed
+    lik = PosteriorRatio(1.0, np.log([0.5, 0.5]), 20000)  # M = 20,000 views, C = 2
+    with pytest.raises(LimitExceeded, match=r"samples: the samples' log-likelihoods of shape "
+                                            r"\(20000, 2, 1, 20000, 2\) has 1600000000 elements"):  # fmt: skip
+        SoftScoreModel(lik, np.zeros((20000, 2, 1, 2)), pose="unknown")

@@ -63,10 +63,11 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import entr, log_softmax
+from scipy.special import log_softmax
 
 from activeclass._validation import as_float_array, check_int
 from activeclass.errors import InvalidArgument, InvalidProblem, echo
+from activeclass.models._mctable import PoseTable, stratified
 from activeclass.models.feature import MonteCarloEstimate
 from activeclass.observation import check_table_size
 
@@ -697,9 +698,10 @@ class SoftScoreModel(ScoreModel):
         self._m, self._c = m, c
         self._n = c * m if pose == "unknown" else c
         s = smp.shape[2]
-        # checked before any is built: with unknown pose N = C * M, so the table grows as M**3
         check_table_size("samples", (m, c, s, m, c), "the samples' log-likelihoods")
-        check_table_size(f"pose={pose!r}", (m, self._n, self._n, s), "the Monte Carlo table")
+        if pose == "known":  # the (M, C, C, S) table is built once; unknown pose keeps its
+            # (M, C, S, M, C) generator (PoseTable), 1/M of the (M, N, N, S) table
+            check_table_size(f"pose={pose!r}", (m, c, c, s), "the Monte Carlo table")
         if sample_log_lik is None:
             flat = smp.reshape(m * c * s, -1)
             raw = np.concatenate(
@@ -718,24 +720,18 @@ class SoftScoreModel(ScoreModel):
                 raise InvalidProblem("sample_log_lik: contains NaN")
         self._sample_ll = raw
         all_ll = self._tau * raw  # [view of sample, class of sample, s, view, class]
-        jj = np.arange(s)[None, None, None, None, None, :]
+        self._pose_table: PoseTable | None = None
+        self._table: NDArray[np.float64] | None = None
         if pose == "known":
+            jj = np.arange(s)[None, None, None, :]
             v = np.arange(m)[:, None, None, None]
             cc = np.arange(c)
             # table[j, h', h, s] = log p(o_{j,h,s} | h', j)
-            table = all_ll[v, cc[None, None, :, None], jj[0, 0], v, cc[None, :, None, None]]
+            table = all_ll[v, cc[None, None, :, None], jj, v, cc[None, :, None, None]]
+            self._table = np.ascontiguousarray(table)
+            self._table.setflags(write=False)
         else:
-            r = np.arange(m)
-            absv = (r[:, None] + r[None, :]) % m  # [r, s] -> absolute view shown
-            cc = np.arange(c)
-            # axes (r, c', s', c, s, j): sample of (c, s) at action r, under (c', s')
-            i0 = absv[:, None, None, None, :, None]
-            i1 = cc[None, None, None, :, None, None]
-            i3 = absv[:, None, :, None, None, None]
-            i4 = cc[None, :, None, None, None, None]
-            table = all_ll[i0, i1, jj, i3, i4].reshape(m, c * m, c * m, s)
-        self._table = np.ascontiguousarray(table)
-        self._table.setflags(write=False)
+            self._pose_table = PoseTable(all_ll)
 
     # -- shape (the rest in ScoreModel) ----------------------------------------------
     @property
@@ -745,7 +741,20 @@ class SoftScoreModel(ScoreModel):
 
     @property
     def mc_table(self) -> NDArray[np.float64]:
-        """Read-only ``(M, N, N, S)`` table ``log p(o_{m,h,s} | h', m)`` (tempered)."""
+        """Read-only ``(M, N, N, S)`` table ``log p(o_{m,h,s} | h', m)`` (tempered). With
+        unknown pose it is built on first use (``M`` times the model's own numbers; the
+        objectives never need it whole, see :mod:`activeclass.models._mctable`).
+
+        Raises
+        ------
+        LimitExceeded
+            The table would exceed :data:`~activeclass.observation.MAX_TABLE_ELEMENTS`.
+        """
+        if self._table is None:
+            assert self._pose_table is not None  # internal: unknown pose keeps its generator
+            table = self._pose_table.full()
+            table.setflags(write=False)
+            self._table = table
         return self._table
 
     def with_tau(self, tau: float) -> SoftScoreModel:
@@ -803,11 +812,14 @@ class SoftScoreModel(ScoreModel):
         v = np.asarray(views, dtype=np.intp).reshape(-1)
         h = np.asarray(hypotheses, dtype=np.intp).reshape(-1)
         j = rng.integers(self.n_samples, size=v.shape)
+        if self._pose_table is not None:
+            return self._pose_table.rows(v, h, j)
+        assert self._table is not None
         return np.asarray(self._table[v, :, h, j])
 
     def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
         """Monte Carlo ``I(H; O_m | b)`` over all stored samples, ``(M,)`` or ``(B, M)``."""
-        return self._objective(probs, None, self._table)[0]
+        return self._objective(probs, None)[0]
 
     def class_information_gain(
         self, probs: NDArray[np.float64], classes: ArrayLike
@@ -819,13 +831,13 @@ class SoftScoreModel(ScoreModel):
         differ by the within-class term only.
         """
         cls = np.asarray(classes, dtype=np.intp)
-        return self._objective(probs, None, self._table, cls)[0]
+        return self._objective(probs, None, classes=cls)[0]
 
     def expected_loss_after(
         self, probs: NDArray[np.float64], loss: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """Monte Carlo expected Bayes risk after each view under ``loss`` ``(D, N)``, ``(M,)`` or ``(B, M)``."""
-        return self._objective(probs, np.asarray(loss, dtype=np.float64), self._table)[0]
+        return self._objective(probs, np.asarray(loss, dtype=np.float64))[0]
 
     def information_gain_with_se(
         self,
@@ -852,7 +864,7 @@ class SoftScoreModel(ScoreModel):
         p = as_float_array("probs", probs, ndim=(1, 2))
         if p.shape[-1] != self._n:
             raise InvalidProblem(f"probs: expected {self._n} hypotheses, got shape {p.shape}")
-        table = self._table
+        table = None
         s = self.n_samples
         if n_samples is not None:
             if rng is None:
@@ -861,7 +873,8 @@ class SoftScoreModel(ScoreModel):
                 raise InvalidArgument(f"n_samples: expected an integer >= 2, got {n_samples!r}")
             s = int(n_samples)
             idx = rng.integers(self.n_samples, size=(self._m, 1, self._n, s))
-            table = np.take_along_axis(table, np.broadcast_to(idx, (*table.shape[:3], s)), 3)
+            full = self.mc_table
+            table = np.take_along_axis(full, np.broadcast_to(idx, (*full.shape[:3], s)), 3)
         cls = None
         if classes is not None:
             cls = np.asarray(classes, dtype=np.intp)
@@ -874,22 +887,27 @@ class SoftScoreModel(ScoreModel):
         self,
         probs: NDArray[np.float64],
         loss: NDArray[np.float64] | None,
-        table: NDArray[Any],
+        table: NDArray[Any] | None = None,
         classes: NDArray[np.intp] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Value and standard error per belief (identical beliefs computed once).
+        """Value and standard error per belief (identical beliefs computed once) over
+        ``table`` (default the model's own, :attr:`mc_table`).
 
         The least likely hypotheses holding together at most ``_PRUNE`` of the belief's mass
         are dropped as strata and from the posterior (the rest renormalized): the gain changes
         by about that mass times ``log N``, and a sharp belief costs ``K**2`` instead of
-        ``N**2``.
+        ``N**2``. With unknown pose the table is never built: a sharp belief reads its
+        ``(M, K, K, S)`` sub-table from the generator, a wide one the ``(1, N, N, S)`` table
+        of one view at a time (the same numbers as the whole table, so the same results).
         """
         single = probs.ndim == 1
         p = probs[None] if single else probs
-        m = table.shape[0]
+        m = self._m
         value = np.empty((len(p), m))
         se = np.empty((len(p), m))
         uniq, inv = np.unique(p, axis=0, return_inverse=True)
+        gen = self._pose_table if table is None else None
+        full = self._table if table is None else table
         for u, b in enumerate(uniq):
             order = np.argsort(b)[::-1]
             keep = int(np.searchsorted(np.cumsum(b[order]), 1.0 - _PRUNE * b.sum())) + 1
@@ -897,12 +915,26 @@ class SoftScoreModel(ScoreModel):
             if 2 * len(sup) > len(b):  # a copy would cost more than it saves: zero the rest
                 bs = np.zeros_like(b)
                 bs[sup] = b[sup] / b[sup].sum()
-                v, e = _stratified(table, bs, loss, classes)
+                if gen is None:
+                    assert full is not None  # internal: known pose builds its table
+                    v, e = stratified(full, bs, loss, classes)
+                else:
+                    every = np.arange(len(b), dtype=np.intp)
+                    parts = [
+                        stratified(gen.sub(every, np.array([r])), bs, loss, classes)
+                        for r in range(m)
+                    ]
+                    v = np.concatenate([x[0] for x in parts])
+                    e = np.concatenate([x[1] for x in parts])
             else:
-                sub = table[:, sup[:, None], sup[None, :]]
+                if gen is None:
+                    assert full is not None
+                    sub = full[:, sup[:, None], sup[None, :]]
+                else:
+                    sub = gen.sub(sup)
                 lo = None if loss is None else loss[:, sup]
                 cl = None if classes is None else classes[sup]
-                v, e = _stratified(sub, b[sup] / b[sup].sum(), lo, cl)
+                v, e = stratified(sub, b[sup] / b[sup].sum(), lo, cl)
             value[inv.ravel() == u] = v
             se[inv.ravel() == u] = e
         return (value[0], se[0]) if single else (value, se)
@@ -948,42 +980,6 @@ def _pose_rows(all_ll: NDArray[np.float64], v: NDArray[np.intp], pose: str) -> N
     absv = (s[None, :] + v[:, None]) % m  # (B, S): view seen under start s
     per = all_ll[rows[:, None], absv, :]  # (B, s, C)
     return np.ascontiguousarray(per.transpose(0, 2, 1).reshape(b, c * m))
-
-
-def _stratified(
-    table: NDArray[np.float64],
-    b: NDArray[np.float64],
-    loss: NDArray[np.float64] | None,
-    classes: NDArray[np.intp] | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Stratified Monte Carlo for one belief ``b`` (K,) over a ``(M, K, K, S)`` table; with
-    ``classes`` (K,), the information about the class (posteriors summed within classes)."""
-    s = table.shape[3]
-    with np.errstate(divide="ignore"):
-        joint = table + np.log(b)[None, :, None, None]  # (M, K', K, S)
-    top = joint.max(axis=1, keepdims=True)
-    joint -= np.where(np.isfinite(top), top, 0.0)
-    # exp(-745) is the smallest double: clamping keeps 0 * -inf out of the sums
-    np.maximum(joint, -745.0, out=joint)
-    ex = np.exp(joint)
-    z = ex.sum(axis=1)  # (M, K, S)
-    if loss is None and classes is not None:
-        order = np.argsort(classes, kind="stable")
-        _, starts = np.unique(classes[order], return_index=True)
-        ec = np.add.reduceat(ex[:, order], starts, axis=1)  # (M, C', K, S) class masses
-        # H(post_C) = log z - sum_c e_c log e_c / z  (e_c the class sums of ex, z their total)
-        h_post = np.log(z) + entr(ec).sum(axis=1) / z
-        bc = np.add.reduceat(b[order], starts)
-        term = entr(bc).sum() - h_post  # (M, K, S)
-    elif loss is None:
-        # H(post) = log z - sum_k' ex * joint / z  (joint <= 0 after the shift)
-        h_post = np.log(z) - np.einsum("jkhs,jkhs->jhs", ex, joint) / z
-        term = entr(b).sum() - h_post  # (M, K, S)
-    else:
-        term = np.einsum("dk,jkhs->jhsd", loss, ex).min(axis=-1) / z
-    mean = term.mean(axis=-1)  # (M, K)
-    var = term.var(axis=-1, ddof=1) if s > 1 else np.zeros_like(mean)
-    return (b * mean).sum(axis=-1), np.sqrt((b * b * var).sum(axis=-1) / s)
 
 
 class EmpiricalScoreModel(ScoreModel):
@@ -1222,7 +1218,7 @@ class EmpiricalScoreModel(ScoreModel):
         cls = None if classes is None else np.asarray(classes, dtype=np.intp)
         if cls is not None and cls.shape != (n,):
             raise InvalidArgument(f"classes: expected shape ({n},), got {cls.shape}")
-        value, se = _stratified(table, p / p.sum(), None, cls)
+        value, se = stratified(table, p / p.sum(), None, cls)
         return MonteCarloEstimate(value, se, np.zeros(m, dtype=bool), s)
 
     @classmethod

@@ -1,0 +1,285 @@
+"""The Monte Carlo table of a score model, and its objectives without building it whole.
+
+A score model's planning objectives average over stored outcome samples ``o_{m,h,s}`` (``S``
+per view and hypothesis) the entropy of the posterior each would give, so they read the table
+``T[m, h', h, s] = log p(o_{m,h,s} | h', m)`` of shape ``(M, N, N, S)``. With unknown pose the
+hypotheses are ``h = c * M + s0`` (class ``c`` first seen at view ``s0``) and action ``r`` shows
+view ``(s0 + r) mod M``, so ``T`` is the per-(view, class) table
+``ll[a, c, j, v, c'] = log p(sample j of (a, c) | c', v)`` of shape ``(M, C, S, M, C)`` read
+``M`` times, once per rotation:
+
+.. math:: T[r, (c', s'), (c, s), j] = ll[(r + s) \\bmod M,\\ c,\\ j,\\ (r + s') \\bmod M,\\ c'].
+
+:class:`PoseTable` keeps ``ll`` (``N^2 S`` numbers, ``1/M`` of ``T``) and gives what the
+objectives need: a sub-table over a belief's support (:meth:`PoseTable.sub`, the same numbers
+as ``T[:, sup][:, :, sup]``), rows of ``T`` (:meth:`PoseTable.rows`), ``T`` itself for a
+reference (:meth:`PoseTable.full`) and, for a belief spread over many hypotheses, the
+posterior entropies of every (rotation, outcome) from matrix products
+(:meth:`PoseTable.dense_terms`). Writing ``x_{h'} = \\Lambda_o[v, c'] b(h')`` for the
+unnormalized posterior of outcome ``o`` (``\\Lambda`` the likelihoods, shifted per outcome so
+that their largest is 1), rotation ``r`` pairs column ``(v, c')`` of ``\\Lambda_o`` with the
+belief of ``(c', (v - r) mod M)``; with ``R_r[(v, c')] = b(c', (v - r) \\bmod M)``,
+
+.. math:: z = \\Lambda R_r, \\qquad \\sum_{h'} x \\log x = (\\Lambda \\circ \\log \\Lambda) R_r
+          + \\Lambda (R_r \\circ \\log R_r), \\qquad
+          \\mathbb{H}(\\text{post}) = \\log z - \\frac{1}{z} \\sum_{h'} x \\log x,
+
+three products of the ``(M C S, M C)`` likelihood block with the ``(M C, M)`` rotated beliefs
+(all rotations, and a batch of beliefs, in one product each). About the class,
+``e_{c'} = \\sum_v \\Lambda_o[v, c'] R_r[v, c']`` is one batched product over the classes and
+``\\mathbb{H}(\\text{post}_C) = \\log z + \\sum_{c'} -e_{c'} \\log e_{c'} / z``. The exact
+log-space computation (:func:`stratified_terms`) is the reference; an outcome so unlikely
+under the belief that ``z`` nears the smallest double is recomputed that way.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import entr
+
+from activeclass.observation import check_table_size
+
+__all__ = ["PoseTable", "reduce_terms", "stratified", "stratified_terms"]
+
+#: ``z`` below this (the likelihoods of the belief's hypotheses under an outcome, relative to
+#: the outcome's most likely hypothesis) is recomputed in log space: products near the
+#: smallest normal double lose digits.
+_TINY = 1e-250
+#: Bound the temporaries of one product to about this many floats.
+_CHUNK = 1 << 22
+
+
+def stratified_terms(
+    table: NDArray[np.float64],
+    b: NDArray[np.float64],
+    loss: NDArray[np.float64] | None,
+    classes: NDArray[np.intp] | None = None,
+) -> NDArray[np.float64]:
+    """The terms of the stratified Monte Carlo objective for one belief ``b`` (K,) over a
+    ``(M, K, K, S)`` table, ``(M, K, S)``: ``H(b) - H(post)`` per (view, stratum, sample); with
+    ``classes`` (K,), the same about the class; with ``loss`` ``(D, K)``, the Bayes risk of
+    the posterior. The reference every fast path is tested against."""
+    with np.errstate(divide="ignore"):
+        joint = table + np.log(b)[None, :, None, None]  # (M, K', K, S)
+    top = joint.max(axis=1, keepdims=True)
+    joint -= np.where(np.isfinite(top), top, 0.0)
+    # exp(-745) is the smallest double: clamping keeps 0 * -inf out of the sums
+    np.maximum(joint, -745.0, out=joint)
+    ex = np.exp(joint)
+    z = ex.sum(axis=1)  # (M, K, S)
+    if loss is None and classes is not None:
+        order = np.argsort(classes, kind="stable")
+        _, starts = np.unique(classes[order], return_index=True)
+        ec = np.add.reduceat(ex[:, order], starts, axis=1)  # (M, C', K, S) class masses
+        # H(post_C) = log z - sum_c e_c log e_c / z  (e_c the class sums of ex, z their total)
+        h_post = np.log(z) + entr(ec).sum(axis=1) / z
+        bc = np.add.reduceat(b[order], starts)
+        return np.asarray(entr(bc).sum() - h_post)
+    if loss is None:
+        # H(post) = log z - sum_k' ex * joint / z  (joint <= 0 after the shift)
+        h_post = np.log(z) - np.einsum("jkhs,jkhs->jhs", ex, joint) / z
+        return np.asarray(entr(b).sum() - h_post)
+    return np.asarray(np.einsum("dk,jkhs->jhsd", loss, ex).min(axis=-1) / z)
+
+
+def reduce_terms(
+    term: NDArray[np.float64], b: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Value and standard error per view of terms ``(..., M, K, S)`` stratified by ``b``
+    ``(..., K)``: ``sum_h b(h) mean_s term`` and ``sqrt(sum_h b(h)^2 var_s term / S)``."""
+    s = term.shape[-1]
+    mean = term.mean(axis=-1)  # (..., M, K)
+    var = term.var(axis=-1, ddof=1) if s > 1 else np.zeros_like(mean)
+    bb = b[..., None, :]
+    return (bb * mean).sum(axis=-1), np.sqrt((bb * bb * var).sum(axis=-1) / s)
+
+
+def stratified(
+    table: NDArray[np.float64],
+    b: NDArray[np.float64],
+    loss: NDArray[np.float64] | None,
+    classes: NDArray[np.intp] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Stratified Monte Carlo for one belief ``b`` (K,) over a ``(M, K, K, S)`` table: value
+    and standard error per view (:func:`stratified_terms`, :func:`reduce_terms`)."""
+    return reduce_terms(stratified_terms(table, b, loss, classes), b)
+
+
+class PoseTable:
+    """The unknown-pose Monte Carlo table, kept as its ``(M, C, S, M, C)`` generator.
+
+    Parameters
+    ----------
+    log_lik : ndarray of shape (M, C, S, M, C)
+        ``log_lik[a, c, j, v, c']``: log-likelihood (tempered) of sample ``j`` of class ``c``
+        at view ``a`` under class ``c'`` at view ``v``.
+    """
+
+    def __init__(self, log_lik: NDArray[np.float64]) -> None:
+        m, c, s = log_lik.shape[:3]
+        self._ll = np.ascontiguousarray(log_lik)
+        self._ll.setflags(write=False)
+        self._m, self._c, self._s = m, c, s
+        self._blocks: dict[str, NDArray[np.float64]] = {}
+
+    @property
+    def shape(self) -> tuple[int, int, int, int]:
+        """``(M, N, N, S)`` of the table it stands for."""
+        n = self._m * self._c
+        return (self._m, n, n, self._s)
+
+    @property
+    def classes(self) -> NDArray[np.intp]:
+        """``(N,)`` class of every hypothesis, ``h // M``."""
+        return np.arange(self._m * self._c, dtype=np.intp) // self._m
+
+    def sub(
+        self, sup: NDArray[np.intp], views: NDArray[np.intp] | None = None
+    ) -> NDArray[np.float64]:
+        """``T[views][:, sup][:, :, sup]``, shape ``(V, K, K, S)`` (``views`` default all)."""
+        m = self._m
+        r = np.arange(m) if views is None else np.asarray(views, dtype=np.intp)
+        c, s0 = sup // m, sup % m
+        a = (r[:, None, None, None] + s0[None, None, :, None]) % m  # view of the stratum
+        v = (r[:, None, None, None] + s0[None, :, None, None]) % m  # view under h'
+        jj = np.arange(self._s)[None, None, None, :]
+        out: NDArray[np.float64] = self._ll[
+            a, c[None, None, :, None], jj, v, c[None, :, None, None]
+        ]
+        return out
+
+    def full(self) -> NDArray[np.float64]:
+        """The whole ``(M, N, N, S)`` table (checked against
+        :data:`~activeclass.observation.MAX_TABLE_ELEMENTS` first)."""
+        check_table_size("pose='unknown'", self.shape, "the Monte Carlo table")
+        return np.ascontiguousarray(self.sub(np.arange(self.shape[1], dtype=np.intp)))
+
+    def rows(
+        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], samples: NDArray[np.intp]
+    ) -> NDArray[np.float64]:
+        """``T[views, :, hypotheses, samples]``, shape ``(B, N)``."""
+        m = self._m
+        v = np.asarray(views, dtype=np.intp)[:, None, None]
+        h = np.asarray(hypotheses, dtype=np.intp)[:, None, None]
+        j = np.asarray(samples, dtype=np.intp)[:, None, None]
+        a = (v + h % m) % m
+        vv = (v + np.arange(m)[None, None, :]) % m  # (B, 1, M): view of h' = (c', s')
+        cc = np.arange(self._c)[None, :, None]
+        out = self._ll[a, h // m, j, vv, cc]  # (B, C, M)
+        return np.ascontiguousarray(out.reshape(len(out), -1))
+
+    # -- the dense path --------------------------------------------------------------------
+    def _block(self, name: str) -> NDArray[np.float64]:
+        """``"lik"``, ``"xlogx"``: ``(M C S, M C)`` shifted likelihoods and ``x log x`` of them;
+        ``"class"``: the likelihoods as ``(C, M C S, M)`` (class first), built on first use."""
+        if name not in self._blocks:
+            m, c, s = self._m, self._c, self._s
+            if name == "class":
+                lik = self._block("lik").reshape(m * c * s, m, c)
+                self._blocks[name] = np.ascontiguousarray(lik.transpose(2, 0, 1))
+            else:
+                a = self._ll.reshape(m * c * s, m * c)
+                top = a.max(axis=1, keepdims=True)
+                d = np.maximum(a - np.where(np.isfinite(top), top, 0.0), -745.0)
+                lik = np.exp(d)
+                self._blocks["lik"] = lik
+                self._blocks["xlogx"] = lik * d
+        return self._blocks[name]
+
+    def dense_terms(self, probs: NDArray[np.float64], by_class: bool) -> NDArray[np.float64]:
+        """``H(b) - H(post)`` (``by_class``: about the class ``h // M``) of every view, stratum
+        and sample, ``(B, M, N, S)``, for beliefs ``probs`` ``(B, N)`` by matrix products (see
+        the module docstring); the same numbers as :func:`stratified_terms` over :meth:`full`
+        to rounding."""
+        m, c, s = self._m, self._c, self._s
+        n_out, n = m * c * s, m * c
+        step = max(1, _CHUNK // (n_out * m))
+        if len(probs) > step:  # bound the (M C S, B M) temporaries
+            return np.concatenate(
+                [
+                    self.dense_terms(probs[i : i + step], by_class)
+                    for i in range(0, len(probs), step)
+                ]
+            )
+        b_n = len(probs)
+        rot = (np.arange(m)[:, None] - np.arange(m)[None, :]) % m  # [v, r] -> s'
+        rv = probs.reshape(b_n, c, m)[:, :, rot]  # (B, C, M_v, M_r): b(c', (v - r) % M)
+        h_post = np.empty((n_out, b_n, m))
+        z = np.empty((n_out, b_n, m))
+        if by_class:
+            blocks = self._block("class")  # (C, n_out, M_v)
+            rc = np.ascontiguousarray(rv.transpose(1, 2, 0, 3).reshape(c, m, b_n * m))
+            step = max(1, _CHUNK // max(1, c * b_n * m))
+            for i in range(0, n_out, step):
+                e = np.matmul(blocks[:, i : i + step], rc)  # (C, rows, B * M)
+                zi = e.sum(axis=0)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    h = np.log(zi) + entr(e).sum(axis=0) / zi
+                h_post[i : i + step] = h.reshape(-1, b_n, m)
+                z[i : i + step] = zi.reshape(-1, b_n, m)
+            h_prior = entr(probs.reshape(b_n, c, m).sum(axis=2)).sum(axis=1)
+        else:
+            lik, xlogx = self._block("lik"), self._block("xlogx")
+            r = np.ascontiguousarray(rv.transpose(2, 1, 0, 3).reshape(n, b_n * m))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rlogr = np.where(r > 0, r * np.log(r), 0.0)
+            zz = lik @ r  # (n_out, B * M)
+            g = xlogx @ r + lik @ rlogr
+            with np.errstate(divide="ignore", invalid="ignore"):
+                h_post[:] = (np.log(zz) - g / zz).reshape(n_out, b_n, m)
+            z[:] = zz.reshape(n_out, b_n, m)
+            h_prior = entr(probs).sum(axis=1)
+        terms = self._strata(h_prior[None, :, None] - h_post)  # (B, M, N, S)
+        self._fix_tiny(terms, probs, by_class, self._strata(z < _TINY))
+        return terms
+
+    def _strata(self, per_outcome: NDArray[Any]) -> NDArray[Any]:
+        """``(n_out, B, M_r)`` values per outcome ``(a, c, j)`` and rotation -> ``(B, M_r, N,
+        S)`` per stratum ``(c, s)``: rotation ``r`` draws stratum ``(c, s)``'s samples at view
+        ``a = (r + s) mod M``."""
+        m, c, s = self._m, self._c, self._s
+        b_n = per_outcome.shape[1]
+        t = per_outcome.reshape(m, c, s, b_n, m).transpose(3, 4, 0, 1, 2)  # (B, M_r, M_a, C, S)
+        r = np.arange(m)
+        a = (r[:, None] + r[None, :]) % m  # [r, s0] -> a
+        out = t[:, r[:, None], a]  # (B, M_r, M_s0, C, S)
+        return np.ascontiguousarray(out.transpose(0, 1, 3, 2, 4)).reshape(b_n, m, m * c, s)
+
+    def _fix_tiny(
+        self,
+        terms: NDArray[np.float64],
+        probs: NDArray[np.float64],
+        by_class: bool,
+        tiny: NDArray[np.bool_],
+    ) -> None:
+        """Recompute in log space the terms of a stratum the belief holds whose outcome is
+        nearly impossible under the belief (``z < _TINY``, or not finite); zero the terms of
+        strata the belief does not hold (their weight is 0)."""
+        m, c = self._m, self._c
+        held = probs[:, None, :, None] > 0  # (B, 1, N, 1)
+        bad = (~np.isfinite(terms) | tiny) & held
+        terms[~np.broadcast_to(held, terms.shape)] = 0.0
+        if not bad.any():
+            return
+        bi, ri, hi, ji = np.nonzero(bad)
+        for i in range(0, len(bi), max(1, _CHUNK // (m * c))):
+            sl = slice(i, i + max(1, _CHUNK // (m * c)))
+            b, r, h, j = bi[sl], ri[sl], hi[sl], ji[sl]
+            p = probs[b]
+            with np.errstate(divide="ignore"):
+                joint = self.rows(r, h, j) + np.log(p)
+            top = joint.max(axis=1, keepdims=True)
+            joint = np.maximum(joint - np.where(np.isfinite(top), top, 0.0), -745.0)
+            ex = np.exp(joint)
+            zz = ex.sum(axis=1)
+            if by_class:
+                ec = ex.reshape(len(b), c, m).sum(axis=2)
+                h_post = np.log(zz) + entr(ec).sum(axis=1) / zz
+                h_prior = entr(p.reshape(len(b), c, m).sum(axis=2)).sum(axis=1)
+            else:
+                h_post = np.log(zz) - (ex * joint).sum(axis=1) / zz
+                h_prior = entr(p).sum(axis=1)
+            terms[b, r, h, j] = h_prior - h_post
