@@ -113,3 +113,29 @@ def test_a_model_keeps_its_generator_and_refuses_only_the_whole_table_when_too_l
     np.testing.assert_allclose(model.information_gain(b), 0.0, atol=1e-12)  # flat: no gain
     with pytest.raises(LimitExceeded, match=r"\(600, 1200, 1200, 1\) has 864000000 elements"):
         _ = model.mc_table
+
+
+def test_large_beliefs_gains_from_the_products_equal_the_full_table_path(monkeypatch) -> None:
+    import activeclass.models.softscore as softscore
+
+    monkeypatch.setattr(softscore, "_DENSE_MIN", 0)  # every belief takes the products
+    model = _model(m=5, c=4, s=3, seed=3)
+    ref = _reference_table(0.7 * model._sample_ll)
+    b = _beliefs(model.n_hypotheses, np.random.default_rng(9))
+    b = np.vstack([b, b[:2]])  # repeated beliefs are computed once and given to each
+    cls = model.classes
+    for got, want in (
+        (model.information_gain_with_se(b), model._objective(b, None, ref)),
+        (model.information_gain_with_se(b, classes=cls), model._objective(b, None, ref, cls)),
+    ):
+        np.testing.assert_allclose(got.value, want[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got.standard_error, want[1], rtol=0, atol=1e-12)
+    # another partition, or a loss, is not what the products compute: the exact path
+    other = np.arange(model.n_hypotheses) % 3
+    np.testing.assert_array_equal(
+        model.class_information_gain(b, other), model._objective(b, None, ref, other)[0]
+    )
+    loss = np.random.default_rng(4).uniform(size=(2, model.n_hypotheses))
+    np.testing.assert_array_equal(
+        model.expected_loss_after(b, loss), model._objective(b, loss, ref)[0]
+    )

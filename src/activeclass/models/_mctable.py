@@ -139,17 +139,19 @@ class PoseTable:
     def sub(
         self, sup: NDArray[np.intp], views: NDArray[np.intp] | None = None
     ) -> NDArray[np.float64]:
-        """``T[views][:, sup][:, :, sup]``, shape ``(V, K, K, S)`` (``views`` default all)."""
+        """``T[views][:, sup][:, :, sup]``, shape ``(V, K, K, S)`` (``views`` default all),
+        laid out in memory as ``(K, K, V, S)``, as numpy lays out ``T[:, sup[:, None], sup]``:
+        reductions over it then add in the same order, to the same bits."""
         m = self._m
         r = np.arange(m) if views is None else np.asarray(views, dtype=np.intp)
         c, s0 = sup // m, sup % m
-        a = (r[:, None, None, None] + s0[None, None, :, None]) % m  # view of the stratum
-        v = (r[:, None, None, None] + s0[None, :, None, None]) % m  # view under h'
+        a = (r[None, None, :, None] + s0[None, :, None, None]) % m  # view of the stratum
+        v = (r[None, None, :, None] + s0[:, None, None, None]) % m  # view under h'
         jj = np.arange(self._s)[None, None, None, :]
         out: NDArray[np.float64] = self._ll[
-            a, c[None, None, :, None], jj, v, c[None, :, None, None]
-        ]
-        return out
+            a, c[None, :, None, None], jj, v, c[:, None, None, None]
+        ]  # (K', K, V, S)
+        return out.transpose(2, 0, 1, 3)
 
     def full(self) -> NDArray[np.float64]:
         """The whole ``(M, N, N, S)`` table (checked against

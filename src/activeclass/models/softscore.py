@@ -67,7 +67,7 @@ from scipy.special import log_softmax
 
 from activeclass._validation import as_float_array, check_int
 from activeclass.errors import InvalidArgument, InvalidProblem, echo
-from activeclass.models._mctable import PoseTable, stratified
+from activeclass.models._mctable import PoseTable, reduce_terms, stratified
 from activeclass.models.feature import MonteCarloEstimate
 from activeclass.observation import check_table_size
 
@@ -896,9 +896,12 @@ class SoftScoreModel(ScoreModel):
         The least likely hypotheses holding together at most ``_PRUNE`` of the belief's mass
         are dropped as strata and from the posterior (the rest renormalized): the gain changes
         by about that mass times ``log N``, and a sharp belief costs ``K**2`` instead of
-        ``N**2``. With unknown pose the table is never built: a sharp belief reads its
-        ``(M, K, K, S)`` sub-table from the generator, a wide one the ``(1, N, N, S)`` table
-        of one view at a time (the same numbers as the whole table, so the same results).
+        ``N**2``. With unknown pose the table is never built: a belief whose table (its
+        support's, or the whole one) has at most ``_DENSE_MIN`` elements reads it from the
+        generator (one view at a time when whole: the same numbers as the whole table, so the
+        same results); a larger one's gains about the hypothesis or the model's classes come
+        from the generator's matrix products (:meth:`PoseTable.dense_terms`, all such beliefs
+        in one product; equal to the table's to rounding, ``1e-12``).
         """
         single = probs.ndim == 1
         p = probs[None] if single else probs
@@ -906,13 +909,27 @@ class SoftScoreModel(ScoreModel):
         value = np.empty((len(p), m))
         se = np.empty((len(p), m))
         uniq, inv = np.unique(p, axis=0, return_inverse=True)
+        inv = inv.ravel()
         gen = self._pose_table if table is None else None
         full = self._table if table is None else table
+        dense_ok = (
+            gen is not None
+            and loss is None
+            and (classes is None or np.array_equal(classes, gen.classes))
+        )
+        dense: list[tuple[int, NDArray[np.float64]]] = []
         for u, b in enumerate(uniq):
             order = np.argsort(b)[::-1]
             keep = int(np.searchsorted(np.cumsum(b[order]), 1.0 - _PRUNE * b.sum())) + 1
             sup = np.sort(order[: min(max(keep, 1), len(b))])
-            if 2 * len(sup) > len(b):  # a copy would cost more than it saves: zero the rest
+            wide = 2 * len(sup) > len(b)  # a copy would cost more than it saves: zero the rest
+            k = len(b) if wide else len(sup)
+            if dense_ok and m * k * k * self.n_samples > _DENSE_MIN:
+                bs = np.zeros_like(b)
+                bs[sup] = b[sup] / b[sup].sum()
+                dense.append((u, bs))
+                continue
+            if wide:
                 bs = np.zeros_like(b)
                 bs[sup] = b[sup] / b[sup].sum()
                 if gen is None:
@@ -935,12 +952,23 @@ class SoftScoreModel(ScoreModel):
                 lo = None if loss is None else loss[:, sup]
                 cl = None if classes is None else classes[sup]
                 v, e = stratified(sub, b[sup] / b[sup].sum(), lo, cl)
-            value[inv.ravel() == u] = v
-            se[inv.ravel() == u] = e
+            value[inv == u] = v
+            se[inv == u] = e
+        if dense:
+            assert gen is not None
+            bs_all = np.stack([bs for _, bs in dense])
+            v_all, e_all = reduce_terms(gen.dense_terms(bs_all, classes is not None), bs_all)
+            for i, (u, _) in enumerate(dense):
+                value[inv == u] = v_all[i]
+                se[inv == u] = e_all[i]
         return (value[0], se[0]) if single else (value, se)
 
 
 _PRUNE = 1e-4
+#: Elements of a belief's ``(M, K, K, S)`` table above which an unknown-pose gain comes from
+#: the generator's matrix products instead (measured at N = 1,200, M = 12, S = 8 on the
+#: 2-core machine: the whole-table path 21 s a belief, the products 0.15-0.3 s, both loaded).
+_DENSE_MIN = 1 << 24
 
 
 def _check_model_args(likelihood: Any, tau: float, pose: str) -> None:
