@@ -134,6 +134,8 @@ def test_unsupported_policies_are_skipped_with_their_reason(
     assert ran == {"random", "lookahead-1-s4", "ig-adaptive"}
     # lookahead-1-s4 is in the lookahead family: the episode cap applies to it (6 < 100: none)
     assert summary["timings"]["lookahead-1-s4"]["seconds"] >= 0
+    stages = {"descriptors", "fit templates-wpixels", "score candidates", "problems", "oracle"}
+    assert stages | {f"replay {p}" for p in ran} == set(summary["stages"])
     report = (tmp_path / "out" / "report.md").read_text()
     assert (
         "## Skipped policies" in report

@@ -69,6 +69,7 @@ class _Replicate:
     n_test_instances: int
     n_train: int
     n_test: int
+    stage_seconds: dict[str, float]
 
 
 def run_benchmark(run: BenchmarkRun) -> dict[str, Any]:
@@ -197,6 +198,7 @@ def _summary(
         "views_to_accuracy_intervals": intervals,
         "skipped_policies": log.skipped,
         "timings": _policy_seconds(log.timings),
+        "stages": _stage_seconds(reps, log.timings),
         "notes": log.notes,
     }
 
@@ -212,6 +214,19 @@ def _policy_seconds(timings: dict[str, list[float]]) -> dict[str, Any]:
         for p, v in timings.items()
         if not p.endswith("/decisions")
     }
+
+
+def _stage_seconds(reps: list[_Replicate], timings: dict[str, list[float]]) -> dict[str, Any]:
+    """Wall seconds of every stage, summed over replicates: the descriptors, each candidate's
+    fit, the candidates' scoring, the problems and each policy's replay."""
+    out: dict[str, float] = {}
+    for rp in reps:
+        for k, v in rp.stage_seconds.items():
+            out[k] = out.get(k, 0.0) + v
+    for p, v in timings.items():
+        if not p.endswith("/decisions"):
+            out[f"replay {p}"] = float(np.sum(v))
+    return {k: {"seconds": round(v, 2)} for k, v in out.items()}
 
 
 # -- one replicate ----------------------------------------------------------------------------
@@ -240,7 +255,12 @@ def _split(run: BenchmarkRun, r: int) -> tuple[float, Split, ReplayInstances, tu
 
 
 def _fit_candidates(
-    run: BenchmarkRun, r: int, data: mvc.TrainData, log: RunLog, bar: Any
+    run: BenchmarkRun,
+    r: int,
+    data: mvc.TrainData,
+    log: RunLog,
+    bar: Any,
+    stages: dict[str, float],
 ) -> dict[str, mvc.Candidate]:
     """Every candidate of the config whose descriptor is there, fitted on training only."""
     cfg = run.config
@@ -252,12 +272,14 @@ def _fit_candidates(
         bar.update(1)
         if spec.descriptor not in data.train_x:
             continue
+        t0 = time.perf_counter()
         try:
             fitted[spec.name] = mvc.fit_candidate(
                 spec, data, n_samples=n_samples, tau=cfg.tau, rng=rng
             )
         except (Error, ImportError) as exc:
             log.notes.append(f"replicate {r}: model {spec.name} skipped: {exc}")
+        stages[f"fit {spec.name}"] = time.perf_counter() - t0
     if not fitted:
         raise InvalidProblem("model: none of the candidate models could be fitted")
     return fitted
@@ -277,8 +299,11 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
     offset, split, inst, classes = _split(run, r)
     log.notes += [f"replicate {r}: {n}" for n in (*split.notes, *inst.notes)]
     specs = [mvc.candidate(c) for c in cfg.candidates]
+    t0 = time.perf_counter()
     data = train_data(run.manifest, split, classes, descriptors_of(specs), log.notes)
-    fitted = _fit_candidates(run, r, data, log, bar)
+    stages = {"descriptors": time.perf_counter() - t0}
+    fitted = _fit_candidates(run, r, data, log, bar, stages)
+    t0 = time.perf_counter()
     cidx = {c: i for i, c in enumerate(classes)}
     labels = run.manifest.table["label"].to_numpy()[split.test]
     test_label = np.array([cidx.get(c, -1) for c in labels], dtype=np.intp)
@@ -288,6 +313,7 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
         )
         for k, c in fitted.items()
     }
+    stages["score candidates"] = time.perf_counter() - t0
     chosen = _choose(run, fitted, scores)
     cand = fitted[chosen]
     keep = np.array([lab in cidx for lab in inst.label])
@@ -295,14 +321,19 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
     hyp_known = np.array([cidx[lab] for lab in inst.label[keep]], dtype=np.intp)
     m = split.n_views
     n_views = m if cfg.max_views is None else min(cfg.max_views, m)
+    t0 = time.perf_counter()
     probs = problems(cand, run.setting, classes, split.view_deg)
+    stages["problems"] = time.perf_counter() - t0
     # the episode plan has its own stream: the same episodes whatever the models consumed
     plan_rng = np.random.default_rng(np.random.SeedSequence([run.seed, r, 1]))
     df = replay(run, probs, cand.test_obs[rows], hyp_known, n_views, plan_rng, log, bar)
     df["replicate"] = r
     df["sequence"] = inst.sequence[keep][df["instance"].to_numpy()]
     df["instance"] = r * 1_000_000 + df["instance"].to_numpy()
+    t0 = time.perf_counter()
     ll, hc, truth = stats.oracle_log_lik(cand.test_ll, rows, hyp_known, len(classes), run.setting)
+    oracle = stats.hindsight_oracle(ll, hc, truth, k_max=min(4, n_views))
+    stages["oracle"] = time.perf_counter() - t0
     return _Replicate(
         index=r,
         offset_deg=offset,
@@ -312,8 +343,9 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
         scores=scores,
         single_view_accuracy=selection.single_view_accuracy(cand, test_label, split.test_view),
         frame=df,
-        oracle=stats.hindsight_oracle(ll, hc, truth, k_max=min(4, n_views)),
+        oracle=oracle,
         n_test_instances=int(keep.sum()),
         n_train=len(split.train),
         n_test=len(split.test),
+        stage_seconds=stages,
     )

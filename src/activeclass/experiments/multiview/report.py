@@ -186,6 +186,8 @@ def _timings(summary: dict[str, Any]) -> list[str]:
             for p, v in t.items()
             if isinstance(v, dict)
         )
+        + ". Per stage (seconds, all replicates): "
+        + "; ".join(f"{k} {v['seconds']:.1f}" for k, v in summary.get("stages", {}).items())
         + ".",
     ]
 
