@@ -36,6 +36,10 @@ Rows (keys of the JSON output):
   its floor at every size (target <= 1.1), B = 64 beliefs against the GEMM of the same shape
   (target <= 1.2) and the measured dispatch between the kernel and BLAS, each printed per size
   with the rounds' spread: see :mod:`activeclass.bench.kernel`.
+- ``multiview_table_vs_products``, ``multiview_scale``: the unknown-pose gain at 1,200
+  hypotheses, the table path over the matrix products, and a default both-pose ``benchmark
+  multiview`` run on a generated 100-class x 72-view set, per stage with the load average
+  (``multiview_scale_total_s``, target <= 900 s): see :mod:`activeclass.bench.multiview_scale`.
 """
 
 from __future__ import annotations
@@ -87,6 +91,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "ig_vs_matvec": ("<=", 1.1),
     "ig_belief_vs_matvec": ("<=", 1.1),
     "batched_vs_gemm": ("<=", 1.2),
+    "multiview_scale_total_s": ("<=", 900.0),
 }
 
 
@@ -398,6 +403,7 @@ ROWS: dict[str, Callable[[bool], dict[str, Any]]] = {
     "ig_vs_matvec": lambda quick: _kernel_rows().row_ig_vs_matvec(quick),
     "batched_vs_gemm": lambda quick: _kernel_rows().row_batched_vs_gemm(quick),
     "ig_dispatch": lambda quick: _kernel_rows().row_ig_dispatch(quick),
+    "multiview_scale": lambda quick: _multiview_scale_row(quick),
 }
 
 
@@ -405,6 +411,12 @@ def _kernel_rows() -> Any:
     from activeclass.bench import kernel
 
     return kernel
+
+
+def _multiview_scale_row(quick: bool) -> dict[str, Any]:
+    from activeclass.bench.multiview_scale import row_multiview_scale
+
+    return row_multiview_scale(quick)
 
 
 def _planning() -> Any:
@@ -512,6 +524,10 @@ def format_table(res: dict[str, Any]) -> str:
                 f"{pk['step_peak_bytes'] / 1e3:.1f} kB (likelihood itself {pk['likelihood_bytes'] / 1e6:.0f} MB)"
             )
     lines += _kernel_rows().format_rows(res)
+    if res.get("multiview_scale"):
+        from activeclass.bench.multiview_scale import format_rows
+
+        lines += format_rows(res)
     return "\n".join(lines)
 
 
