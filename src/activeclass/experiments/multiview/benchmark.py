@@ -221,11 +221,11 @@ def _stage_seconds(reps: list[_Replicate], timings: dict[str, list[float]]) -> d
     fit, the candidates' scoring, the problems and each policy's replay."""
     out: dict[str, float] = {}
     for rp in reps:
-        for k, v in rp.stage_seconds.items():
-            out[k] = out.get(k, 0.0) + v
-    for p, v in timings.items():
+        for k, sec in rp.stage_seconds.items():
+            out[k] = out.get(k, 0.0) + sec
+    for p, per_rep in timings.items():
         if not p.endswith("/decisions"):
-            out[f"replay {p}"] = float(np.sum(v))
+            out[f"replay {p}"] = float(np.sum(per_rep))
     return {k: {"seconds": round(v, 2)} for k, v in out.items()}
 
 
