@@ -27,7 +27,7 @@ import numpy as np
 
 from activeclass.bench.timing import paired_ratio
 
-__all__ = ["row_multiview_scale"]
+__all__ = ["format_rows", "row_multiview_scale", "run_scale", "table_vs_products"]
 
 
 def _gain_model(n_classes: int, n_views: int, n_samples: int) -> Any:
@@ -39,11 +39,11 @@ def _gain_model(n_classes: int, n_views: int, n_samples: int) -> Any:
     return SoftScoreModel(lik, samples, tau=0.5, pose="unknown")
 
 
-def _table_vs_products(quick: bool) -> dict[str, Any]:
+def table_vs_products(n_classes: int, n_views: int = 12, rounds: int = 3) -> dict[str, Any]:
+    """The wide-belief gain's table path over its matrix products (see the module docstring)."""
     import activeclass.models.softscore as softscore
 
-    c = 30 if quick else 100
-    model = _gain_model(c, 12, 8)
+    model = _gain_model(n_classes, n_views, 8)
     n = model.n_hypotheses
     b = np.random.default_rng(1).dirichlet(np.ones(n))
     dense_min = softscore._DENSE_MIN
@@ -63,7 +63,7 @@ def _table_vs_products(quick: bool) -> dict[str, Any]:
             softscore._DENSE_MIN = dense_min
 
     diff = float(np.max(np.abs(table() - products())))
-    r = paired_ratio(table, products, repeats=1, rounds=3)
+    r = paired_ratio(table, products, repeats=1, rounds=rounds)
     return {
         "multiview_table_vs_products": r.ratio,
         "multiview_table_vs_products_spread": [r.low, r.high],
@@ -74,25 +74,25 @@ def _table_vs_products(quick: bool) -> dict[str, Any]:
     }
 
 
-def run_scale(
-    out: Path, *, n_classes: int, n_views: int, replicates: int | None = None
-) -> dict[str, Any]:
+def run_scale(out: Path, *, n_classes: int, n_views: int, **changes: Any) -> dict[str, Any]:
     """Write the generated set under ``out``, run ``benchmark multiview`` on it with both pose
-    settings and the defaults otherwise; per setting, the stages' seconds and the total."""
+    settings and the defaults otherwise (or ``changes`` to the config); per setting, the
+    stages' seconds and the total."""
     from activeclass.bench.synthetic_views import write_synthetic_manifest
     from activeclass.experiments.multiview.benchmark import run_benchmark
     from activeclass.experiments.multiview.config import preset_config
     from activeclass.experiments.multiview.runs import plan_runs
 
     manifest = write_synthetic_manifest(out / "images", n_classes=n_classes, n_views=n_views)
-    changes: dict[str, Any] = {
-        "manifest": str(manifest),
-        "settings": ("known", "unknown"),
-        "figures": False,
-    }
-    if replicates is not None:
-        changes["replicates"] = replicates
-    cfg = preset_config(None, **changes)
+    cfg = preset_config(
+        None,
+        **{
+            "manifest": str(manifest),
+            "settings": ("known", "unknown"),
+            "figures": False,
+            **changes,
+        },
+    )
     runs, _ = plan_runs(cfg, data_dir=None, out=out / "runs", nested=False)
     load_before = os.getloadavg()
     t0 = time.perf_counter()
@@ -117,7 +117,7 @@ def run_scale(
 
 def row_multiview_scale(quick: bool) -> dict[str, Any]:
     """The row (see the module docstring)."""
-    out = _table_vs_products(quick)
+    out = table_vs_products(30 if quick else 100)
     with tempfile.TemporaryDirectory() as tmp:
         if quick:
             scale = run_scale(Path(tmp), n_classes=20, n_views=36, replicates=1)
