@@ -657,7 +657,9 @@ class SoftScoreModel(ScoreModel):
     Notes
     -----
     Shapes: ``M`` views, ``N`` hypotheses (``C`` or ``C * M``), ``S`` samples per stratum.
-    The Monte Carlo table ``log p(o_{m,h,s} | h', m)`` of shape ``(M, N, N, S)`` is built once.
+    The Monte Carlo table ``log p(o_{m,h,s} | h', m)`` of shape ``(M, N, N, S)`` is built once
+    with known pose; with unknown pose only its ``(M, C, S, M, C)`` generator is kept (``M``
+    times smaller; :attr:`mc_table` builds the table on first use).
 
     The estimate ``H(b) - sum_h b(h) mean_s H(b(. | o_{m,h,s}))`` is a mutual information only
     if the samples ``o_{m,h,s}`` are draws from the likelihood ``p(o | h, m)`` that forms the
@@ -743,7 +745,7 @@ class SoftScoreModel(ScoreModel):
     def mc_table(self) -> NDArray[np.float64]:
         """Read-only ``(M, N, N, S)`` table ``log p(o_{m,h,s} | h', m)`` (tempered). With
         unknown pose it is built on first use (``M`` times the model's own numbers; the
-        objectives never need it whole, see :mod:`activeclass.models._mctable`).
+        objectives never need it whole, see ``activeclass.models._mctable``).
 
         Raises
         ------
