@@ -82,3 +82,10 @@ def test_cli_bench_checks_its_json_path_before_running(
     assert main(["bench", "--quick", "--rows", "lazy", "--json", str(tmp_path / target)]) == 2
     assert not ran  # refused before any row ran
     assert re.search(rf"activeclass: error: --json '.*': {reason}", capsys.readouterr().err)
+
+
+def test_bench_help_lists_every_row():
+    from activeclass.bench import cli as bench_cli
+    from activeclass.bench.suite import ROWS
+
+    assert tuple(ROWS) == bench_cli.ROW_NAMES  # --help lists each row, in the suite's order

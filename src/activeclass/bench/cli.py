@@ -8,6 +8,16 @@ from typing import Any
 __all__ = ["register"]
 
 
+#: The rows of :data:`activeclass.bench.suite.ROWS`, spelled out so ``--help`` imports no
+#: numpy (a test keeps the two equal).
+ROW_NAMES = (
+    "ig_step", "naive", "lazy", "harness", "scaling", "pomdp", "pomdp_matched", "bounds",
+    "lookahead_sampled", "call_overhead", "mc_gain", "sweep", "reproduce", "startup",
+    "startup_plan", "render", "ig_vs_matvec", "batched_vs_gemm", "ig_dispatch",
+    "multiview_scale",
+)  # fmt: skip
+
+
 def _check_output(option: str, path: str) -> None:
     """Refuse an output file that cannot be written, before minutes of benchmarks run."""
     import os
@@ -52,10 +62,6 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--rows",
         metavar="A,B",
-        help=(
-            "only these rows: ig_step, naive, lazy, harness, scaling, pomdp, pomdp_matched, "
-            "bounds, lookahead_sampled, call_overhead, mc_gain, sweep, reproduce, startup, "
-            "ig_vs_matvec, batched_vs_gemm, ig_dispatch"
-        ),
+        help="only these rows: " + ", ".join(ROW_NAMES),
     )
     p.set_defaults(func=_run)
