@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._deprecation import UNSET, renamed, renamed_seed
 from activeclass._usercode import checked_outcomes, reset_policy
 from activeclass._validation import (
     as_float_array,
@@ -85,16 +86,16 @@ def _policies(policies: str | Policy | Sequence[str | Policy]) -> list[Policy]:
     elif isinstance(policies, Sequence):
         items = list(policies)
     else:
-        raise InvalidProblem(
+        raise InvalidArgument(
             f"policies: expected a policy name, a Policy or a sequence of them, got {policies!r}"
         )
     if not items:
-        raise InvalidProblem("policies: give at least one policy")
+        raise InvalidArgument("policies: give at least one policy")
     pols = [make(p) for p in items]
     names = [p.name for p in pols]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
-        raise InvalidProblem(
+        raise InvalidArgument(
             f"policies: names must be unique in one evaluation, {sorted(dup)} repeat; pass "
             "name=... to tell them apart"
         )
@@ -116,10 +117,10 @@ def evaluate(
     problem: Problem,
     policies: str | Policy | Sequence[str | Policy],
     *,
-    n_views: int | None = None,
+    max_views: int | None = None,
     stop: StopRule | None = None,
     n_episodes: int | None = None,
-    seed: int = 0,
+    rng: np.random.Generator | int = 0,
     hypotheses: ArrayLike | None = None,
     observations: ArrayLike | None = None,
     metrics: Mapping[str, ArrayLike] | None = None,
@@ -127,6 +128,8 @@ def evaluate(
     batched: bool = True,
     batch_size: int = 4096,
     progress: bool = False,
+    n_views: Any = UNSET,
+    seed: Any = UNSET,
 ) -> pd.DataFrame:
     """Evaluate policies on many episodes; one row per policy x episode x step.
 
@@ -135,14 +138,16 @@ def evaluate(
     problem : Problem
     policies : name, Policy, or a sequence of them
         Names are looked up in :func:`activeclass.policies.make`.
-    n_views, stop : int and/or StopRule
-        When episodes stop (``n_views=k`` is ``MaxViews(k)``).
+    max_views, stop : int and/or StopRule
+        When episodes stop (``max_views=k`` is ``MaxViews(k)``).
     n_episodes : int, optional
         Episodes per deterministic policy. Default: the number of instances when replaying
         ``observations``, otherwise 100.
-    seed : int
-        Root seed; episode ``e`` of every policy uses the ``e``-th spawned stream, so the same
-        seed gives the same table and all policies face the same worlds.
+    rng : int >= 0 or numpy.random.Generator, default 0
+        The run's randomness, as a root seed (a ``Generator`` gives one draw of it:
+        :func:`~activeclass.utils.validation.root_seed`); episode ``e`` of every policy uses
+        the ``e``-th spawned stream, so the same seed gives the same table and all policies
+        face the same worlds.
     hypotheses : int or str array-like, optional
         Without ``observations``: true hypotheses, cycled over episodes (default: drawn from the
         prior). With ``observations``: required, shape ``(n_instances,)``, the true class of each
@@ -163,6 +168,9 @@ def evaluate(
         Episodes per batch (bounds memory).
     progress : bool
         Show a progress bar over policies and batches.
+    n_views, seed
+        Deprecated spellings of ``max_views`` and ``rng`` (a :class:`FutureWarning`; removed
+        in 0.3).
 
     Returns
     -------
@@ -175,18 +183,23 @@ def evaluate(
     Raises
     ------
     InvalidArgument
-        A policy whose :meth:`~activeclass.policies.Policy.supports` gives a reason it cannot
-        run on ``problem`` (exact lookahead on continuous outcomes, ``ec2`` without a table):
-        the message names the policy and the reason, before any episode runs.
+        An option of the wrong type or value (``max_views``, ``stop``, ``rng``, ``n_episodes``,
+        ``batch_size``, the policies), or a policy whose
+        :meth:`~activeclass.policies.Policy.supports` gives a reason it cannot run on
+        ``problem`` (exact lookahead on continuous outcomes, ``ec2`` without a table): the
+        message names the policy and the reason, before any episode runs.
     InvalidProblem
-        Any other argument of the wrong type, shape or value.
+        Data that the problem cannot explain: ``hypotheses``, ``observations`` or ``metrics``
+        of the wrong shape or value (a subclass of ``InvalidArgument``).
     """
     import pandas as pd  # imported here to keep `import activeclass` light for the CLI
 
+    max_views = renamed("evaluate", "n_views", "max_views", n_views, max_views, None)
+    seed = renamed_seed("evaluate", rng, seed)
     inputs = _check_inputs(
         problem,
         policies,
-        n_views=n_views,
+        max_views=max_views,
         stop=stop,
         n_episodes=n_episodes,
         seed=seed,
@@ -253,7 +266,7 @@ def _check_inputs(
     problem: Problem,
     policies: str | Policy | Sequence[str | Policy],
     *,
-    n_views: int | None,
+    max_views: int | None,
     stop: StopRule | None,
     n_episodes: int | None,
     seed: int,
@@ -263,23 +276,47 @@ def _check_inputs(
     random_orderings: int,
     batch_size: int,
 ) -> _Inputs:
-    """Every check of :func:`evaluate`'s arguments, in one place; raises ``InvalidProblem``
-    (``InvalidArgument`` for a policy that says it cannot run on the problem)."""
+    """Every check of :func:`evaluate`'s arguments, in one place; raises ``InvalidArgument``
+    for options and ``InvalidProblem`` for data the problem cannot explain."""
     pols = _policies(policies)
     for pol in pols:
         reason = unsupported(pol, problem)
         if reason is not None:
             raise InvalidArgument(f"policies: {pol.name!r} cannot run on this problem: {reason}")
-    rule = as_stop(stop, n_views)
+    rule = as_stop(stop, max_views)
     t_max = step_bound(problem, rule)
     check_int("random_orderings", random_orderings, minimum=0)
     check_int("batch_size", batch_size, minimum=1)
-    check_int("seed", seed, minimum=0)
     if metrics is not None and not isinstance(metrics, Mapping):
-        raise InvalidProblem(
+        raise InvalidArgument(
             f"metrics: expected a mapping of name -> array, got {type(metrics).__name__}"
         )
 
+    obs, inst_h, n_inst = _instances(problem, hypotheses, observations)
+    if n_episodes is None:
+        n_episodes = n_inst if obs is not None else 100
+    check_int("n_episodes", n_episodes, minimum=1)
+
+    met = _metrics(problem, metrics, n_inst if obs is not None else None)
+    check_evaluation_size(problem, pols, int(n_episodes), random_orderings, t_max, batch_size)
+    return _Inputs(
+        policies=pols,
+        rule=rule,
+        t_max=t_max,
+        n_episodes=int(n_episodes),
+        random_orderings=int(random_orderings),
+        observations=obs,
+        hypotheses=inst_h,
+        metrics=met,
+    )
+
+
+def _instances(
+    problem: Problem, hypotheses: ArrayLike | None, observations: ArrayLike | None
+) -> tuple[NDArray[Any] | None, NDArray[np.intp] | None, int]:
+    """The recorded outcomes (checked against the model) and true hypothesis of each
+    instance when replaying, or the true hypotheses to cycle (``None``: drawn from the prior);
+    returns ``(observations, hypotheses, n_instances)``."""
     obs: NDArray[Any] | None = None
     inst_h: NDArray[np.intp] | None
     if observations is not None:
@@ -322,16 +359,20 @@ def _check_inputs(
                 "model cannot explain what it shows; give it a positive prior"
             )
         n_inst = 0
-    if n_episodes is None:
-        n_episodes = n_inst if obs is not None else 100
-    check_int("n_episodes", n_episodes, minimum=1)
+    return obs, inst_h, n_inst
 
+
+def _metrics(
+    problem: Problem, metrics: Mapping[str, ArrayLike] | None, n_inst: int | None
+) -> dict[str, NDArray[np.float64]]:
+    """Each metric as an ``(n_instances, M)`` array when replaying (``n_inst`` given) or
+    ``(N, M)`` when sampling, finite, summable and not named like a standard column."""
     met: dict[str, NDArray[np.float64]] = {}
     for k, v in (metrics or {}).items():
         arr = as_float_array(f"metrics[{k!r}]", v, ndim=2)
-        rows_expected = n_inst if obs is not None else problem.n_hypotheses
+        rows_expected = n_inst if n_inst is not None else problem.n_hypotheses
         if arr.shape != (rows_expected, problem.n_views):
-            what = "n_instances" if obs is not None else "n_hypotheses"
+            what = "n_instances" if n_inst is not None else "n_hypotheses"
             raise InvalidProblem(
                 f"metrics[{k!r}]: expected shape ({what}={rows_expected}, {problem.n_views}), "
                 f"got {arr.shape}"
@@ -339,19 +380,9 @@ def _check_inputs(
         check_finite(f"metrics[{k!r}]", arr)
         check_magnitude(f"metrics[{k!r}]", arr)  # summed over each episode's views
         if k in COLUMNS:
-            raise InvalidProblem(f"metrics: name {k!r} clashes with a standard column")
+            raise InvalidArgument(f"metrics: name {k!r} clashes with a standard column")
         met[k] = arr
-    check_evaluation_size(problem, pols, int(n_episodes), random_orderings, t_max, batch_size)
-    return _Inputs(
-        policies=pols,
-        rule=rule,
-        t_max=t_max,
-        n_episodes=int(n_episodes),
-        random_orderings=int(random_orderings),
-        observations=obs,
-        hypotheses=inst_h,
-        metrics=met,
-    )
+    return met
 
 
 @dataclass(frozen=True, eq=False)
@@ -484,7 +515,7 @@ def _run_reference(
             pol,
             hypothesis=int(worlds.truth[e]),
             stop=inputs.rule,
-            n_views=None,
+            max_views=None,
             rng=episode_rng(seed, e),
             observations=None if obs is None else obs[worlds.instance[e]],
             reset=False,
@@ -552,7 +583,7 @@ def _episode_frame(
     instance: int,
     metric_rows: Mapping[str, NDArray[np.float64]],
 ) -> pd.DataFrame:
-    t = ep.n_views
+    t = ep.n_taken
     views = np.concatenate([[-1], ep.views]).astype(np.intp)
     out0 = np.full((1, *ep.outcomes.shape[1:]), -1, dtype=ep.outcomes.dtype)
     outcomes = np.concatenate([out0, ep.outcomes])

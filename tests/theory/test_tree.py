@@ -33,11 +33,11 @@ def test_greedy_ig_reaches_log2_n_with_uniform_prior_but_not_with_a_skewed_one()
 def test_tree_policy_runs_in_the_harness() -> None:
     p = binary_search_instance(8)
     res = optimal_policy(p)
-    df = ac.evaluate(p, [res.policy()], n_views=p.n_views, n_episodes=40, seed=3)
+    df = ac.evaluate(p, [res.policy()], max_views=p.n_views, n_episodes=40, rng=3)
     last = df.groupby("episode").tail(1)
     assert (last.cost == 3.0).all() and last.correct.all()
     fx = optimal_policy(p, adaptive=False)
-    df = ac.evaluate(p, [fx.policy(), fx.ordering.policy()], n_views=7, n_episodes=30, seed=3)
+    df = ac.evaluate(p, [fx.policy(), fx.ordering.policy()], max_views=7, n_episodes=30, rng=3)
     last = df.groupby(["policy", "episode"]).tail(1)
     assert (last[last.policy == "optimal-fixed-set"].cost == 7.0).all()
     assert last.correct.all()
@@ -47,7 +47,7 @@ def test_noisy_tree_policy_cost_matches_in_expectation() -> None:
     rng = np.random.default_rng(7)
     p = random_noisy_instance(2, 5, concentration=0.5, rng=rng)
     res = optimal_policy(p, budget=3.0)
-    df = ac.evaluate(p, [res.policy()], n_views=5, n_episodes=3000, seed=1)
+    df = ac.evaluate(p, [res.policy()], max_views=5, n_episodes=3000, rng=1)
     last = df.groupby("episode").tail(1)
     assert last.expected_loss.mean() == pytest.approx(res.expected_loss, abs=0.02)
     assert (last.cost <= 3.0 + 1e-9).all()
@@ -58,7 +58,7 @@ def test_tree_policy_with_a_travel_matrix_in_the_harness() -> None:
     base = random_noiseless_instance(6, 5, prior="dirichlet", rng=rng)
     p = ac.Problem(base.likelihood, prior=base.prior, costs=random_metric_costs(rng, 5))
     res = optimal_policy(p)
-    df = ac.evaluate(p, [res.policy()], n_views=5, n_episodes=4000, seed=2)
+    df = ac.evaluate(p, [res.policy()], max_views=5, n_episodes=4000, rng=2)
     last = df.groupby("episode").tail(1)
     assert last.correct.all()
     assert last.cost.mean() == pytest.approx(res.expected_cost, rel=0.03)
@@ -90,7 +90,7 @@ def _by_enumeration(
     obs = np.tile(vecs, (n, 1))
     truth = np.repeat(np.arange(n), len(vecs))
     weight = np.prod(world[np.arange(m)[None, :], obs, truth[:, None]], axis=1)  # (E,)
-    df = ac.evaluate(p, [policy], n_views=k, hypotheses=truth, observations=obs, seed=0)
+    df = ac.evaluate(p, [policy], max_views=k, hypotheses=truth, observations=obs, rng=0)
     wide = df.pivot(index="episode", columns="step", values="correct").to_numpy(float)
     acc = np.stack([(weight[truth == h, None] * wide[truth == h]).sum(axis=0) for h in range(n)])
     return acc.T, weight
@@ -104,7 +104,7 @@ def test_evaluate_by_step_matches_enumerating_every_outcome(policy: str) -> None
     world = random_noisy_instance(3, 4, rng=np.random.default_rng(4)).likelihood
     for w in (None, world):
         ref, _ = _by_enumeration(p, policy, 3, p.likelihood if w is None else w)
-        sv = evaluate_by_step(p, policy, n_views=3, world=w)
+        sv = evaluate_by_step(p, policy, max_views=3, world=w)
         assert sv.correct.shape == (4, 3) and sv.complete
         np.testing.assert_allclose(sv.correct, ref, atol=1e-12)
         np.testing.assert_allclose(sv.views, np.arange(4)[:, None] * np.ones((1, 3)))
@@ -123,8 +123,8 @@ def test_evaluate_by_step_splits_ties_and_sums_metrics() -> None:
     )
     p = ac.Problem(lik)
     order = ac.policies.FixedOrder()
-    first = evaluate_by_step(p, order, n_views=3)
-    split = evaluate_by_step(p, order, n_views=3, ties="split", metrics={"v": np.ones((3, 3))})
+    first = evaluate_by_step(p, order, max_views=3)
+    split = evaluate_by_step(p, order, max_views=3, ties="split", metrics={"v": np.ones((3, 3))})
     # prior, and after the uninformative view: a three-way tie
     np.testing.assert_allclose(first.correct[:2], [[1, 0, 0], [1, 0, 0]])
     np.testing.assert_allclose(split.correct[:2], np.full((2, 3), 1 / 3))
@@ -138,19 +138,19 @@ def test_evaluate_by_step_truncates_and_refuses() -> None:
     from activeclass.theory.tree import evaluate_by_step
 
     p = random_noisy_instance(3, 6, rng=np.random.default_rng(0))
-    cut = evaluate_by_step(p, "ig-adaptive", n_views=6, max_nodes=20, truncate=True)
+    cut = evaluate_by_step(p, "ig-adaptive", max_views=6, max_nodes=20, truncate=True)
     assert not cut.complete and cut.correct.shape[0] - 1 < 6 and cut.n_nodes <= 20
-    full = evaluate_by_step(p, "ig-adaptive", n_views=6)
+    full = evaluate_by_step(p, "ig-adaptive", max_views=6)
     np.testing.assert_allclose(cut.correct, full.correct[: cut.correct.shape[0]])
     with pytest.raises(LimitExceeded, match="max_nodes"):
-        evaluate_by_step(p, "ig-adaptive", n_views=6, max_nodes=20)
+        evaluate_by_step(p, "ig-adaptive", max_views=6, max_nodes=20)
     with pytest.raises(InvalidProblem, match="stochastic"):
-        evaluate_by_step(p, "random", n_views=2)
+        evaluate_by_step(p, "random", max_views=2)
     with pytest.raises(InvalidProblem, match="ties"):
-        evaluate_by_step(p, "ig-adaptive", n_views=2, ties="last")
+        evaluate_by_step(p, "ig-adaptive", max_views=2, ties="last")
     with pytest.raises(InvalidProblem, match=r"world\[0, 1, 0\]"):
         lik = p.likelihood.copy()
         lik[0, 1, 0], lik[0, 0, 0] = 0.0, 1.0
-        evaluate_by_step(ac.Problem(lik), "ig-adaptive", n_views=1, world=p.likelihood)
+        evaluate_by_step(ac.Problem(lik), "ig-adaptive", max_views=1, world=p.likelihood)
     with pytest.raises(InvalidProblem, match="metrics"):
-        evaluate_by_step(p, "ig-adaptive", n_views=1, metrics={"x": np.ones((2, 2))})
+        evaluate_by_step(p, "ig-adaptive", max_views=1, metrics={"x": np.ones((2, 2))})

@@ -304,7 +304,7 @@ def _fit_candidates(
         t0 = time.perf_counter()
         try:
             fitted[spec.name] = mvc.fit_candidate(
-                spec, data, n_samples=n_samples, tau=cfg.tau, rng=rng
+                spec, data, n_samples=n_samples, tau=cfg.temper, rng=rng
             )
         except (Error, ImportError) as exc:
             log.notes.append(f"replicate {r}: model {spec.name} skipped: {exc}")
@@ -472,7 +472,7 @@ def _predicted(reps: list[_Replicate], df: pd.DataFrame) -> dict[str, Any]:
         why.append(
             "where the model is over-confident it counts the views of one object as "
             "independent given the class, while their errors are correlated (a test "
-            "instance's shared nuisance); tempering (tau) corrects that only on average"
+            "instance's shared nuisance); tempering (--temper) corrects that only on average"
         )
     if held_low:
         why.append(

@@ -119,10 +119,10 @@ def evaluate_object(
     obs = outcomes(test.counts[h], test.margin[h]).T  # (R, M)
     correct = test.counts[h, :, :, h].T.astype(float)  # (R, M)
     kwargs: dict[str, Any] = {
-        "n_views": problem.n_views,
+        "max_views": problem.n_views,
         "n_episodes": obs.shape[0],
         "random_orderings": cfg.n_random * obs.shape[0],
-        "seed": seed,
+        "rng": seed,
         "hypotheses": np.full(obs.shape[0], h),
         "observations": obs,
         "metrics": {"correct_correspondences": correct},
@@ -211,12 +211,12 @@ def predict(
     n_views = cfg.predict_views or problem.n_views
     kw: dict[str, Any] = {
         "experiment": experiment,
-        "n_views": n_views,
+        "max_views": n_views,
         "metrics": {"correct_correspondences": fit.expected_correct.T},
         "ties": "split",
         "max_nodes": cfg.predict_nodes,
         "n_episodes": cfg.predict_episodes,
-        "seed": seed,
+        "rng": seed,
     }
     index = {obj: fit.classes.index(obj) for obj in objects}
     shared = _policies(fit, None)
