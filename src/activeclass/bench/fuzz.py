@@ -1163,11 +1163,14 @@ def resource_cases() -> dict[str, str]:
         "problem-broadcast-74GiB": (
             "like = np.broadcast_to(1.0, (1, 1, 10**10))\n" + _ATTACK + "ac.Problem(like)"
         ),
-        "softscore-unknown-pose-238GiB": (
+        # the unknown-pose model keeps its (M, C, S, M, C) generator (128 MB here); the whole
+        # (M, N, N, S) Monte Carlo table it stands for (238 GiB) must be refused when asked for
+        "softscore-unknown-pose-table-238GiB": (
             "from activeclass.models.softscore import PosteriorRatio, SoftScoreModel\n"
             "lik = PosteriorRatio(1.0, np.log([0.5, 0.5]), 2000)\n"
+            "m = SoftScoreModel(lik, np.zeros((2000, 2, 1, 2)), pose='unknown')\n"
             + _ATTACK
-            + "SoftScoreModel(lik, np.zeros((2000, 2, 1, 2)), pose='unknown')"
+            + "m.mc_table"
         ),
         "png-hardlinks-144x4096sq": (
             "import os\nfrom PIL import Image\n"
