@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
 
     problem = ac.load_problem(args.problem)
     # the same evaluation episodes for every training seed and every baseline
-    kw = {"n_views": problem.n_views, "n_episodes": args.eval_episodes, "seed": 10**6}
+    kw = {"max_views": problem.n_views, "n_episodes": args.eval_episodes, "rng": 10**6}
     per_seed: dict[str, list[float]] = {"maskable-ppo": [], "maskable-ppo in env": []}
     views = []
     for seed in seeds:

@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         return int(np.argmax(values))
 
     learned = GymPolicy(agent, name="q-learning", observe_taken=True)
-    kw = dict(n_views=3, n_episodes=args.eval_episodes, seed=args.seed + 1)
+    kw = dict(max_views=3, n_episodes=args.eval_episodes, rng=args.seed + 1)
     frames = [ac.evaluate(problem, [learned, "random"], random_orderings=args.eval_episodes, **kw)]
     # greedy IG that decides once the Bayes risk is at most tau, for a few thresholds
     for tau in (0.2, 0.3, 0.4):
