@@ -194,50 +194,8 @@ def _run(
         model_checks = _model_checks(train, test, fits, tests, predictions, cfg, jobs, seed)
 
     with timer.timed("figures"):
-        figs = [
-            figures.plot_curves(
-                curves,
-                "4a",
-                "correct_correspondences",
-                "Cube vs tetrahedron: correct feature correspondences (mean ± 1 sd)",
-                out / "fig_4a_correspondences.png",
-            ),
-            figures.plot_curves(
-                curves,
-                "4a",
-                "accuracy",
-                "Cube vs tetrahedron: accuracy (mean ± 1 sd)",
-                out / "fig_4a_accuracy.png",
-            ),
-            figures.plot_curves(
-                curves,
-                "4b",
-                "accuracy",
-                "Five platonic solids: accuracy (mean ± 1 sd)",
-                out / "fig_4b_accuracy.png",
-            ),
-        ]
-        ex_path, examples = figures.plot_examples(
-            cfg,
-            clean,
-            templates,
-            detector,
-            np.random.default_rng(fig_ss),
-            out / "examples_features.png",
-        )
-        figs.append(ex_path)
-        figs.append(
-            pv.plot_predicted_vs_measured(
-                predicted,
-                measured,
-                out / "fig_predicted_vs_measured.png",
-                title="Predicted by the learned model (dashed) and measured on the test renders "
-                "(solid): accuracy, ties split",
-                ylabel="accuracy",
-                policies=[p for p in _PREDICTED_FIGURE if any(r["policy"] == p for r in predicted)],
-                max_views=cfg.predict_views or cfg.views.n_views,
-                bounds=(-0.02, 1.02),
-            )
+        figs, examples = _write_figures(
+            out, cfg, curves, predicted, measured, (clean, templates, detector), fig_ss
         )
 
     head = hl.headline(curves, cfg, detector)
@@ -288,6 +246,66 @@ def _run(
     (out / "report.md").write_text(hl.report_md(summary, paper, exp.claims(summary)))
     files = (*figs, out / "summary.json", out / "report.md")
     return Summary(out_dir=out, curves=curves, headline=head, files=files, wall_time_s=wall)
+
+
+def _write_figures(
+    out: Path,
+    cfg: PolyhedraConfig,
+    curves: list[dict[str, Any]],
+    predicted: list[dict[str, Any]],
+    measured: list[dict[str, Any]],
+    renders: tuple[Any, Any, str],
+    fig_ss: np.random.SeedSequence,
+) -> tuple[list[Path], Any]:
+    """Figures 4a/4b, the example features and predicted vs measured; returns their paths
+    and the examples' description for ``summary.json``."""
+    clean, templates, detector = renders
+    figs = [
+        figures.plot_curves(
+            curves,
+            "4a",
+            "correct_correspondences",
+            "Cube vs tetrahedron: correct feature correspondences (mean ± 1 sd)",
+            out / "fig_4a_correspondences.png",
+        ),
+        figures.plot_curves(
+            curves,
+            "4a",
+            "accuracy",
+            "Cube vs tetrahedron: accuracy (mean ± 1 sd)",
+            out / "fig_4a_accuracy.png",
+        ),
+        figures.plot_curves(
+            curves,
+            "4b",
+            "accuracy",
+            "Five platonic solids: accuracy (mean ± 1 sd)",
+            out / "fig_4b_accuracy.png",
+        ),
+    ]
+    ex_path, examples = figures.plot_examples(
+        cfg,
+        clean,
+        templates,
+        detector,
+        np.random.default_rng(fig_ss),
+        out / "examples_features.png",
+    )
+    figs.append(ex_path)
+    figs.append(
+        pv.plot_predicted_vs_measured(
+            predicted,
+            measured,
+            out / "fig_predicted_vs_measured.png",
+            title="Predicted by the learned model (dashed) and measured on the test renders "
+            "(solid): accuracy, ties split",
+            ylabel="accuracy",
+            policies=[p for p in _PREDICTED_FIGURE if any(r["policy"] == p for r in predicted)],
+            max_views=cfg.predict_views or cfg.views.n_views,
+            bounds=(-0.02, 1.02),
+        )
+    )
+    return figs, examples
 
 
 def _alpha_arg(text: str) -> float | str:
