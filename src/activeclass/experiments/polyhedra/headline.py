@@ -192,7 +192,20 @@ def report_md(summary: dict[str, Any], paper: dict[str, str], rows: Sequence[Cla
             f"{_pct(p['relative_gain_at_3'])} | {_pct(p['relative_gain_at_6'])} | "
             f"{per} |"
         )
-    lines += [
+    lines += _accuracy_md(head)
+    lines += _adaptivity_md(head, paper)
+    if summary["skipped_policies"]:
+        lines += ["", "Not run: " + "; ".join(summary["skipped_policies"]) + "."]
+    lines += _predicted_md(summary)
+    lines += ["", "## Where we differ from the paper, and why", ""]
+    lines += [f"- {note}" for note in summary["notes"]]
+    lines += ["", "Figures: " + ", ".join(f"`{Path(f).name}`" for f in summary["figures"]), ""]
+    return "\n".join(lines)
+
+
+def _accuracy_md(head: dict[str, Any]) -> list[str]:
+    """``report.md``'s accuracy table at 3 and 6 views (ties split and ties to the first)."""
+    lines = [
         "",
         "## Accuracy at 3 and 6 views",
         "",
@@ -214,7 +227,12 @@ def report_md(summary: dict[str, Any], paper: dict[str, str], rows: Sequence[Cla
                     f"{_dec(a.get('6_views'))} | {_dec(f.get('3_views'))} | "
                     f"{_dec(f.get('6_views'))} |"
                 )
-    lines += [
+    return lines
+
+
+def _adaptivity_md(head: dict[str, Any], paper: dict[str, str]) -> list[str]:
+    """``report.md``'s table of adaptive against non-adaptive IG, per experiment and object."""
+    lines = [
         "",
         "## Is adaptive IG ahead of non-adaptive IG? (accuracy, view counts 1 to M-1)",
         "",
@@ -236,13 +254,7 @@ def report_md(summary: dict[str, Any], paper: dict[str, str], rows: Sequence[Cla
                 f"{a['mean_gap_adaptive_minus_nonadaptive']:+.3f} | "
                 f"{a['mean_gap_adaptive_minus_random']:+.3f} |"
             )
-    if summary["skipped_policies"]:
-        lines += ["", "Not run: " + "; ".join(summary["skipped_policies"]) + "."]
-    lines += _predicted_md(summary)
-    lines += ["", "## Where we differ from the paper, and why", ""]
-    lines += [f"- {note}" for note in summary["notes"]]
-    lines += ["", "Figures: " + ", ".join(f"`{Path(f).name}`" for f in summary["figures"]), ""]
-    return "\n".join(lines)
+    return lines
 
 
 def predicted_headline(
