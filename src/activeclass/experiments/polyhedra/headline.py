@@ -46,8 +46,42 @@ def headline(curves: list[dict[str, Any]], cfg: PolyhedraConfig, detector: str) 
         "paper_detector": "surf",
         "surf_available": detector == "surf",
     }
-    gains: dict[str, Any] = {}
     objects = list(cfg.test_objects)
+    head["gain_over_random_correct_correspondences"] = _correspondence_gains(curves, objects)
+    for key, metric in (
+        ("accuracy", "accuracy"),
+        ("accuracy_ties_to_first_class", "accuracy_first_index"),
+    ):
+        acc: dict[str, Any] = {}
+        for exp in ("4a", "4b"):
+            acc[exp] = {}
+            for obj in objects:
+                acc[exp][obj] = {}
+                for c in curves:
+                    if (c["experiment"], c["test_object"], c["metric"]) != (exp, obj, metric):
+                        continue
+                    acc[exp][obj][c["policy"]] = _at_3_and_6_views(c)
+        head[key] = acc
+    at_prior: dict[str, Any] = {}
+    for c in curves:
+        if c["metric"] != "belief_at_prior":
+            continue
+        vals = _at_3_and_6_views(c)
+        if any(v > 0 for v in vals.values()):
+            at_prior.setdefault(c["experiment"], {}).setdefault(c["test_object"], {})[
+                c["policy"]
+            ] = vals
+    head["fraction_belief_still_at_prior"] = at_prior
+    # how often adaptive IG is ahead, over view counts 1..M-1 (every policy ties at M)
+    for exp in ("4a", "4b"):
+        head[f"adaptive_ahead_{exp}"] = _adaptive_ahead(curves, objects, exp)
+    return head
+
+
+def _correspondence_gains(curves: list[dict[str, Any]], objects: list[str]) -> dict[str, Any]:
+    """Per score or IG policy: its best relative gain over random in correct correspondences
+    (experiment 4a), pooled over the test objects and per object."""
+    gains: dict[str, Any] = {}
     for pol in (
         "ig-nonadaptive",
         "ig-adaptive",
@@ -83,52 +117,30 @@ def headline(curves: list[dict[str, Any]], cfg: PolyhedraConfig, detector: str) 
                 np.mean(means_p, axis=0), np.mean(means_r, axis=0), curves[0]["n_views"]
             )
             gains[pol] = {"pooled": pooled, **per_obj}
-    head["gain_over_random_correct_correspondences"] = gains
-    for key, metric in (
-        ("accuracy", "accuracy"),
-        ("accuracy_ties_to_first_class", "accuracy_first_index"),
-    ):
-        acc: dict[str, Any] = {}
-        for exp in ("4a", "4b"):
-            acc[exp] = {}
-            for obj in objects:
-                acc[exp][obj] = {}
-                for c in curves:
-                    if (c["experiment"], c["test_object"], c["metric"]) != (exp, obj, metric):
-                        continue
-                    acc[exp][obj][c["policy"]] = _at_3_and_6_views(c)
-        head[key] = acc
-    at_prior: dict[str, Any] = {}
-    for c in curves:
-        if c["metric"] != "belief_at_prior":
+    return gains
+
+
+def _adaptive_ahead(curves: list[dict[str, Any]], objects: list[str], exp: str) -> dict[str, Any]:
+    """How often adaptive IG's accuracy is at or above non-adaptive IG's and random's, per
+    test object of experiment ``exp``."""
+    ahead: dict[str, Any] = {}
+    for obj in objects:
+        a, n, r = (
+            find(curves, experiment=exp, test_object=obj, policy=p, metric="accuracy")
+            for p in ("ig-adaptive", "ig-nonadaptive", "random")
+        )
+        if a is None or n is None or r is None:
             continue
-        vals = _at_3_and_6_views(c)
-        if any(v > 0 for v in vals.values()):
-            at_prior.setdefault(c["experiment"], {}).setdefault(c["test_object"], {})[
-                c["policy"]
-            ] = vals
-    head["fraction_belief_still_at_prior"] = at_prior
-    # how often adaptive IG is ahead, over view counts 1..M-1 (every policy ties at M)
-    for exp in ("4a", "4b"):
-        ahead: dict[str, Any] = {}
-        for obj in objects:
-            a, n, r = (
-                find(curves, experiment=exp, test_object=obj, policy=p, metric="accuracy")
-                for p in ("ig-adaptive", "ig-nonadaptive", "random")
-            )
-            if a is None or n is None or r is None:
-                continue
-            ma, mn, mr = (np.asarray(x["mean"])[:-1] for x in (a, n, r))
-            ahead[obj] = {
-                "fraction_adaptive_ge_nonadaptive": float(np.mean(ma >= mn)),
-                "fraction_adaptive_gt_nonadaptive": float(np.mean(ma > mn)),
-                "fraction_adaptive_lt_nonadaptive": float(np.mean(ma < mn)),
-                "fraction_adaptive_ge_random": float(np.mean(ma >= mr)),
-                "mean_gap_adaptive_minus_nonadaptive": float(np.mean(ma - mn)),
-                "mean_gap_adaptive_minus_random": float(np.mean(ma - mr)),
-            }
-        head[f"adaptive_ahead_{exp}"] = ahead
-    return head
+        ma, mn, mr = (np.asarray(x["mean"])[:-1] for x in (a, n, r))
+        ahead[obj] = {
+            "fraction_adaptive_ge_nonadaptive": float(np.mean(ma >= mn)),
+            "fraction_adaptive_gt_nonadaptive": float(np.mean(ma > mn)),
+            "fraction_adaptive_lt_nonadaptive": float(np.mean(ma < mn)),
+            "fraction_adaptive_ge_random": float(np.mean(ma >= mr)),
+            "mean_gap_adaptive_minus_nonadaptive": float(np.mean(ma - mn)),
+            "mean_gap_adaptive_minus_random": float(np.mean(ma - mr)),
+        }
+    return ahead
 
 
 def _best_gain(mean_p: np.ndarray, mean_r: np.ndarray, n_views: Sequence[int]) -> dict[str, Any]:
