@@ -39,13 +39,22 @@ def write_figures(out: Path, summary: dict[str, Any]) -> list[str]:
     * ``reliability.png``: reliability diagrams of every candidate, training cross-validation
       and test (first replicate).
     """
+    where = dataset_title(summary)
+    names = _curve_figures(out, summary, where)
+    rep = summary["replicates"][0]
+    names.append(_ig_figure(out, rep, where))
+    names.append(_reliability_figure(out, rep, where))
+    return names
+
+
+def _curve_figures(out: Path, summary: dict[str, Any], where: str) -> list[str]:
+    """``accuracy.png`` and ``rotation_cost.png``: each policy's curve against views."""
     from matplotlib.figure import Figure
 
-    from activeclass.plot import label_points, legend_outside, policy_style
+    from activeclass.plot import legend_outside, policy_style
 
     names = []
     cfg, hl = summary["config"], summary["headline"]
-    where = dataset_title(summary)
     setup = f"{cfg['split']} split, training views every {summary['dataset']['spacing_deg']:g} deg"
     policies = list(dict.fromkeys(c["policy"] for c in summary["curves"]))
     for metric, fname, ylabel in (
@@ -86,7 +95,16 @@ def write_figures(out: Path, summary: dict[str, Any]) -> list[str]:
         legend_outside(ax)
         fig.savefig(out / fname, dpi=120)
         names.append(fname)
-    rep = summary["replicates"][0]
+    return names
+
+
+def _ig_figure(out: Path, rep: dict[str, Any], where: str) -> str:
+    """``ig_vs_accuracy.png``: per view, the chosen model's gain from the prior against the
+    measured test accuracy (first replicate)."""
+    from matplotlib.figure import Figure
+
+    from activeclass.plot import label_points
+
     s = rep["models"][rep["chosen_model"]]
     fig = Figure(figsize=(5.6, 4.4), layout="constrained")
     ax = fig.subplots()
@@ -105,7 +123,15 @@ def write_figures(out: Path, summary: dict[str, Any]) -> list[str]:
     ax.grid(alpha=0.3)
     label_points(ax, x, y, [str(m) for m in range(len(x))])
     fig.savefig(out / "ig_vs_accuracy.png", dpi=120)
-    names.append("ig_vs_accuracy.png")
+    return "ig_vs_accuracy.png"
+
+
+def _reliability_figure(out: Path, rep: dict[str, Any], where: str) -> str:
+    """``reliability.png``: every candidate's reliability diagram, CV and test."""
+    from matplotlib.figure import Figure
+
+    from activeclass.plot import legend_outside, policy_style
+
     fig = Figure(figsize=(10.5, 4.4), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     for ax, part in zip(axes, ("cv", "test"), strict=True):
@@ -126,5 +152,4 @@ def write_figures(out: Path, summary: dict[str, Any]) -> list[str]:
     axes[0].set_ylabel("fraction correct")
     fig.suptitle(f"{where}: reliability of the candidate models (first replicate)", fontsize=10)
     fig.savefig(out / "reliability.png", dpi=120)
-    names.append("reliability.png")
-    return names
+    return "reliability.png"
