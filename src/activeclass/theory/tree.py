@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -383,37 +384,9 @@ def evaluate_by_step(
         raise InvalidProblem("problem: exact evaluation needs a tabular likelihood")
     if problem.allow_revisit:
         raise InvalidProblem("problem: exact evaluation by step needs allow_revisit=False")
-    if isinstance(max_views, bool) or not isinstance(max_views, (int, np.integer)) or max_views < 0:
-        raise InvalidArgument(f"max_views = {max_views!r}: expected an integer >= 0")
-    if ties not in ("first", "split"):
-        raise InvalidProblem(f"ties = {ties!r}: expected 'first' or 'split'")
-    if ties == "split" and (not problem.has_default_loss or problem.has_classes):
-        raise InvalidProblem(
-            "ties = 'split' needs the 0/1 loss on ungrouped hypotheses (decisions are the "
-            "hypotheses)"
-        )
     lik = problem.likelihood
     n = problem.n_hypotheses
-    w = lik if world is None else np.asarray(world, dtype=np.float64)
-    if w.shape != lik.shape:
-        raise InvalidProblem(f"world: expected shape {lik.shape}, got {w.shape}")
-    if not np.isfinite(w).all() or (w < 0).any():
-        raise InvalidProblem("world: probabilities must be finite and >= 0")
-    if ((w > 0) & (lik <= 0)).any():
-        m, o, h = (int(x[0]) for x in np.nonzero((w > 0) & (lik <= 0)))
-        raise InvalidProblem(
-            f"world[{m}, {o}, {h}] > 0 where the problem's likelihood is 0: the belief could "
-            "not be updated on that outcome"
-        )
-    met = {}
-    for name, arr in (metrics or {}).items():
-        a = np.asarray(arr, dtype=np.float64)
-        if a.shape != (n, problem.n_views):
-            raise InvalidProblem(
-                f"metrics[{name!r}]: expected shape ({n}, {problem.n_views}), got {a.shape}"
-            )
-        met[name] = a
-    max_views = int(min(max_views, problem.n_views))
+    w, met, max_views = _step_inputs(problem, max_views, world, metrics, ties)
     pol = make(policy)
     if pol.stochastic:
         raise InvalidProblem(f"policy {pol.name!r} is stochastic; exact evaluation needs a tree")
@@ -479,6 +452,49 @@ def evaluate_by_step(
         n_nodes=total + fr.b.shape[0],
         complete=complete,
     )
+
+
+def _step_inputs(
+    problem: Problem,
+    max_views: Any,
+    world: Any,
+    metrics: Mapping[str, Any] | None,
+    ties: str,
+) -> tuple[NDArray[np.float64], dict[str, NDArray[np.float64]], int]:
+    """:func:`evaluate_by_step`'s checked options: the outcome table the world draws from,
+    the metrics ``(N, M)`` and the depth (at most the problem's views)."""
+    if isinstance(max_views, bool) or not isinstance(max_views, (int, np.integer)) or max_views < 0:
+        raise InvalidArgument(f"max_views = {max_views!r}: expected an integer >= 0")
+    if ties not in ("first", "split"):
+        raise InvalidProblem(f"ties = {ties!r}: expected 'first' or 'split'")
+    if ties == "split" and (not problem.has_default_loss or problem.has_classes):
+        raise InvalidProblem(
+            "ties = 'split' needs the 0/1 loss on ungrouped hypotheses (decisions are the "
+            "hypotheses)"
+        )
+    lik = problem.likelihood
+    n = problem.n_hypotheses
+    w = lik if world is None else np.asarray(world, dtype=np.float64)
+    if w.shape != lik.shape:
+        raise InvalidProblem(f"world: expected shape {lik.shape}, got {w.shape}")
+    if not np.isfinite(w).all() or (w < 0).any():
+        raise InvalidProblem("world: probabilities must be finite and >= 0")
+    if ((w > 0) & (lik <= 0)).any():
+        m, o, h = (int(x[0]) for x in np.nonzero((w > 0) & (lik <= 0)))
+        raise InvalidProblem(
+            f"world[{m}, {o}, {h}] > 0 where the problem's likelihood is 0: the belief could "
+            "not be updated on that outcome"
+        )
+    met = {}
+    for name, arr in (metrics or {}).items():
+        a = np.asarray(arr, dtype=np.float64)
+        if a.shape != (n, problem.n_views):
+            raise InvalidProblem(
+                f"metrics[{name!r}]: expected shape ({n}, {problem.n_views}), got {a.shape}"
+            )
+        met[name] = a
+    max_views = int(min(max_views, problem.n_views))
+    return w, met, max_views
 
 
 @dataclass(frozen=True)
