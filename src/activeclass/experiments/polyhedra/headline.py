@@ -363,8 +363,13 @@ def _predicted_md(summary: dict[str, Any]) -> list[str]:
         f"({sh['expected_below_level']:.1f} expected by chance)"
         + (f": {cells} (outcomes {', '.join(sh['outcomes'])})." if cells else ".")
     )
-    gap = checks["adaptivity_gap"]
-    lines += [
+    lines += _gap_md(checks["adaptivity_gap"])
+    return lines
+
+
+def _gap_md(gap: dict[str, Any]) -> list[str]:
+    """``report.md``'s adaptivity-gap table: predicted, other worlds and measured."""
+    lines = [
         "",
         "Adaptivity gap (ig-adaptive minus ig-nonadaptive accuracy, ties split), each cell "
         "A / B / C / D (s.e.): A predicted by the planners' model; B the same planners with "
