@@ -399,15 +399,7 @@ def predict_curves(
     objects = {None: problem.prior} if test_objects is None else dict(test_objects)
     weights = {k: _weights(problem, str(k), v) for k, v in objects.items()}
     classes = np.flatnonzero(np.any([w > 0 for w in weights.values()], axis=0)).astype(np.intp)
-    met: dict[str, NDArray[np.float64]] = {}
-    for k, v in (metrics or {}).items():
-        arr = np.asarray(v, dtype=np.float64)
-        if arr.shape != (problem.n_hypotheses, problem.n_views):
-            raise InvalidArgument(
-                f"metrics[{k!r}]: expected shape ({problem.n_hypotheses}, {problem.n_views}), "
-                f"got {arr.shape}"
-            )
-        met[k] = arr
+    met = _checked_metrics(problem, metrics)
     w_arr = None if world is None else np.asarray(world, dtype=np.float64)
     names = [*quantities, *met]
     width = max_views + 1
@@ -441,33 +433,66 @@ def predict_curves(
                 seed=seed,
             )
         for obj, w in weights.items():
-            used = w > 0
-            for q in names:
-                mean = np.zeros(width)
-                se = np.zeros(width)
-                if exact is not None:
-                    mean[: depth + 1] = exact[q][:, used] @ w[used]
-                if sim is not None:
-                    m_sim, s_sim = sim[q]
-                    mean[depth + 1 :] = m_sim[depth + 1 :, used] @ w[used]
-                    se[depth + 1 :] = np.sqrt((s_sim[depth + 1 :, used] ** 2) @ w[used] ** 2)
-                exact_pts = np.arange(width) <= depth
-                records.setdefault((obj, pol.name), []).append(
-                    {
-                        "experiment": experiment,
-                        "test_object": obj,
-                        "policy": pol.name,
-                        "metric": f"predicted_{q}",
-                        "source": "model",
-                        "n_views": list(range(width)),
-                        "mean": [float(x) for x in mean],
-                        "se": [float(x) for x in se],
-                        "method": ["exact" if e else "simulated" for e in exact_pts],
-                        "n_episodes": [0 if e else int(n_episodes) for e in exact_pts],
-                    }
-                )
+            records[(obj, pol.name)] = [
+                _record(experiment, obj, pol.name, q, w, exact, sim, depth, width, n_episodes)
+                for q in names
+            ]
     pol_names = list(dict.fromkeys(name for _, name in records))
     return [rec for obj in weights for name in pol_names for rec in records[(obj, name)]]
+
+
+def _checked_metrics(
+    problem: Problem, metrics: Mapping[str, ArrayLike] | None
+) -> dict[str, NDArray[np.float64]]:
+    """Each metric as an ``(N, M)`` float array (a value per true hypothesis and view)."""
+    met: dict[str, NDArray[np.float64]] = {}
+    for k, v in (metrics or {}).items():
+        arr = np.asarray(v, dtype=np.float64)
+        if arr.shape != (problem.n_hypotheses, problem.n_views):
+            raise InvalidArgument(
+                f"metrics[{k!r}]: expected shape ({problem.n_hypotheses}, {problem.n_views}), "
+                f"got {arr.shape}"
+            )
+        met[k] = arr
+    return met
+
+
+def _record(
+    experiment: str,
+    obj: Any,
+    policy: str,
+    q: str,
+    w: NDArray[np.float64],
+    exact: Mapping[str, NDArray[np.float64]] | None,
+    sim: Mapping[str, tuple[NDArray[np.float64], NDArray[np.float64]]] | None,
+    depth: int,
+    width: int,
+    n_episodes: int,
+) -> dict[str, Any]:
+    """One predicted curve: quantity ``q`` of ``policy`` for a test object whose true classes
+    have weights ``w``, exact through ``depth`` and simulated beyond."""
+    used = w > 0
+    mean = np.zeros(width)
+    se = np.zeros(width)
+    if exact is not None:
+        mean[: depth + 1] = exact[q][:, used] @ w[used]
+    if sim is not None:
+        m_sim, s_sim = sim[q]
+        mean[depth + 1 :] = m_sim[depth + 1 :, used] @ w[used]
+        se[depth + 1 :] = np.sqrt((s_sim[depth + 1 :, used] ** 2) @ w[used] ** 2)
+    exact_pts = np.arange(width) <= depth
+    return {
+        "experiment": experiment,
+        "test_object": obj,
+        "policy": policy,
+        "metric": f"predicted_{q}",
+        "source": "model",
+        "n_views": list(range(width)),
+        "mean": [float(x) for x in mean],
+        "se": [float(x) for x in se],
+        "method": ["exact" if e else "simulated" for e in exact_pts],
+        "n_episodes": [0 if e else int(n_episodes) for e in exact_pts],
+    }
 
 
 def compare(

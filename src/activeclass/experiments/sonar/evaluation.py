@@ -383,53 +383,12 @@ def predict_sonar(
         head["views_to_target"][tname] = row
     n_det = 0
     if detection is not None:
-        df = detection.table
-        names = list(dict.fromkeys(df["policy"]))
-        det_pols = [
-            p
-            for p in detection_policies(ordering, data.test.poses, settings)
-            if p.name in names and p.name not in NOT_PREDICTED
-        ]
-        det_pred = predict_curves(
-            problem,
-            det_pols,
-            experiment="sonar-detection",
-            max_views=m,
-            test_objects={"present": 1, "absent": 0},
-            quantities=("accuracy", "views"),
-            stop=detection_stop(problem, settings),
-            n_episodes=detection_episodes,
-            rng=seed,
+        det_pred, det_meas, head["detection"] = _predict_detection(
+            data, ordering, problem, detection, settings, seed, detection_episodes
         )
         n_det = detection_episodes
-        det_meas = []
-        for obj, h in (("present", 1), ("absent", 0)):
-            sub = df[df["hypothesis"] == h].assign(accuracy=lambda d: d["correct"].astype(float))
-            sub = sub.assign(views=sub["step"].astype(float))
-            for col in ("accuracy", "views"):
-                det_meas += measured_curves(
-                    sub, col, experiment="sonar-detection", test_object=obj, steps=range(m + 1)
-                )
         predicted += det_pred
         measured += det_meas
-        det_head: dict[str, Any] = {}
-        for p in det_pred:
-            meas = next(
-                c
-                for c in det_meas
-                if (c["test_object"], c["policy"], c["metric"])
-                == (p["test_object"], p["policy"], p["metric"].removeprefix("predicted_"))
-            )
-            q = p["metric"].removeprefix("predicted_")
-            key = "error_rate" if q == "accuracy" else "mean_views"
-            val = (lambda x: 1.0 - x) if q == "accuracy" else (lambda x: x)
-            det_head.setdefault(p["policy"], {}).setdefault(p["test_object"], {})[key] = {
-                "predicted": val(p["mean"][-1]),
-                "predicted_se": p["se"][-1],
-                "measured": val(meas["mean"][-1]),
-                "measured_se": meas["se"][-1],
-            }
-        head["detection"] = det_head
     return SonarPrediction(
         predicted=predicted,
         measured=measured,
@@ -441,3 +400,63 @@ def predict_sonar(
             "not_predicted": [f"{k}: {v}" for k, v in NOT_PREDICTED.items()],
         },
     )
+
+
+def _predict_detection(
+    data: SonarExperimentData,
+    ordering: OrderingResult,
+    problem: ac.Problem,
+    detection: DetectionResult,
+    settings: SonarSettings,
+    seed: int,
+    detection_episodes: int,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, Any]]:
+    """Part 2: the detection policies' predicted error rate and views under the stop rule,
+    the measured curves, and the headline per policy and class."""
+    from activeclass.experiments.predicted import measured_curves, predict_curves
+
+    m = problem.n_views
+    df = detection.table
+    names = list(dict.fromkeys(df["policy"]))
+    det_pols = [
+        p
+        for p in detection_policies(ordering, data.test.poses, settings)
+        if p.name in names and p.name not in NOT_PREDICTED
+    ]
+    det_pred = predict_curves(
+        problem,
+        det_pols,
+        experiment="sonar-detection",
+        max_views=m,
+        test_objects={"present": 1, "absent": 0},
+        quantities=("accuracy", "views"),
+        stop=detection_stop(problem, settings),
+        n_episodes=detection_episodes,
+        rng=seed,
+    )
+    det_meas = []
+    for obj, h in (("present", 1), ("absent", 0)):
+        sub = df[df["hypothesis"] == h].assign(accuracy=lambda d: d["correct"].astype(float))
+        sub = sub.assign(views=sub["step"].astype(float))
+        for col in ("accuracy", "views"):
+            det_meas += measured_curves(
+                sub, col, experiment="sonar-detection", test_object=obj, steps=range(m + 1)
+            )
+    det_head: dict[str, Any] = {}
+    for p in det_pred:
+        meas = next(
+            c
+            for c in det_meas
+            if (c["test_object"], c["policy"], c["metric"])
+            == (p["test_object"], p["policy"], p["metric"].removeprefix("predicted_"))
+        )
+        q = p["metric"].removeprefix("predicted_")
+        key = "error_rate" if q == "accuracy" else "mean_views"
+        val = (lambda x: 1.0 - x) if q == "accuracy" else (lambda x: x)
+        det_head.setdefault(p["policy"], {}).setdefault(p["test_object"], {})[key] = {
+            "predicted": val(p["mean"][-1]),
+            "predicted_se": p["se"][-1],
+            "measured": val(meas["mean"][-1]),
+            "measured_se": meas["se"][-1],
+        }
+    return det_pred, det_meas, det_head
