@@ -23,7 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -163,7 +163,6 @@ def _run(
     curves: list[dict[str, Any]] = []
     measured: list[dict[str, Any]] = []
     skipped: list[str] = []  # "name: reason", once per name
-    from tqdm.auto import tqdm
 
     def skip(reasons: list[str]) -> None:
         seen = {x.split(":")[0] for x in skipped}
@@ -173,13 +172,7 @@ def _run(
         (exp, obj) for exp in ("4a", "4b") for obj in cfg.test_objects if obj in fits[exp].classes
     ]
     with timer.timed("planning", "replay"):
-        for i, (exp, obj) in enumerate(
-            tqdm(jobs, desc="polyhedra planning", disable=not progress, leave=False)
-        ):
-            fit = fits[exp]
-            ev = evaluation.evaluate_object(
-                fit, tests[exp], fit.classes.index(obj), cfg, exp, int(seeds[i])
-            )
+        for ev in _replay(jobs, fits, tests, cfg, seeds, progress):
             curves += ev.curves
             measured += ev.measured
             skip(ev.skipped)
@@ -201,17 +194,7 @@ def _run(
     head = hl.headline(curves, cfg, detector)
     comparison = pv.compare(predicted, measured)
     head["predicted_vs_measured"] = hl.predicted_headline(comparison, model_checks)
-    model = {
-        "views": cfg.views.names(),
-        "expected_correct_5": fits["4b"].expected_correct.tolist(),
-        "expected_false_5": fits["4b"].expected_false.tolist(),
-        "expected_correct_2": fits["4a"].expected_correct.tolist(),
-        "expected_false_2": fits["4a"].expected_false.tolist(),
-        "single_view_accuracy_2": evaluation.single_view_accuracy(fits["4a"]),
-        "single_view_accuracy_5": evaluation.single_view_accuracy(fits["4b"]),
-        "mean_keypoints_noisy": float(test.n_keypoints.mean()),
-        "mean_keypoints_template": float(np.mean([len(f) for per in templates for f in per])),
-    }
+    model = _model_record(cfg, fits, test, templates)
     wall = time.perf_counter() - t_start
     extra: dict[str, Any] = {
         "experiment": "polyhedra",
@@ -227,25 +210,69 @@ def _run(
         "wall_time_s": wall,
         "figures": [str(f.name) for f in figs],
         "notes": hl.notes(head, cfg, model, model_checks),
-        "predicted_vs_measured": {
-            "settings": {
-                "n_views": cfg.predict_views or cfg.views.n_views,
-                "max_nodes": cfg.predict_nodes,
-                "n_episodes_simulated": cfg.predict_episodes,
-                "ties": "split",
-                "seconds": {exp: p.seconds for exp, p in predictions.items()},
-            },
-            "comparison": comparison,
-        },
+        "predicted_vs_measured": _predicted_record(cfg, predictions, comparison),
         "model_checks": model_checks,
     }
     summary = {"curves": curves, "headline": head, "seed": int(seed), **extra}
     write_summary(out / "summary.json", curves, head, seed=int(seed), **extra)
-    exp = PolyhedraExperiment()
-    paper = {c.key: c.paper for c in exp.claims_checked}
-    (out / "report.md").write_text(hl.report_md(summary, paper, exp.claims(summary)))
+    this = PolyhedraExperiment()
+    paper = {c.key: c.paper for c in this.claims_checked}
+    (out / "report.md").write_text(hl.report_md(summary, paper, this.claims(summary)))
     files = (*figs, out / "summary.json", out / "report.md")
     return Summary(out_dir=out, curves=curves, headline=head, files=files, wall_time_s=wall)
+
+
+def _replay(
+    jobs: list[tuple[str, str]],
+    fits: dict[str, Any],
+    tests: dict[str, Any],
+    cfg: PolyhedraConfig,
+    seeds: Any,
+    progress: bool,
+) -> Iterator[Any]:
+    """Each (experiment, test object)'s replay of the test renders, in ``jobs`` order."""
+    from tqdm.auto import tqdm
+
+    for i, (exp, obj) in enumerate(
+        tqdm(jobs, desc="polyhedra planning", disable=not progress, leave=False)
+    ):
+        fit = fits[exp]
+        yield evaluation.evaluate_object(
+            fit, tests[exp], fit.classes.index(obj), cfg, exp, int(seeds[i])
+        )
+
+
+def _model_record(
+    cfg: PolyhedraConfig, fits: dict[str, Any], test: Any, templates: Any
+) -> dict[str, Any]:
+    """``summary.json``'s ``model``: the learned expected counts and single-view accuracies."""
+    return {
+        "views": cfg.views.names(),
+        "expected_correct_5": fits["4b"].expected_correct.tolist(),
+        "expected_false_5": fits["4b"].expected_false.tolist(),
+        "expected_correct_2": fits["4a"].expected_correct.tolist(),
+        "expected_false_2": fits["4a"].expected_false.tolist(),
+        "single_view_accuracy_2": evaluation.single_view_accuracy(fits["4a"]),
+        "single_view_accuracy_5": evaluation.single_view_accuracy(fits["4b"]),
+        "mean_keypoints_noisy": float(test.n_keypoints.mean()),
+        "mean_keypoints_template": float(np.mean([len(f) for per in templates for f in per])),
+    }
+
+
+def _predicted_record(
+    cfg: PolyhedraConfig, predictions: dict[str, Any], comparison: Any
+) -> dict[str, Any]:
+    """``summary.json``'s ``predicted_vs_measured``: the prediction's settings and the rows."""
+    return {
+        "settings": {
+            "n_views": cfg.predict_views or cfg.views.n_views,
+            "max_nodes": cfg.predict_nodes,
+            "n_episodes_simulated": cfg.predict_episodes,
+            "ties": "split",
+            "seconds": {exp: p.seconds for exp, p in predictions.items()},
+        },
+        "comparison": comparison,
+    }
 
 
 def _write_figures(
