@@ -93,7 +93,15 @@ def test_benchmark_on_synthetic_tree(tmp_path: Path, turntable_tree: Path, setti
         for h in held.values():
             if "error" not in h:
                 assert set(h["accuracy"]) == {"random", "ig-adaptive"}
-                assert len(h["z"]) == 4 and h["passes"] in (True, False)
+                assert len(h["z"]) == 4
+                # the check: ig-adaptive at least matches random over 1..4 held-out views,
+                # and its per-view IG does not rank the held-out accuracy backwards
+                rho = h["spearman_ig_vs_heldout_accuracy"]
+                matches = h["difference_mean_1_to_k"] >= -1e-12
+                assert h["passes"] is (matches and not (rho is not None and rho < 0))
+    assert summary["headline"]["planner_trusted"] == [
+        r["selection"]["planner_trusted"] for r in summary["replicates"]
+    ]
     # confidence stopping, the planner-value table, predicted against measured, the title
     stop = summary["stopping"]
     assert stop["threshold"] == 0.05 and stop["cap"] == 6
@@ -382,6 +390,9 @@ def test_experiment_runs_on_a_shared_data_layout(tmp_path: Path) -> None:
     rows = exp.claims(on_disk)
     assert len(rows) == 1 and rows[0].claim == "views-pay-on-real-data"
     assert rows[0].verdict in ("reproduced", "partly", "not reproduced")
+    trusted = on_disk["headline"]["runs"]["turntable-known"]["planner_trusted"]
+    assert len(trusted) == 1 and trusted[0] in (True, False)
+    assert ("planner check failed" in rows[0].ours) is (trusted[0] is False)
     with pytest.raises(
         protocol.ExperimentSkipped, match="real multi-view data not found: nothing under"
     ):

@@ -23,3 +23,12 @@ def test_a_paired_cell_of_identical_decisions_says_so() -> None:
     assert "| +0.050 | 0.020 | 2.50 |" in differ
     assert report._diff_cell(0.0, 0.0) == "identical"
     assert report._diff_cell(-0.25, 0.1) == "-0.250 (s.e. 0.100)"
+
+
+def test_a_failed_planner_check_is_said_at_the_top() -> None:
+    assert report._trust_sentence({"planner_trusted": [True, True]}) == ""
+    assert report._trust_sentence({"planner_trusted": [None]}) == ""  # --model given
+    assert report._trust_sentence({}) == ""  # a summary from before the flag
+    every = report._trust_sentence({"planner_trusted": [False]})
+    assert "planner check failed in every replicate" in every and "at random" in every
+    assert "replicate(s) [1]" in report._trust_sentence({"planner_trusted": [True, False]})

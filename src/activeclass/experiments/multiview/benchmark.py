@@ -154,6 +154,8 @@ def _headline(
             if p["policy"] == "ig-adaptive"
         },
         "chosen_models": [rp.chosen for rp in reps],
+        # per replicate: True/False from the planner check (--model auto), None otherwise
+        "planner_trusted": [rp.selection.get("planner_trusted") for rp in reps],
         "stop_at": {
             p["policy"]: {
                 "views": p["views"],

@@ -116,6 +116,8 @@ class MultiviewExperiment(Experiment):
                 + f"; views to 90%: ig-adaptive {v_ig or 'never'}, random {v_rnd or 'never'}; "
                 f"oracle at 2 views {r['oracle_accuracy_at'].get('2', float('nan')):.3f}"
             )
+            if False in r.get("planner_trusted", []):
+                ours += "; the planner check failed on training data (choose views at random)"
             # a gain of 2 s.e. at every k and 90% in fewer views; any 2-s.e. gain is partial;
             # fewer views to 90% alone (within its interval) is not evidence
             verdict = (
@@ -134,6 +136,7 @@ def _digest(s: Mapping[str, Any]) -> dict[str, Any]:
     iv = s["views_to_accuracy_intervals"]
     return {
         "chosen_models": hl["chosen_models"],
+        "planner_trusted": hl.get("planner_trusted", []),
         "single_view_accuracy": hl["single_view_accuracy"],
         "accuracy_at": hl["accuracy_at"],
         "ig_adaptive_minus_random": hl["ig_adaptive_minus_random"],

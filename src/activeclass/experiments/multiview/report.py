@@ -93,8 +93,22 @@ def _intro(summary: dict[str, Any]) -> list[str]:
         f"{cfg['episodes']} episodes per policy and replicate, {ds['n_test_sequences']} test "
         f"sequences (the clusters of every standard error). Models chosen on training data only "
         f"({_rules(summary)}): {', '.join(hl['chosen_models'])}. Single-view test accuracy of "
-        f"the chosen model: {hl['single_view_accuracy']:.3f}.",
+        f"the chosen model: {hl['single_view_accuracy']:.3f}.{_trust_sentence(hl)}",
     ]
+
+
+def _trust_sentence(hl: dict[str, Any]) -> str:
+    """What the planner check said, when it said anything (``--model auto``)."""
+    flags = hl.get("planner_trusted", [])
+    failed = [i for i, t in enumerate(flags) if t is False]
+    if not failed:
+        return ""
+    which = "every replicate" if len(failed) == len(flags) else f"replicate(s) {failed}"
+    return (
+        f" **The planner check failed in {which}**: on held-out training instances no "
+        "candidate's ig-adaptive matched random, so on this data the views should be chosen at "
+        "random; the ig rows below are shown for the record, not as a recommendation."
+    )
 
 
 def _rules(summary: dict[str, Any]) -> str:

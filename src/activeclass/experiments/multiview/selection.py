@@ -11,14 +11,19 @@ candidate's held-out training instances (:func:`~.heldout.heldout_replay`: each 
 seen through the model of the other fold, midway between two training views as a test frame
 is, at twice its angular gap), and scores the candidate by the mean accuracy of
 ``ig-adaptive`` at 1..``k`` views. A candidate passes the **planner check** when, on those
-held-out instances, ``ig-adaptive``'s accuracy averaged over 1..``k`` views is not below
-``random``'s by more than one s.e. (paired per episode, clustered by training sequence; one
-statistic, not ``k`` noisy ones) and its training-only per-view information gain does not rank
-the held-out per-view accuracy backwards (Spearman >= 0, or undefined when either is flat). The choice is the best
-passing candidate; when none passes, the **fallback rule**: the candidate with the best
-held-out ``random`` accuracy at 1..``k`` views, flagged ``planner_trusted = False`` (its
-views should then be chosen at random, not by its information gain). :func:`choose`
-(``--model logloss``) is the former rule, the lowest CV single-view log-loss.
+held-out instances, ``ig-adaptive``'s accuracy averaged over 1..``k`` views is at least
+``random``'s (the paired mean difference, one statistic rather than ``k`` noisy ones, is
+>= 0; its s.e., clustered by training sequence, is reported) and its training-only per-view
+information gain does not rank the held-out per-view accuracy backwards (Spearman >= 0, or
+undefined when either is flat). A planner has to match random on data it was not fitted to
+before it may choose views: "not significantly worse" is too weak a bar on a few dozen
+held-out sequences (on COIL-20 a candidate behind random at every k passed it and lost 0.18
+at one view on the test frames; that rule was changed after seeing that test result). The
+choice is the best passing candidate; when none passes, the **fallback rule**: the candidate
+with the best held-out ``random`` accuracy at 1..``k`` views, flagged ``planner_trusted =
+False``: its views should then be chosen at random, not by its information gain, and the
+report says so beside the ``ig-adaptive`` rows it still shows. :func:`choose` (``--model
+logloss``) is the former rule, the lowest CV single-view log-loss.
 """
 
 from __future__ import annotations
@@ -206,7 +211,7 @@ def decision_score(
     d = (mean_k["ig-adaptive"] - mean_k["random"]).to_numpy(float)
     se_area = cluster_se(d, seq.to_numpy())
     z_area = float(d.mean()) / se_area if se_area > 0 else None
-    never_worse = z_area is None or z_area >= -1.0
+    matches_random = bool(d.mean() >= -1e-12)  # the check: ig-adaptive at least matches random
     return {
         "difference_mean_1_to_k": float(d.mean()),
         "se_mean_1_to_k": float(se_area),
@@ -219,7 +224,7 @@ def decision_score(
         "spearman_ig_vs_heldout_accuracy": float(rho),
         "score": float(np.mean(acc["ig-adaptive"])),
         "random_score": float(np.mean(acc["random"])),
-        "passes": bool(never_worse and not rho < 0),
+        "passes": bool(matches_random and not rho < 0),
         "n_instances": len(inst.rows),
         "n_sequences_left_out": inst.n_left_out,
     }
