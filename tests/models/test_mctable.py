@@ -61,7 +61,10 @@ def test_the_generator_stands_for_the_table_built_from_its_definition() -> None:
     np.testing.assert_array_equal(gen.rows(v, h, j), ref[v, :, h, j])
 
 
-def test_every_objective_equals_the_full_table_path_bit_for_bit() -> None:
+def test_every_objective_equals_the_full_table_path_bit_for_bit(monkeypatch) -> None:
+    import activeclass.models.softscore as softscore
+
+    monkeypatch.setattr(softscore, "_DENSE_SHARE", float("inf"))  # no belief takes the products
     model = _model(seed=1)
     ref = _reference_table(0.7 * model._sample_ll)
     b = _beliefs(model.n_hypotheses, np.random.default_rng(2))
@@ -139,3 +142,32 @@ def test_large_beliefs_gains_from_the_products_equal_the_full_table_path(monkeyp
     np.testing.assert_array_equal(
         model.expected_loss_after(b, loss), model._objective(b, loss, ref)[0]
     )
+
+
+def test_wide_beliefs_take_the_products_and_sharp_ones_the_table(monkeypatch) -> None:
+    """The default rule: a belief holding at least a quarter of the hypotheses (after pruning)
+    takes the products, a sharper one its sub-table (bit for bit each forced path)."""
+    import activeclass.models.softscore as softscore
+
+    model = _model(m=5, c=4, s=3, seed=4)
+    n, cls = model.n_hypotheses, model.classes
+    rng = np.random.default_rng(10)
+    wide = rng.dirichlet(np.ones(n), size=2)
+    sharp = np.zeros((2, n))
+    sharp[:, [0, 7, 13]] = rng.dirichlet(np.ones(3), size=2)  # 3 of 20: under a quarter
+    quarter = np.zeros(n)
+    quarter[:5] = 0.2  # exactly a quarter
+    b = np.vstack([wide, sharp, quarter])
+    default = model.class_information_gain(b, cls), model.information_gain(b)
+    rule = softscore._DENSE_MIN, softscore._DENSE_SHARE
+    monkeypatch.setattr(softscore, "_DENSE_MIN", 0)
+    products = model.class_information_gain(b, cls), model.information_gain(b)
+    monkeypatch.setattr(softscore, "_DENSE_MIN", 1 << 62)
+    monkeypatch.setattr(softscore, "_DENSE_SHARE", float("inf"))
+    table = model.class_information_gain(b, cls), model.information_gain(b)
+    monkeypatch.setattr(softscore, "_DENSE_MIN", rule[0])
+    monkeypatch.setattr(softscore, "_DENSE_SHARE", rule[1])
+    for d, p, t in zip(default, products, table, strict=True):
+        np.testing.assert_array_equal(d[[0, 1, 4]], p[[0, 1, 4]])
+        np.testing.assert_array_equal(d[[2, 3]], t[[2, 3]])
+        np.testing.assert_allclose(p, t, rtol=0, atol=1e-12)

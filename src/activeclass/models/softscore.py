@@ -898,12 +898,13 @@ class SoftScoreModel(ScoreModel):
         The least likely hypotheses holding together at most ``_PRUNE`` of the belief's mass
         are dropped as strata and from the posterior (the rest renormalized): the gain changes
         by about that mass times ``log N``, and a sharp belief costs ``K**2`` instead of
-        ``N**2``. With unknown pose the table is never built: a belief whose table (its
-        support's, or the whole one) has at most ``_DENSE_MIN`` elements reads it from the
-        generator (one view at a time when whole: the same numbers as the whole table, so the
-        same results); a larger one's gains about the hypothesis or the model's classes come
-        from the generator's matrix products (:meth:`PoseTable.dense_terms`, all such beliefs
-        in one product; equal to the table's to rounding, ``1e-12``).
+        ``N**2``. With unknown pose the table is never built: the gains about the hypothesis
+        or the model's classes of a belief holding at least ``_DENSE_SHARE`` of the
+        hypotheses, or whose table would exceed ``_DENSE_MIN`` elements, come from the
+        generator's matrix products (:meth:`PoseTable.dense_terms`, all such beliefs in one
+        product; equal to the table's to rounding, ``1e-12``); a sharper belief (or a loss,
+        or another partition) reads its sub-table from the generator (the same numbers as the
+        whole table).
         """
         single = probs.ndim == 1
         p = probs[None] if single else probs
@@ -926,7 +927,8 @@ class SoftScoreModel(ScoreModel):
             sup = np.sort(order[: min(max(keep, 1), len(b))])
             wide = 2 * len(sup) > len(b)  # a copy would cost more than it saves: zero the rest
             k = len(b) if wide else len(sup)
-            if dense_ok and m * k * k * self.n_samples > _DENSE_MIN:
+            big = k >= _DENSE_SHARE * len(b) or m * k * k * self.n_samples > _DENSE_MIN
+            if dense_ok and big:
                 bs = np.zeros_like(b)
                 bs[sup] = b[sup] / b[sup].sum()
                 dense.append((u, bs))
@@ -971,6 +973,13 @@ _PRUNE = 1e-4
 #: the generator's matrix products instead (measured at N = 1,200, M = 12, S = 8 on the
 #: 2-core machine: the whole-table path 21 s a belief, the products 0.15-0.3 s, both loaded).
 _DENSE_MIN = 1 << 24
+#: Share of the hypotheses a belief's support must hold for its unknown-pose gains to come from
+#: the matrix products whatever the size. The products cost ``M N^2 S`` per belief through BLAS,
+#: the sub-table ``M K^2 S`` through gathers, 15-60 times dearer per element; measured per
+#: belief on the 2-core machine (batches of 16, ``M = 12``, ``S = 8``), the two cost the same at
+#: ``K = N/4`` (N = 60), ``N/6`` (N = 360) and ``N/8`` (N = 1,200) for the class gain, earlier
+#: for the joint one, and a whole belief took 10x longer on the table at every N from 24 to 360.
+_DENSE_SHARE = 0.25
 
 
 def _check_model_args(likelihood: Any, tau: float, pose: str) -> None:
