@@ -156,14 +156,13 @@ LONG_FILES: dict[str, str] = {
     "models/feature.py": "FeatureModel and MonteCarloGain, its Monte Carlo information gain: "
     "the exact and sampled paths share the joint-outcome cache and are tested against each "
     "other",
-    "models/softscore.py": "SoftScoreModel, its score likelihoods and their fits: one model; "
-    "branch realdata-core reworks it (issue 23)",
     "bench/fuzz.py": "one generator per input category, all feeding one classifier of "
     "outcomes; a script, not imported by the library",
     "experiments/sonar/simulator.py": "the forward-looking sonar's physics (rays, hits, "
     "shading, beam pattern, speckle): one rendering pipeline vectorized end to end",
-    "cli/app.py": "the core commands' parsers and handlers; branch users reshapes `plan` "
-    "and start-up (issue 26)",
+    "cli/app.py": "the core commands' parsers and handlers, kept in one module that imports "
+    "nothing heavy at start-up (plan and validate start in under 0.3 s: the startup_plan bench "
+    "row); each handler is split into pure pieces",
 }
 
 

@@ -205,7 +205,8 @@ def test_class_partition_skips_the_pose_view_and_samples_agree() -> None:
 
 
 def test_class_partition_runs_on_a_score_model_and_batched_equals_single() -> None:
-    from activeclass.models.softscore import EmpiricalScoreModel, ScoreKDE
+    from activeclass.models.empirical import EmpiricalScoreModel
+    from activeclass.models.scorelik import ScoreKDE
 
     rng = np.random.default_rng(0)
     m, c, per = 4, 3, 3

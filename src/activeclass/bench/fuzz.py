@@ -883,7 +883,7 @@ def _class_labels(labels: Any, n: int, *, signed: bool = False) -> bool:
 
 
 def _models_input(i: int, rng: np.random.Generator, work: Path) -> None:
-    from activeclass.models.softscore import (
+    from activeclass.models.scorelik import (
         PosteriorRatio,
         ScoreKDE,
         cluster_se,

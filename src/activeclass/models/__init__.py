@@ -9,8 +9,12 @@
   continuous locations (Nadaraya-Watson, Gaussian-process regression).
 - :mod:`~activeclass.models.dependence`: the conditional-independence assumption, a detector of
   dependent features and a merge remedy.
-- :mod:`~activeclass.models.softscore`: :class:`SoftScoreModel`, outcomes are a classifier's score
-  vectors (likelihood from held-out scores, temperature and tempering exponent, Monte Carlo gain).
+- :mod:`~activeclass.models.softscore`: :class:`SoftScoreModel`, outcomes are a classifier's
+  score vectors (a Monte Carlo gain over held-out scores), and the score models' base;
+  :mod:`~activeclass.models.empirical`: :class:`EmpiricalScoreModel`, the self-consistent one
+  (exact objectives over held-out atoms).
+- :mod:`~activeclass.models.scorelik`: their likelihoods (:class:`PosteriorRatio`,
+  :class:`ScoreKDE`) and fits (temperature, tempering exponent, kernel bandwidth).
 - :mod:`~activeclass.models.templates`: :class:`PoseTemplates`, pose-aware likelihood of a
   descriptor by interpolating between training yaws (known and unknown pose).
 
@@ -31,6 +35,7 @@ if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use 
         find_dependent_features,
         merge_features,
     )
+    from activeclass.models.empirical import EmpiricalScoreModel
     from activeclass.models.feature import (
         EXACT_LIMIT,
         Categorical,
@@ -54,19 +59,18 @@ if TYPE_CHECKING:  # what the names are, for type checkers; loaded on first use 
         fit_features,
         fit_visibility,
     )
-    from activeclass.models.softscore import (
-        EmpiricalScoreModel,
+    from activeclass.models.scorelik import (
         PosteriorRatio,
         ScoreKDE,
         ScoreKDEFit,
         ScoreLikelihood,
-        SoftScoreModel,
         classifier_scores,
         cluster_se,
         fit_score_kde,
         fit_tau,
         fit_temperature,
     )
+    from activeclass.models.softscore import SoftScoreModel
     from activeclass.models.templates import (
         PoseTemplates,
         TemplateFit,
@@ -116,17 +120,17 @@ __all__ = [
 
 # Public name -> the module that defines it (nothing heavy loads before a name is used).
 _LAZY: dict[str, str] = {
-    "EmpiricalScoreModel": "activeclass.models.softscore",
-    "PosteriorRatio": "activeclass.models.softscore",
-    "ScoreKDE": "activeclass.models.softscore",
-    "ScoreKDEFit": "activeclass.models.softscore",
-    "ScoreLikelihood": "activeclass.models.softscore",
-    "fit_score_kde": "activeclass.models.softscore",
+    "EmpiricalScoreModel": "activeclass.models.empirical",
+    "PosteriorRatio": "activeclass.models.scorelik",
+    "ScoreKDE": "activeclass.models.scorelik",
+    "ScoreKDEFit": "activeclass.models.scorelik",
+    "ScoreLikelihood": "activeclass.models.scorelik",
+    "fit_score_kde": "activeclass.models.scorelik",
     "SoftScoreModel": "activeclass.models.softscore",
-    "classifier_scores": "activeclass.models.softscore",
-    "cluster_se": "activeclass.models.softscore",
-    "fit_tau": "activeclass.models.softscore",
-    "fit_temperature": "activeclass.models.softscore",
+    "classifier_scores": "activeclass.models.scorelik",
+    "cluster_se": "activeclass.models.scorelik",
+    "fit_tau": "activeclass.models.scorelik",
+    "fit_temperature": "activeclass.models.scorelik",
     "PoseTemplates": "activeclass.models.templates",
     "TemplateFit": "activeclass.models.templates",
     "fit_templates": "activeclass.models.templates",

@@ -37,7 +37,7 @@ from scipy.special import log_softmax, logsumexp
 
 from activeclass._validation import as_float_array
 from activeclass.errors import InvalidArgument, InvalidProblem
-from activeclass.models.softscore import check_score_rows
+from activeclass.models.scorelik import check_score_rows
 
 __all__ = ["PoseTemplates", "TemplateFit", "fit_templates", "gap_shrink", "sequence_grid"]
 

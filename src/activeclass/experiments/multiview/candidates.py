@@ -60,13 +60,9 @@ from activeclass.experiments.multiview.classifiers import (
     heldout_scores,
     make_classifier,
 )
-from activeclass.models.softscore import (
-    EmpiricalScoreModel,
-    PosteriorRatio,
-    SoftScoreModel,
-    fit_score_kde,
-    fit_tau,
-)
+from activeclass.models.empirical import EmpiricalScoreModel
+from activeclass.models.scorelik import PosteriorRatio, fit_score_kde, fit_tau
+from activeclass.models.softscore import SoftScoreModel
 from activeclass.models.templates import fit_templates, sequence_grid
 from activeclass.observation import TabularModel
 

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from scipy.special import log_softmax
 
 from activeclass.errors import InvalidProblem
-from activeclass.models.softscore import classifier_scores, fit_temperature
+from activeclass.models.scorelik import classifier_scores, fit_temperature
 
 __all__ = [
     "CLASSIFIERS",

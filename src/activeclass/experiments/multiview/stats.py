@@ -18,7 +18,7 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy.special import logsumexp
 
-from activeclass.models.softscore import cluster_se
+from activeclass.models.scorelik import cluster_se
 from activeclass.report import views_to_reach
 
 __all__ = [

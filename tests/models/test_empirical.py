@@ -1,4 +1,4 @@
-"""The self-consistent score model (activeclass.models.softscore.EmpiricalScoreModel)."""
+"""The self-consistent score model (activeclass.models.empirical.EmpiricalScoreModel)."""
 
 from __future__ import annotations
 
@@ -8,12 +8,9 @@ from scipy.special import log_softmax
 
 import activeclass as ac
 from activeclass.errors import InvalidArgument, InvalidProblem
-from activeclass.models.softscore import (
-    EmpiricalScoreModel,
-    PosteriorRatio,
-    ScoreKDE,
-    SoftScoreModel,
-)
+from activeclass.models.empirical import EmpiricalScoreModel
+from activeclass.models.scorelik import PosteriorRatio, ScoreKDE
+from activeclass.models.softscore import SoftScoreModel
 
 M, C = 4, 3
 
