@@ -184,3 +184,42 @@ def test_offline_class_order_skips_a_pose_only_view():
     p = ac.Problem(lik, classes=cls)
     assert greedy_order(p, 2).order == (1, 2)
     assert greedy_order(p, 1, target="hypothesis").order == (0,)
+
+
+class _OneHot:
+    """Outcomes one-hot over ``K`` symbols with a table likelihood ``(M, C, K)``."""
+
+    def __init__(self, table: np.ndarray) -> None:
+        self.table = table
+        self.n_views, self.n_classes, self.n_dims = table.shape
+
+    def log_likelihood_all(self, o: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore"):
+            return np.log(self.table[:, :, o.argmax(axis=1)]).transpose(2, 0, 1)
+
+
+@pytest.mark.parametrize("classes", [None, [0, 0, 1]])
+def test_a_score_models_set_gain_from_each_historys_stratum_converges_to_the_exact_one(classes):
+    """A score model whose samples list each outcome as often as its likelihood says (one
+    model): the set objective, asked only for the stratum each history was drawn from, comes
+    within Monte Carlo error of the exact set gain of the same table."""
+    from activeclass.models.softscore import SoftScoreModel
+
+    m, c, k = 3, 3, 4
+    counts = np.ones((m, c, k), dtype=int)  # 7 of 10 on symbol (c + v) % K, 1 on each other
+    for v, cc in itertools.product(range(m), range(c)):
+        counts[v, cc, (cc + v * (v + 1) // 2) % k] = 7
+    samples = np.zeros((m, c, 10, k))
+    for v, cc in itertools.product(range(m), range(c)):
+        samples[v, cc, np.arange(10), np.repeat(np.arange(k), counts[v, cc])] = 1.0
+    table = counts / 10.0  # (M, C, K)
+    soft = ac.Problem(SoftScoreModel(_OneHot(table), samples), classes=classes)
+    exact = ac.Problem(table.transpose(0, 2, 1), classes=classes)
+    for views in ([0], [1, 2], [0, 1, 2]):
+        want = set_information_gain(exact, views)
+        got = [
+            set_information_gain(soft, views, n_samples=4096, rng=np.random.default_rng(s))
+            for s in range(3)
+        ]
+        assert want > 0.05
+        np.testing.assert_allclose(np.mean(got), want, rtol=0, atol=0.01)

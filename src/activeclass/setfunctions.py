@@ -14,7 +14,12 @@ while there are at most ``max_tuples`` of them (exact), otherwise ``n_samples`` 
 stays on samples; lazy evaluation then refreshes every candidate each round, because sampled
 gains are not submodular). A model that cannot be tabulated (continuous features) is sampled from the
 start through the observation-model protocol (``sample``, ``log_likelihood`` and the model's own
-one-step ``information_gain``). Gains are reduced with elementwise sums along fixed axes, so the gain of a
+one-step ``information_gain``). Each sample is a history drawn jointly with its hypothesis, so a
+model that gives the gain of one stratum (``stratum_information_gain``, the score models) is
+asked only for the stratum each history was drawn from: the same expectation when the samples
+and the likelihood are one model, at ``M S N`` per history instead of the ``M S K^2`` of the
+model's whole stratified sum (with unknown pose at ``N = 1,200`` the difference between minutes
+and hours a plan). Gains are reduced with elementwise sums along fixed axes, so the gain of a
 view does not depend on which other views are evaluated with it: lazy and plain greedy see
 bit-identical numbers and choose identical orders, in the exact and in the sampled regime.
 """
@@ -82,6 +87,7 @@ class SetGain:
 
         self._classes = problem.classes if target_is_class(problem, target) else None
         self._class_gains: tuple[int, NDArray[np.float64]] | None = None
+        self._model_gains: tuple[int, NDArray[np.float64]] | None = None
         try:
             table = problem.tabular()  # compiles an enumerable feature model
         except (InvalidProblem, LimitExceeded):
@@ -132,10 +138,7 @@ class SetGain:
         if self._classes is not None:
             return self._class_set_gains()[v]
         if self._lik is None:
-            # one-step gains of every sampled posterior from the model itself (all views at once,
-            # so a view's value never depends on which others are asked for)
-            per_all = np.asarray(self._model.information_gain(self._post))[:, v]
-            return np.maximum((self._w[:, None] * per_all).sum(axis=0), 0.0)
+            return self._model_set_gains()[v]
         lik, cond_h = self._lik, self._cond
         assert lik is not None and cond_h is not None  # internal: the tabular branch
         s, n = self._post.shape
@@ -152,16 +155,32 @@ class SetGain:
 
     def _class_set_gains(self) -> NDArray[np.float64]:
         """Marginal ``I(C; O_m | O_A, b)`` of every view (all at once, kept until the next add)."""
+        if self._lik is None:
+            return self._model_set_gains()
         key = len(self.views)
         if self._class_gains is None or self._class_gains[0] != key:
             assert self._classes is not None
-            if self._lik is None:
-                per = self._model.class_information_gain(self._post, self._classes)  # type: ignore[attr-defined]
-            else:
-                per = self._problem.tabular().class_information_gain(self._post, self._classes)
+            per = self._problem.tabular().class_information_gain(self._post, self._classes)
             per = np.asarray(per)  # (S, M) one-step class gain of each posterior
             self._class_gains = (key, np.maximum((self._w[:, None] * per).sum(axis=0), 0.0))
         return self._class_gains[1]
+
+    def _model_set_gains(self) -> NDArray[np.float64]:
+        """Marginal gains of every view from the model itself (all views at once, so a view's
+        value never depends on which others are asked for; kept until the next add): each
+        history's stratum when the model gives it, else each posterior's whole one-step gain."""
+        key = len(self.views)
+        if self._model_gains is None or self._model_gains[0] != key:
+            stratum = getattr(self._model, "stratum_information_gain", None)
+            if stratum is not None:
+                per = stratum(self._post, self._h, self._classes)
+            elif self._classes is not None:
+                per = self._model.class_information_gain(self._post, self._classes)  # type: ignore[attr-defined]
+            else:
+                per = self._model.information_gain(self._post)
+            gain = np.maximum((self._w[:, None] * np.asarray(per)).sum(axis=0), 0.0)
+            self._model_gains = (key, gain)
+        return self._model_gains[1]
 
     def add(self, view: int) -> float:
         """Add ``view`` to the set; returns its marginal gain."""

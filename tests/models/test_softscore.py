@@ -330,3 +330,33 @@ def test_an_unknown_pose_model_too_large_to_build_is_refused_first():
     with pytest.raises(LimitExceeded, match=r"samples: the samples' log-likelihoods of shape "
                                             r"\(20000, 2, 1, 20000, 2\) has 1600000000 elements"):  # fmt: skip
         SoftScoreModel(lik, np.zeros((20000, 2, 1, 2)), pose="unknown")
+
+
+@pytest.mark.parametrize("pose", ["known", "unknown"])
+def test_the_strata_gains_weighted_by_the_belief_sum_to_the_gain(pose: str) -> None:
+    from activeclass.models._mctable import stratified
+
+    rng = np.random.default_rng(11)
+    m, c, s = 4, 3, 5
+    lik = PosteriorRatio(1.2, np.log(np.full(c, 1.0 / c)), m)
+    model = SoftScoreModel(lik, rng.normal(scale=2.0, size=(m, c, s, c)), tau=0.7, pose=pose)
+    n = model.n_hypotheses
+    table = model.mc_table
+    b = np.vstack([rng.dirichlet(np.ones(n), size=3), rng.dirichlet(np.full(n, 0.1), size=2)])
+    b[4, :2] = 0.0  # a belief that rules hypotheses out
+    b[4] /= b[4].sum()
+    every = np.arange(n)
+    # the model's own classes (with unknown pose the rotated-slab path), none, another partition
+    for cls in (None, model.classes, every % 2):
+        per = np.stack([model.stratum_information_gain(b, np.full(len(b), h), cls) for h in every])
+        for i, bi in enumerate(b):
+            want = stratified(table, bi, None, cls)[0]  # the whole table, no pruning
+            np.testing.assert_allclose(bi @ per[:, i], want, rtol=0, atol=1e-12)
+        one = model.stratum_information_gain(b[0], 1, cls)  # one belief, one hypothesis
+        np.testing.assert_allclose(one, per[1, 0], rtol=0, atol=1e-14)
+    with pytest.raises(InvalidArgument, match="hypotheses: expected one per belief"):
+        model.stratum_information_gain(b, [0, 1])
+    with pytest.raises(InvalidArgument, match=r"hypotheses: hypothesis indices must be in \[0, "):
+        model.stratum_information_gain(b[0], n)
+    with pytest.raises(InvalidArgument, match="classes: expected shape"):
+        model.stratum_information_gain(b[0], 0, np.zeros(2, dtype=int))

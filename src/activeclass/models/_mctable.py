@@ -238,6 +238,47 @@ class PoseTable:
         self._fix_tiny(terms, probs, by_class, self._strata(z < _TINY))
         return terms
 
+    def stratum_gains(
+        self, probs: NDArray[np.float64], hypotheses: NDArray[np.intp], by_class: bool
+    ) -> NDArray[np.float64]:
+        """``(B, M)``: per belief ``probs[i]``, the mean over the samples of hypothesis
+        ``hypotheses[i]`` of ``H(b) - H(post)`` (``by_class``: about the class ``h // M``) at
+        every action; :func:`stratified_terms` of that one stratum, to rounding.
+
+        Hypothesis ``(c, s0)`` seen by action ``r`` shows view ``a = (r + s0) mod M``, and its
+        sample ``j``'s log-likelihood under ``(c', s')`` is ``ll[a, c, j, (r + s') mod M, c']``:
+        the slab ``ll[a, c, j]`` read at view ``u = (r + s') mod M``. So the belief is rotated
+        instead of the slab (``b(c', (u - r) mod M)`` beside ``ll[a, c, j, u, c']``) and each
+        history's rows are ``M`` contiguous slabs, not a gather over every hypothesis.
+        """
+        m, c, s = self._m, self._c, self._s
+        out = np.empty((len(probs), m))
+        r = np.arange(m)
+        u_minus_r = (r[None, :] - r[:, None]) % m  # [r, u] -> (u - r) mod M
+        step = max(1, _CHUNK // (m * s * m * c))
+        for i in range(0, len(probs), step):
+            pb, hb = probs[i : i + step], hypotheses[i : i + step]
+            k = len(pb)
+            a = (r[None, :] + (hb % m)[:, None]) % m  # (k, M_r) view of the stratum's samples
+            slabs = self._ll[a, (hb // m)[:, None]]  # (k, M_r, S, M_u, C)
+            with np.errstate(divide="ignore"):
+                logb = np.log(pb).reshape(k, c, m)
+            rot = logb[:, :, u_minus_r].transpose(0, 2, 3, 1)  # (k, M_r, M_u, C)
+            joint = slabs + rot[:, :, None]
+            top = joint.max(axis=(-2, -1), keepdims=True)
+            joint -= np.where(np.isfinite(top), top, 0.0)
+            np.maximum(joint, -745.0, out=joint)
+            ex = np.exp(joint)
+            z = ex.sum(axis=(-2, -1))  # (k, M_r, S)
+            if by_class:
+                h_post = np.log(z) + entr(ex.sum(axis=-2)).sum(axis=-1) / z
+                h_prior = entr(pb.reshape(k, c, m).sum(axis=2)).sum(axis=1)
+            else:
+                h_post = np.log(z) - (ex * joint).sum(axis=(-2, -1)) / z
+                h_prior = entr(pb).sum(axis=1)
+            out[i : i + step] = (h_prior[:, None, None] - h_post).mean(axis=2)
+        return out
+
     def _strata(self, per_outcome: NDArray[Any]) -> NDArray[Any]:
         """``(n_out, B, M_r)`` values per outcome ``(a, c, j)`` and rotation -> ``(B, M_r, N,
         S)`` per stratum ``(c, s)``: rotation ``r`` draws stratum ``(c, s)``'s samples at view

@@ -73,13 +73,14 @@ from activeclass.models.scorelik import (
     ScoreKDEFit,
     ScoreLikelihood,
     _check_scores,
+    _indices,
     classifier_scores,
     cluster_se,
     fit_score_kde,
     fit_tau,
     fit_temperature,
 )
-from activeclass.observation import check_table_size
+from activeclass.observation import check_table_size, neg_xlogx
 
 __all__ = [
     "PosteriorRatio",
@@ -413,6 +414,78 @@ class SoftScoreModel(ScoreModel):
         value, se = self._objective(p, None, table, cls)
         return MonteCarloEstimate(value, se, np.zeros(self._m, dtype=bool), s)
 
+    def stratum_information_gain(
+        self,
+        probs: ArrayLike,
+        hypotheses: ArrayLike,
+        classes: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """The gain of every view in one stratum: ``(B, M)``, for each belief ``probs[i]`` the
+        mean over the stored samples ``o_{m,h,s}`` of hypothesis ``h = hypotheses[i]`` of
+        ``H(b) - H(b(. | o_{m,h,s}))`` (about the partition ``classes`` ``(N,)`` when given).
+
+        :meth:`information_gain` is the sum of these terms over the strata weighted by the
+        belief, ``sum_h b(h) stratum(b, h)`` (there with the least likely ``1e-4`` of the
+        mass pruned); one stratum costs ``M S N`` instead of ``M S K^2``. The offline set
+        objective (:class:`~activeclass.setfunctions.SetGain`) averages it over sampled
+        histories, each at the hypothesis it was drawn from.
+        """
+        p = as_float_array("probs", probs, ndim=(1, 2))
+        single = p.ndim == 1
+        p = p[None] if single else p
+        if p.shape[-1] != self._n:
+            raise InvalidProblem(f"probs: expected {self._n} hypotheses, got shape {p.shape}")
+        h = _indices("hypotheses", hypotheses, self._n, "hypothesis").reshape(-1)
+        if h.shape != (len(p),):
+            raise InvalidArgument(
+                f"hypotheses: expected one per belief ({len(p)}), got shape {h.shape}"
+            )
+        order: NDArray[np.intp] | None = None
+        starts = np.zeros(0, dtype=np.intp)
+        gen = self._pose_table
+        if classes is not None:
+            cls = np.asarray(classes, dtype=np.intp)
+            if cls.shape != (self._n,):
+                raise InvalidArgument(f"classes: expected shape ({self._n},), got {cls.shape}")
+            if gen is not None and np.array_equal(cls, gen.classes):
+                out_gen: NDArray[np.float64] = gen.stratum_gains(p, h, True)
+                return out_gen[0] if single else out_gen
+            order = np.argsort(cls, kind="stable")
+            starts = np.unique(cls[order], return_index=True)[1]
+        elif gen is not None:
+            out_joint: NDArray[np.float64] = gen.stratum_gains(p, h, False)
+            return out_joint[0] if single else out_joint
+        m, s, n = self._m, self.n_samples, self._n
+        out = np.empty((len(p), m))
+        step = max(1, _STRATUM_CHUNK // (m * s * n))
+        vj = np.arange(m * s)
+        for i in range(0, len(p), step):
+            pb, hb = p[i : i + step], h[i : i + step]
+            k = len(pb)
+            v, j = np.tile(vj // s, k), np.tile(vj % s, k)
+            hh = np.repeat(hb, m * s)
+            if self._pose_table is not None:
+                rows = self._pose_table.rows(v, hh, j)
+            else:
+                assert self._table is not None  # internal: known pose builds its table
+                rows = self._table[v, :, hh, j]
+            with np.errstate(divide="ignore"):
+                joint = rows.reshape(k, m, s, n) + np.log(pb)[:, None, None, :]
+            top = joint.max(axis=-1, keepdims=True)
+            joint -= np.where(np.isfinite(top), top, 0.0)
+            np.maximum(joint, -745.0, out=joint)
+            ex = np.exp(joint)
+            z = ex.sum(axis=-1)
+            if order is None:
+                h_post = np.log(z) - (ex * joint).sum(axis=-1) / z
+                h_prior = neg_xlogx(pb).sum(axis=-1)
+            else:
+                ec = np.add.reduceat(ex[..., order], starts, axis=-1)
+                h_post = np.log(z) + neg_xlogx(ec).sum(axis=-1) / z
+                h_prior = neg_xlogx(np.add.reduceat(pb[:, order], starts, axis=-1)).sum(axis=-1)
+            out[i : i + step] = (h_prior[:, None, None] - h_post).mean(axis=2)
+        return out[0] if single else out
+
     def _objective(
         self,
         probs: NDArray[np.float64],
@@ -508,6 +581,8 @@ _DENSE_MIN = 1 << 24
 #: ``K = N/4`` (N = 60), ``N/6`` (N = 360) and ``N/8`` (N = 1,200) for the class gain, earlier
 #: for the joint one, and a whole belief took 10x longer on the table at every N from 24 to 360.
 _DENSE_SHARE = 0.25
+#: Floats of one chunk's ``(B, M, S, N)`` temporaries in :meth:`SoftScoreModel.stratum_information_gain`.
+_STRATUM_CHUNK = 1 << 22
 
 
 def _check_model_args(likelihood: Any, tau: float, pose: str) -> None:
