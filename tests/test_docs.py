@@ -340,7 +340,7 @@ def test_readme_numbers_are_copied_into_the_paper_page(site: Build) -> None:
     html = (site.out / "guide" / "paper.html").read_text("utf-8")
     readme = (ROOT / "README.md").read_text("utf-8")
     # a number from each README table the page copies
-    for needle in ["+113% at 1 view", "worst ratio 0.955", "+0.003 (0.024) / -0.002 (0.023)"]:
+    for needle in ["+113% at 1 view", "worst ratio 0.955", "+0.047 (0.029) / +0.006 (0.026)"]:
         assert needle in readme and needle in html, needle
 
 
