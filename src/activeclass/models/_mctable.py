@@ -42,7 +42,14 @@ from scipy.special import entr
 
 from activeclass.observation import check_table_size
 
-__all__ = ["PoseTable", "reduce_terms", "stratified", "stratified_terms"]
+__all__ = [
+    "PoseTable",
+    "class_groups",
+    "reduce_terms",
+    "shifted_exp",
+    "stratified",
+    "stratified_terms",
+]
 
 #: ``z`` below this (the likelihoods of the belief's hypotheses under an outcome, relative to
 #: the outcome's most likely hypothesis) is recomputed in log space: products near the
@@ -50,6 +57,29 @@ __all__ = ["PoseTable", "reduce_terms", "stratified", "stratified_terms"]
 _TINY = 1e-250
 #: Bound the temporaries of one product to about this many floats.
 _CHUNK = 1 << 22
+
+
+def shifted_exp(
+    joint: NDArray[np.float64], axis: int | tuple[int, ...]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(ex, z)`` of log masses ``joint`` over the hypotheses along ``axis``: ``joint`` is
+    shifted in place so its largest is 0 (a row that is all ``-inf`` stays as it is) and
+    clamped at ``-745`` (``exp(-745)`` is the smallest double: it keeps ``0 * -inf`` out of the
+    sums), ``ex = exp(joint)`` and ``z`` its sum along ``axis``."""
+    top = joint.max(axis=axis, keepdims=True)
+    joint -= np.where(np.isfinite(top), top, 0.0)
+    np.maximum(joint, -745.0, out=joint)
+    ex = np.exp(joint)
+    return ex, ex.sum(axis=axis)
+
+
+def class_groups(classes: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``(order, starts)``: the hypotheses sorted by class (stable) and where each class
+    begins, for ``np.add.reduceat(x[..., order], starts, axis=-1)`` class sums. Any labels:
+    a pruned support may miss whole classes, which
+    :func:`activeclass._classes.class_layout` (every class non-empty) does not allow."""
+    order = np.argsort(classes, kind="stable")
+    return order, np.unique(classes[order], return_index=True)[1]
 
 
 def stratified_terms(
@@ -64,15 +94,9 @@ def stratified_terms(
     the posterior. The reference every fast path is tested against."""
     with np.errstate(divide="ignore"):
         joint = table + np.log(b)[None, :, None, None]  # (M, K', K, S)
-    top = joint.max(axis=1, keepdims=True)
-    joint -= np.where(np.isfinite(top), top, 0.0)
-    # exp(-745) is the smallest double: clamping keeps 0 * -inf out of the sums
-    np.maximum(joint, -745.0, out=joint)
-    ex = np.exp(joint)
-    z = ex.sum(axis=1)  # (M, K, S)
+    ex, z = shifted_exp(joint, 1)  # z: (M, K, S)
     if loss is None and classes is not None:
-        order = np.argsort(classes, kind="stable")
-        _, starts = np.unique(classes[order], return_index=True)
+        order, starts = class_groups(classes)
         ec = np.add.reduceat(ex[:, order], starts, axis=1)  # (M, C', K, S) class masses
         # H(post_C) = log z - sum_c e_c log e_c / z  (e_c the class sums of ex, z their total)
         h_post = np.log(z) + entr(ec).sum(axis=1) / z
@@ -265,11 +289,7 @@ class PoseTable:
                 logb = np.log(pb).reshape(k, c, m)
             rot = logb[:, :, u_minus_r].transpose(0, 2, 3, 1)  # (k, M_r, M_u, C)
             joint = slabs + rot[:, :, None]
-            top = joint.max(axis=(-2, -1), keepdims=True)
-            joint -= np.where(np.isfinite(top), top, 0.0)
-            np.maximum(joint, -745.0, out=joint)
-            ex = np.exp(joint)
-            z = ex.sum(axis=(-2, -1))  # (k, M_r, S)
+            ex, z = shifted_exp(joint, (-2, -1))  # z: (k, M_r, S)
             if by_class:
                 h_post = np.log(z) + entr(ex.sum(axis=-2)).sum(axis=-1) / z
                 h_prior = entr(pb.reshape(k, c, m).sum(axis=2)).sum(axis=1)
@@ -314,10 +334,7 @@ class PoseTable:
             p = probs[b]
             with np.errstate(divide="ignore"):
                 joint = self.rows(r, h, j) + np.log(p)
-            top = joint.max(axis=1, keepdims=True)
-            joint = np.maximum(joint - np.where(np.isfinite(top), top, 0.0), -745.0)
-            ex = np.exp(joint)
-            zz = ex.sum(axis=1)
+            ex, zz = shifted_exp(joint, 1)
             if by_class:
                 ec = ex.reshape(len(b), c, m).sum(axis=2)
                 h_post = np.log(zz) + entr(ec).sum(axis=1) / zz

@@ -65,7 +65,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from activeclass._validation import as_float_array
 from activeclass.errors import InvalidArgument, InvalidProblem
-from activeclass.models._mctable import PoseTable, reduce_terms, stratified
+from activeclass.models._mctable import (
+    PoseTable,
+    class_groups,
+    reduce_terms,
+    shifted_exp,
+    stratified,
+)
 from activeclass.models.feature import MonteCarloEstimate
 from activeclass.models.scorelik import (
     PosteriorRatio,
@@ -450,8 +456,7 @@ class SoftScoreModel(ScoreModel):
             if gen is not None and np.array_equal(cls, gen.classes):
                 out_gen: NDArray[np.float64] = gen.stratum_gains(p, h, True)
                 return out_gen[0] if single else out_gen
-            order = np.argsort(cls, kind="stable")
-            starts = np.unique(cls[order], return_index=True)[1]
+            order, starts = class_groups(cls)
         elif gen is not None:
             out_joint: NDArray[np.float64] = gen.stratum_gains(p, h, False)
             return out_joint[0] if single else out_joint
@@ -471,11 +476,7 @@ class SoftScoreModel(ScoreModel):
                 rows = self._table[v, :, hh, j]
             with np.errstate(divide="ignore"):
                 joint = rows.reshape(k, m, s, n) + np.log(pb)[:, None, None, :]
-            top = joint.max(axis=-1, keepdims=True)
-            joint -= np.where(np.isfinite(top), top, 0.0)
-            np.maximum(joint, -745.0, out=joint)
-            ex = np.exp(joint)
-            z = ex.sum(axis=-1)
+            ex, z = shifted_exp(joint, -1)
             if order is None:
                 h_post = np.log(z) - (ex * joint).sum(axis=-1) / z
                 h_prior = neg_xlogx(pb).sum(axis=-1)
