@@ -42,7 +42,11 @@ def _beliefs(n: int, rng: np.random.Generator) -> np.ndarray:
     sharp = rng.dirichlet(np.full(n, 0.05), size=3)  # most mass on a few: the sub-table path
     zeros = wide[0].copy()
     zeros[: n // 2] = 0.0
-    return np.vstack([wide, sharp, zeros / zeros.sum(), np.full(n, 1.0 / n)])
+    middle = wide[1].copy()  # a class in the middle not held (its strata and posterior terms)
+    middle[n // 3 : 2 * n // 3] = 0.0
+    return np.vstack(
+        [wide, sharp, zeros / zeros.sum(), middle / middle.sum(), np.full(n, 1.0 / n)]
+    )
 
 
 def test_the_generator_stands_for_the_table_built_from_its_definition() -> None:
@@ -92,6 +96,10 @@ def test_every_objective_equals_the_full_table_path_bit_for_bit(monkeypatch) -> 
     rows = model.sample_log_likelihood(views, hyps, rng=np.random.default_rng(6))
     j = np.random.default_rng(6).integers(3, size=30)
     np.testing.assert_array_equal(rows, ref[views, :, hyps, j])
+    # and a subset of columns is those columns of the same draws
+    cols = np.array([0, 3, 4, 11])
+    sub = model.sample_log_likelihood(views, hyps, rng=np.random.default_rng(6), columns=cols)
+    np.testing.assert_array_equal(sub, ref[views, :, hyps, j][:, cols])
 
 
 def test_dense_terms_equal_the_log_space_reference() -> None:

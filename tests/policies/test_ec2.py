@@ -223,6 +223,44 @@ def test_class_partition_runs_on_a_score_model_and_batched_equals_single() -> No
         assert a.view.tolist() == b.view.tolist()
 
 
+@pytest.mark.parametrize("pose", ["known", "unknown"])
+@pytest.mark.parametrize("kind", ["soft", "empirical"])
+def test_sampled_class_gains_read_only_the_support_to_the_same_bits(
+    pose: str, kind: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import activeclass.policies.ec2 as ec2
+    from activeclass.models.empirical import EmpiricalScoreModel
+    from activeclass.models.scorelik import PosteriorRatio, ScoreKDE
+    from activeclass.models.softscore import SoftScoreModel
+
+    rng = np.random.default_rng(1)
+    m, c, per = 4, 5, 3
+    if kind == "soft":
+        lik = PosteriorRatio(1.0, np.log(np.full(c, 1.0 / c)), m)
+        model = SoftScoreModel(lik, rng.normal(scale=2.0, size=(m, c, 6, c)), tau=0.8, pose=pose)
+    else:
+        lab = np.repeat(np.arange(c), m * per)
+        view = np.tile(np.repeat(np.arange(m), per), c)
+        s = rng.normal(size=(len(lab), c)) + 2.0 * np.eye(c)[lab] * (1 + view[:, None] % 2)
+        kde = ScoreKDE(s, lab, view, c, m, temperature=0.7, bandwidth=0.4, floor=0.2)
+        model = EmpiricalScoreModel.from_kde(kde, pose=pose)
+    p = ac.Problem(model, classes=model.classes)
+    n = p.n_hypotheses
+    probs = rng.dirichlet(np.full(n, 0.3), size=6)
+    probs[:4, 1:-1] = 0.0  # sharp beliefs (two classes held): the support path
+    probs /= probs.sum(axis=1, keepdims=True)
+    ctx = ac.policies.history_context(p, [])
+    pol = EC2(mode="sampled", n_samples=16, seed=3)
+    pol.reset(p, rng=np.random.default_rng(0))
+    with np.errstate(divide="ignore"):
+        beliefs = [ac.Belief.from_normalized(np.log(q[None])) for q in probs]
+    fast = np.concatenate([pol.gains(p, b, ctx)[0] for b in beliefs])
+    monkeypatch.setattr(ec2, "_takes_columns", lambda fn: False)
+    slow = np.concatenate([pol.gains(p, b, ctx)[0] for b in beliefs])
+    np.testing.assert_array_equal(fast, slow)
+    assert (fast[:4] > 0).any()
+
+
 def test_class_partition_bad_arguments() -> None:
     with pytest.raises(ac.InvalidArgument, match="partition = 'pose'"):
         EC2(partition="pose")

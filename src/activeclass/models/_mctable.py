@@ -57,6 +57,12 @@ __all__ = [
 _TINY = 1e-250
 #: Bound the temporaries of one product to about this many floats.
 _CHUNK = 1 << 22
+#: Floats of each per-class temporary of the class path of :meth:`PoseTable.dense_terms`
+#: (256 KiB: a block of rows stays in the core's cache while the classes are summed).
+_CACHE = 1 << 15
+#: ``x log x`` is read as ``x log max(x, _LOG_FLOOR)``: exactly 0 at ``x = 0``, and off by
+#: under ``1e-297`` for the subnormal ``x`` below it.
+_LOG_FLOOR = 1e-300
 
 
 def shifted_exp(
@@ -184,14 +190,23 @@ class PoseTable:
         return np.ascontiguousarray(self.sub(np.arange(self.shape[1], dtype=np.intp)))
 
     def rows(
-        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], samples: NDArray[np.intp]
+        self,
+        views: NDArray[np.intp],
+        hypotheses: NDArray[np.intp],
+        samples: NDArray[np.intp],
+        columns: NDArray[np.intp] | None = None,
     ) -> NDArray[np.float64]:
-        """``T[views, :, hypotheses, samples]``, shape ``(B, N)``."""
+        """``T[views, :, hypotheses, samples]``, shape ``(B, N)``; with ``columns`` (hypothesis
+        indices ``(K,)``) only those, ``(B, K)``: the same numbers, read without the rest."""
         m = self._m
         v = np.asarray(views, dtype=np.intp)[:, None, None]
         h = np.asarray(hypotheses, dtype=np.intp)[:, None, None]
         j = np.asarray(samples, dtype=np.intp)[:, None, None]
         a = (v + h % m) % m
+        if columns is not None:
+            col = np.asarray(columns, dtype=np.intp)[None, None, :]
+            out = self._ll[a, h // m, j, (v + col % m) % m, col // m]  # (B, 1, K)
+            return np.ascontiguousarray(out[:, 0])
         vv = (v + np.arange(m)[None, None, :]) % m  # (B, 1, M): view of h' = (c', s')
         cc = np.arange(self._c)[None, :, None]
         out = self._ll[a, h // m, j, vv, cc]  # (B, C, M)
@@ -219,48 +234,79 @@ class PoseTable:
         """``H(b) - H(post)`` (``by_class``: about the class ``h // M``) of every view, stratum
         and sample, ``(B, M, N, S)``, for beliefs ``probs`` ``(B, N)`` by matrix products (see
         the module docstring); the same numbers as :func:`stratified_terms` over :meth:`full`
-        to rounding."""
+        to rounding.
+
+        About the class, each belief reads only the classes it holds (``C'`` of them), as
+        outcomes (its strata) and as posterior terms: the others' terms are exact zeros, so a
+        belief costs ``C'^2 M^2 S`` products and logarithms instead of ``C^2 M^2 S``."""
+        if by_class:
+            return np.stack([self._class_terms(b) for b in probs])
         m, c, s = self._m, self._c, self._s
         n_out, n = m * c * s, m * c
         step = max(1, _CHUNK // (n_out * m))
         if len(probs) > step:  # bound the (M C S, B M) temporaries
             return np.concatenate(
-                [
-                    self.dense_terms(probs[i : i + step], by_class)
-                    for i in range(0, len(probs), step)
-                ]
+                [self.dense_terms(probs[i : i + step], False) for i in range(0, len(probs), step)]
             )
         b_n = len(probs)
         rot = (np.arange(m)[:, None] - np.arange(m)[None, :]) % m  # [v, r] -> s'
         rv = probs.reshape(b_n, c, m)[:, :, rot]  # (B, C, M_v, M_r): b(c', (v - r) % M)
-        h_post = np.empty((n_out, b_n, m))
-        z = np.empty((n_out, b_n, m))
-        if by_class:
-            blocks = self._block("class")  # (C, n_out, M_v)
-            rc = np.ascontiguousarray(rv.transpose(1, 2, 0, 3).reshape(c, m, b_n * m))
-            step = max(1, _CHUNK // max(1, c * b_n * m))
-            for i in range(0, n_out, step):
-                e = np.matmul(blocks[:, i : i + step], rc)  # (C, rows, B * M)
-                zi = e.sum(axis=0)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    h = np.log(zi) + entr(e).sum(axis=0) / zi
-                h_post[i : i + step] = h.reshape(-1, b_n, m)
-                z[i : i + step] = zi.reshape(-1, b_n, m)
-            h_prior = entr(probs.reshape(b_n, c, m).sum(axis=2)).sum(axis=1)
-        else:
-            lik, xlogx = self._block("lik"), self._block("xlogx")
-            r = np.ascontiguousarray(rv.transpose(2, 1, 0, 3).reshape(n, b_n * m))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                rlogr = np.where(r > 0, r * np.log(r), 0.0)
-            zz = lik @ r  # (n_out, B * M)
-            g = xlogx @ r + lik @ rlogr
-            with np.errstate(divide="ignore", invalid="ignore"):
-                h_post[:] = (np.log(zz) - g / zz).reshape(n_out, b_n, m)
-            z[:] = zz.reshape(n_out, b_n, m)
-            h_prior = entr(probs).sum(axis=1)
+        lik, xlogx = self._block("lik"), self._block("xlogx")
+        r = np.ascontiguousarray(rv.transpose(2, 1, 0, 3).reshape(n, b_n * m))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rlogr = np.where(r > 0, r * np.log(r), 0.0)
+        zz = lik @ r  # (n_out, B * M)
+        g = xlogx @ r + lik @ rlogr
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h_post = (np.log(zz) - g / zz).reshape(n_out, b_n, m)
+        z = zz.reshape(n_out, b_n, m)
+        h_prior = entr(probs).sum(axis=1)
         terms = self._strata(h_prior[None, :, None] - h_post)  # (B, M, N, S)
-        self._fix_tiny(terms, probs, by_class, self._strata(z < _TINY))
+        self._fix_tiny(terms, probs, False, self._strata(z < _TINY))
         return terms
+
+    def _class_terms(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`dense_terms` about the class of one belief ``p`` ``(N,)``, ``(M, N, S)``."""
+        m, c, s = self._m, self._c, self._s
+        held = np.flatnonzero(p.reshape(c, m).sum(axis=1) > 0)
+        k = len(held)
+        blocks = self._block("class")  # (C', n_out, M_v), rows (a, c, j)
+        if k < c:  # the held classes' rows and columns
+            b5 = blocks.reshape(c, m, c, s, m)
+            blocks = np.take(np.take(b5, held, axis=0), held, axis=2).reshape(k, m * k * s, m)
+        rot = (np.arange(m)[:, None] - np.arange(m)[None, :]) % m  # [v, r] -> s'
+        rc = np.ascontiguousarray(p.reshape(c, m)[held][:, rot])  # (C', M_v, M_r)
+        n_out = m * k * s
+        h_post = np.empty((n_out, 1, m))
+        z = np.empty((n_out, 1, m))
+        # one class at a time over a block of rows that stays in cache: e_c' (rows, M_r), its
+        # sum z and sum e log e accumulate in place (the (C', rows, M_r) products are never
+        # held; the class sums add in the order of a sum over that axis)
+        step = max(1, _CACHE // m)
+        e, lg = np.empty((2, min(step, n_out), m))
+        for i in range(0, n_out, step):
+            rows = min(step, n_out - i)
+            ei, li = e[:rows], lg[:rows]
+            zi = np.zeros((rows, m))
+            acc = np.zeros((rows, m))
+            for j in range(k):
+                np.matmul(blocks[j, i : i + rows], rc[j], out=ei)
+                zi += ei
+                np.maximum(ei, _LOG_FLOOR, out=li)  # 0 log 0 = 0 (and e >= 0)
+                np.log(li, out=li)
+                li *= ei
+                acc += li
+            with np.errstate(divide="ignore", invalid="ignore"):
+                h_post[i : i + rows, 0] = np.log(zi) - acc / zi
+            z[i : i + rows, 0] = zi
+        h_prior = entr(p.reshape(c, m).sum(axis=1)).sum()
+        cols = (held[:, None] * m + np.arange(m)[None, :]).ravel()  # the held classes' strata
+        terms = np.zeros((1, m, m * c, s))
+        terms[:, :, cols] = self._strata(h_prior - h_post, k)
+        tiny = np.zeros(terms.shape, dtype=bool)
+        tiny[:, :, cols] = self._strata(z < _TINY, k)
+        self._fix_tiny(terms, p[None], True, tiny)
+        return terms[0]
 
     def stratum_gains(
         self, probs: NDArray[np.float64], hypotheses: NDArray[np.intp], by_class: bool
@@ -299,11 +345,12 @@ class PoseTable:
             out[i : i + step] = (h_prior[:, None, None] - h_post).mean(axis=2)
         return out
 
-    def _strata(self, per_outcome: NDArray[Any]) -> NDArray[Any]:
+    def _strata(self, per_outcome: NDArray[Any], c: int | None = None) -> NDArray[Any]:
         """``(n_out, B, M_r)`` values per outcome ``(a, c, j)`` and rotation -> ``(B, M_r, N,
         S)`` per stratum ``(c, s)``: rotation ``r`` draws stratum ``(c, s)``'s samples at view
-        ``a = (r + s) mod M``."""
-        m, c, s = self._m, self._c, self._s
+        ``a = (r + s) mod M`` (over ``c`` classes: all, or a belief's held ones)."""
+        m, s = self._m, self._s
+        c = self._c if c is None else c
         b_n = per_outcome.shape[1]
         t = per_outcome.reshape(m, c, s, b_n, m).transpose(3, 4, 0, 1, 2)  # (B, M_r, M_a, C, S)
         r = np.arange(m)

@@ -201,12 +201,22 @@ class EmpiricalScoreModel(ScoreModel):
         return self._atoms[j]
 
     def sample_log_likelihood(
-        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: np.random.Generator
+        self,
+        views: NDArray[np.intp],
+        hypotheses: NDArray[np.intp],
+        *,
+        rng: np.random.Generator,
+        columns: NDArray[np.intp] | None = None,
     ) -> NDArray[np.float64]:
-        """``(B, N)`` log-likelihood rows of one atom drawn per (view, hypothesis) pair."""
+        """``(B, N)`` log-likelihood rows of one atom drawn per (view, hypothesis) pair; with
+        ``columns`` (hypothesis indices ``(K,)``) only those, ``(B, K)``, from the same draws."""
         v = np.asarray(views, dtype=np.intp).reshape(-1)
         j = self._table.sample(v, np.asarray(hypotheses, dtype=np.intp).reshape(-1), rng=rng)
-        return np.asarray(self._table.log_likelihood_table[v, j])
+        table = self._table.log_likelihood_table
+        if columns is not None:
+            col = np.asarray(columns, dtype=np.intp)[None, :]
+            return np.asarray(table[v[:, None], j[:, None], col])
+        return np.asarray(table[v, j])
 
     def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
         """Exact ``I(H; O_m | b)`` over the atoms, ``(M,)`` or ``(B, M)``."""

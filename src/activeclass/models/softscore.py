@@ -341,17 +341,27 @@ class SoftScoreModel(ScoreModel):
         return self._samples[absv, c, j]
 
     def sample_log_likelihood(
-        self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: np.random.Generator
+        self,
+        views: NDArray[np.intp],
+        hypotheses: NDArray[np.intp],
+        *,
+        rng: np.random.Generator,
+        columns: NDArray[np.intp] | None = None,
     ) -> NDArray[np.float64]:
         """``(B, N)`` tempered log-likelihood rows of one stored sample drawn per (view,
         hypothesis) pair: rows of :attr:`mc_table`, the outcomes and likelihoods the planning
-        objectives average over (what :class:`~activeclass.policies.EC2` draws)."""
+        objectives average over (what :class:`~activeclass.policies.EC2` draws). With
+        ``columns`` (hypothesis indices ``(K,)``, e.g. a belief's support) only those,
+        ``(B, K)``: the same numbers and the same draws."""
         v = np.asarray(views, dtype=np.intp).reshape(-1)
         h = np.asarray(hypotheses, dtype=np.intp).reshape(-1)
         j = rng.integers(self.n_samples, size=v.shape)
         if self._pose_table is not None:
-            return self._pose_table.rows(v, h, j)
+            return self._pose_table.rows(v, h, j, columns)
         assert self._table is not None
+        if columns is not None:
+            col = np.asarray(columns, dtype=np.intp)[None, :]
+            return np.asarray(self._table[v[:, None], col, h[:, None], j[:, None]])
         return np.asarray(self._table[v, :, h, j])
 
     def information_gain(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -60,7 +60,9 @@ submodular and no guarantee is claimed.
 
 from __future__ import annotations
 
+import inspect
 from itertools import product
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,6 +84,15 @@ PARTITIONS = ("auto", "decision", "class")
 
 # Chunk the (B, R, D) class-mass temporaries to about this many floats.
 _CHUNK = 1 << 22
+
+
+def _takes_columns(fn: Any) -> bool:
+    """Whether a model's ``sample_log_likelihood`` reads a subset of hypotheses
+    (``columns=``; the built-in score models do, a user's hook need not)."""
+    try:
+        return "columns" in inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def edge_weight(a: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -359,6 +370,7 @@ class EC2(Policy):
         views = np.repeat(np.arange(m), k)
         u = (np.arange(k) + 0.5) / k
         fused = getattr(model, "sample_log_likelihood", None)
+        by_columns = fused is not None and _takes_columns(fused)
         out = np.empty((len(probs), m))
         for b in range(len(probs)):
             rng = np.random.default_rng(history_seed(self.seed, ctx, b))
@@ -368,15 +380,25 @@ class EC2(Policy):
             shift = rng.random()
             h = np.minimum(np.searchsorted(cdf, ((u + shift) % 1.0) * cdf[-1], side="right"), n - 1)
             hyps = np.tile(h, m)
-            if fused is not None:
-                ll = np.asarray(fused(views, hyps, rng=rng))  # (M*K, N)
+            if by_columns and 2 * np.count_nonzero(p) < n:
+                # a sharp belief: read the likelihood only where it holds mass (the other
+                # columns' terms are exact zeros), the same draws and the same sums
+                sup = np.flatnonzero(p > 0)
+                ls = np.asarray(fused(views, hyps, rng=rng, columns=sup))  # (M*K, K')
+                top = ls.max(axis=1, keepdims=True)
+                ex = np.zeros((len(ls), n))
+                ex[:, sup] = np.exp(np.minimum(ls - top, 0.0)) * p[None, sup]
+                joint = class_sums(ex, self._layout)
             else:
-                outcomes = model.sample(views, hyps, rng=rng)
-                ll = np.asarray(model.log_likelihood(views, outcomes))
-            with np.errstate(invalid="ignore"):
-                top = np.where(p[None, :] > 0, ll, -np.inf).max(axis=1, keepdims=True)
-            # P(o, c | b) up to a factor of the draw (it cancels in the discount)
-            joint = class_sums(np.exp(np.minimum(ll - top, 0.0)) * p[None, :], self._layout)
+                if fused is not None:
+                    ll = np.asarray(fused(views, hyps, rng=rng))  # (M*K, N)
+                else:
+                    outcomes = model.sample(views, hyps, rng=rng)
+                    ll = np.asarray(model.log_likelihood(views, outcomes))
+                with np.errstate(invalid="ignore"):
+                    top = np.where(p[None, :] > 0, ll, -np.inf).max(axis=1, keepdims=True)
+                # P(o, c | b) up to a factor of the draw (it cancels in the discount)
+                joint = class_sums(np.exp(np.minimum(ll - top, 0.0)) * p[None, :], self._layout)
             w = _expected_weight_left(joint[:, None, :], bc[b][None, None, :], weighted=False)
             out[b] = w.reshape(m, k).mean(axis=1)
         return out

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pandas as pd
 import pytest
+from scipy.special import logsumexp
 
 from activeclass.experiments.multiview.replay import expand_unknown
 from activeclass.experiments.multiview.stats import (
@@ -67,6 +70,33 @@ def test_hindsight_oracle_grouped_fast_path_equals_the_general_one() -> None:
     a = hindsight_oracle(ll, grouped, truth, k_max=3)
     b = hindsight_oracle(ll[:, :, perm], grouped[perm], truth, k_max=3)
     assert a == b and len(a) == 3
+
+
+def _oracle_every_subset(ll, hyp_class, truth, k_max):
+    """Every episode under every k-subset: the reference the pruned oracle must equal."""
+    out = []
+    for k in range(1, k_max + 1):
+        hit = np.zeros(len(ll), dtype=bool)
+        for combo in itertools.combinations(range(ll.shape[1]), k):
+            s = ll[:, list(combo), :].sum(axis=1)
+            per = np.stack([logsumexp(s[:, hyp_class == c], axis=1) for c in range(3)], axis=1)
+            hit |= np.argmax(per, axis=1) == truth
+        out.append(float(hit.mean()))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_hindsight_oracle_skipping_decided_episodes_equals_every_subset(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    ll = rng.normal(size=(200, 6, 6)) * rng.choice([0.3, 3.0])
+    ll[:20, 2] = 0.0  # a view with no information: exact ties between the classes
+    truth = rng.integers(3, size=200)
+    grouped = np.repeat(np.arange(3), 2)
+    want = _oracle_every_subset(ll, grouped, truth, 4)
+    assert hindsight_oracle(ll, grouped, truth, k_max=4) == want
+    perm = rng.permutation(6)
+    assert hindsight_oracle(ll[:, :, perm], grouped[perm], truth, k_max=4) == want
+    assert all(0.0 < w < 1.0 for w in want)  # every k has decided and open episodes
 
 
 def test_oracle_log_lik_of_unknown_pose_reads_the_rotated_views() -> None:

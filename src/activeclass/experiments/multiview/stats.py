@@ -77,15 +77,23 @@ def hindsight_oracle(
         if math.comb(m_n, k) > max_subsets:
             break
         hit = np.zeros(e_n, dtype=bool)
+        todo = np.arange(e_n)  # episodes no subset has decided right yet
         for combo in itertools.combinations(range(m_n), k):
-            s = log_lik[:, list(combo), :].sum(axis=1)  # (E, N)
+            if not len(todo):
+                break
+            # each episode's decision is its own (row-wise sums and log-sum-exps), so the
+            # episodes a subset already got right need no other subset: the same answer,
+            # at the cost of the episodes still open
+            s = log_lik[todo[:, None], list(combo), :].sum(axis=1)  # (E', N)
             if grouped:  # hypotheses in class order, equally many per class
-                per_class = logsumexp(s.reshape(e_n, n_c, -1), axis=2)
+                per_class = logsumexp(s.reshape(len(todo), n_c, -1), axis=2)
             else:
                 per_class = np.stack(
                     [logsumexp(s[:, hyp_class == c], axis=1) for c in range(n_c)], axis=1
                 )
-            hit |= np.argmax(per_class, axis=1) == true_class
+            right = np.argmax(per_class, axis=1) == true_class[todo]
+            hit[todo[right]] = True
+            todo = todo[~right]
         out.append(float(hit.mean()))
     return out
 
