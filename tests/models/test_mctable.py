@@ -44,9 +44,7 @@ def _beliefs(n: int, rng: np.random.Generator) -> np.ndarray:
     zeros[: n // 2] = 0.0
     middle = wide[1].copy()  # a class in the middle not held (its strata and posterior terms)
     middle[n // 3 : 2 * n // 3] = 0.0
-    return np.vstack(
-        [wide, sharp, zeros / zeros.sum(), middle / middle.sum(), np.full(n, 1.0 / n)]
-    )
+    return np.vstack([wide, sharp, zeros / zeros.sum(), middle / middle.sum(), np.full(n, 1.0 / n)])
 
 
 def test_the_generator_stands_for_the_table_built_from_its_definition() -> None:
