@@ -45,3 +45,35 @@ def test_thread_map_propagates_an_error() -> None:
 
     with pytest.raises(ValueError, match="three"):
         thread_map(boom, range(6), workers=2)
+
+
+def _blas_threads() -> list[int]:
+    import numpy  # noqa: F401  (loads numpy's BLAS)
+    from threadpoolctl import threadpool_info
+
+    return [d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"]
+
+
+def test_parallel_map_keeps_blas_to_one_thread_per_worker_and_does_not_nest() -> None:
+    from activeclass.experiments._threads import parallel_map
+
+    before = _blas_threads()
+    assert before  # numpy's BLAS is visible to threadpoolctl
+    barrier = threading.Barrier(2, timeout=10)
+    seen: list[tuple[str, list[int], list[str]]] = []
+
+    def work(x: int) -> int:
+        if x < 2:
+            barrier.wait()  # the first two run side by side
+        # a nested call runs in this worker's thread, serially
+        inner = parallel_map(lambda _: threading.current_thread().name, range(3), workers=2)
+        seen.append((threading.current_thread().name, _blas_threads(), inner))
+        return -x
+
+    assert parallel_map(work, range(4), workers=2) == [0, -1, -2, -3]
+    for name, blas, inner in seen:
+        assert name.startswith("activeclass") and inner == [name] * 3
+        assert all(t == 1 for t in blas)
+    assert _blas_threads() == before  # restored after the pool
+    main = threading.current_thread().name
+    assert parallel_map(lambda _: threading.current_thread().name, [1], workers=2) == [main]

@@ -9,13 +9,14 @@ stream, if any) and writes only its own outputs, and ``map`` keeps the order.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
 from activeclass.errors import InvalidArgument
 
-__all__ = ["available_cores", "thread_map"]
+__all__ = ["available_cores", "parallel_map", "thread_map"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -47,3 +48,32 @@ def thread_map(fn: Callable[[T], R], items: Iterable[T], *, workers: int | None 
         return [fn(x) for x in todo]
     with ThreadPoolExecutor(max_workers=n, thread_name_prefix="activeclass") as pool:
         return list(pool.map(fn, todo))
+
+
+_worker = threading.local()
+
+
+def parallel_map(
+    fn: Callable[[T], R], items: Iterable[T], *, workers: int | None = None
+) -> list[R]:
+    """:func:`thread_map` for pieces that are numpy and BLAS work (a policy's replay, a
+    candidate's held-out replay): while the pool runs, BLAS keeps to one thread per worker
+    (threadpoolctl), so the workers share the cores instead of each asking for all of them;
+    called from inside a worker it runs serially (no pool within a pool, and the BLAS limit
+    is set and restored by the outermost call alone)."""
+    from threadpoolctl import threadpool_limits
+
+    todo = list(items)
+    n = min(available_cores() if workers is None else workers, len(todo))
+    if n <= 1 or getattr(_worker, "active", False):
+        return [fn(x) for x in todo]
+
+    def run(x: T) -> R:
+        _worker.active = True
+        try:
+            return fn(x)
+        finally:
+            _worker.active = False
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return thread_map(run, todo, workers=n)

@@ -168,7 +168,7 @@ def test_unsupported_policies_are_skipped_with_their_reason(
     # lookahead-1-s4 is in the lookahead family: the episode cap applies to it (6 < 100: none)
     assert summary["timings"]["lookahead-1-s4"]["seconds"] >= 0
     stages = {"descriptors", "fit templates-wpixels", "score candidates", "choose model",
-              "problems", "planner table", "oracle"}  # fmt: skip
+              "problems", "replay", "planner table", "oracle"}  # fmt: skip
     assert stages | {f"replay {p}" for p in ran} == set(summary["stages"])
     report = (tmp_path / "out" / "report.md").read_text()
     assert (

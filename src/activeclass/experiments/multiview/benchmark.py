@@ -39,6 +39,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from activeclass.errors import Error, InvalidProblem
+from activeclass.experiments._threads import parallel_map
 from activeclass.experiments.multiview import candidates as mvc
 from activeclass.experiments.multiview import selection, stats
 from activeclass.experiments.multiview.datasets import check_files
@@ -244,7 +245,9 @@ def _policy_seconds(timings: dict[str, list[float]]) -> dict[str, Any]:
 def _stage_seconds(reps: list[_Replicate], timings: dict[str, list[float]]) -> dict[str, Any]:
     """Wall seconds of every stage, summed over replicates: the descriptors, each candidate's
     fit, the candidates' scoring, the choice of the model (its held-out replays), the problems,
-    the planner-value table, the oracle and each policy's replay."""
+    the policies' replay, the planner-value table, the oracle; then each policy's own replay
+    (``replay <policy>``: the policies replay side by side on the machine's cores, so their
+    own seconds overlap and add up to more than the ``replay`` stage)."""
     out: dict[str, float] = {}
     for rp in reps:
         for k, sec in rp.stage_seconds.items():
@@ -329,14 +332,15 @@ def _choose(
     model = run.config.model
     if model == "auto":
         seed = int(np.random.SeedSequence([run.seed, r, 2]).generate_state(1)[0])
-        for name, cand in fitted.items():
-            scores[name]["heldout"] = selection.decision_score(
-                cand,
-                classes,
-                view_deg,
-                seed=seed,
-                n_episodes=min(run.config.episodes, selection.DECISION_EPISODES),
-            )
+        n_ep = min(run.config.episodes, selection.DECISION_EPISODES)
+        held = parallel_map(  # independent replays, each from the same seed: any order
+            lambda cand: selection.decision_score(
+                cand, classes, view_deg, seed=seed, n_episodes=n_ep
+            ),
+            list(fitted.values()),
+        )
+        for name, h in zip(fitted, held, strict=True):
+            scores[name]["heldout"] = h
         decisions = {n: scores[n]["heldout"] for n in fitted}
         name, why, trusted = selection.choose_by_decisions(decisions, scores)
         return name, {"rule": "decisions", "why": why, "planner_trusted": trusted}
@@ -371,14 +375,15 @@ def _planner_value_frames(
     from activeclass.experiments.multiview.replay import replay_policies
     from activeclass.policies.registry import spec
 
-    out: dict[str, pd.DataFrame | str] = {}
     if not run.config.planner_table:
-        return out
+        return {}
     n_views = min(_PV_VIEWS, split.n_views)
-    for name, cand in fitted.items():
+    held = np.array([lab in classes for lab in inst.label])
+
+    def one(name: str) -> pd.DataFrame | str:
         if name == chosen and set(_PV_POLICIES) <= set(df["policy"]):
-            out[name] = df[df["policy"].isin(_PV_POLICIES) & (df["step"] <= n_views)]
-            continue
+            return df[df["policy"].isin(_PV_POLICIES) & (df["step"] <= n_views)]
+        cand = fitted[name]
         sub = RunLog()
         try:
             f = replay_policies(
@@ -394,17 +399,17 @@ def _planner_value_frames(
                 log=sub,
             )
         except Error as exc:
-            out[name] = f"{type(exc).__name__}: {exc}"
-            continue
+            return f"{type(exc).__name__}: {exc}"
         if sub.skipped:
-            out[name] = "; ".join(f"{p}: {why}" for p, why in sub.skipped.items())
-            continue
+            return "; ".join(f"{p}: {why}" for p, why in sub.skipped.items())
         f["replicate"] = r
-        f["sequence"] = inst.sequence[np.array([lab in classes for lab in inst.label])][
-            f["instance"].to_numpy()
-        ]
-        out[name] = f
-    return out
+        f["sequence"] = inst.sequence[held][f["instance"].to_numpy()]
+        return f
+
+    # the candidates' replays are independent (each its own problems and seeded streams):
+    # on the machine's cores, in order
+    names = list(fitted)
+    return dict(zip(names, parallel_map(one, names), strict=True))
 
 
 def _planner_value(reps: list[_Replicate]) -> dict[str, Any]:
@@ -523,7 +528,9 @@ def _run_replicate(run: BenchmarkRun, r: int, log: RunLog, bar: Any) -> _Replica
     stages["problems"] = time.perf_counter() - t0
     # the episode plan has its own stream: the same episodes whatever the models consumed
     plan_rng = np.random.default_rng(np.random.SeedSequence([run.seed, r, 1]))
+    t0 = time.perf_counter()
     df = replay(run, probs, cand.test_obs[rows], hyp_known, n_views, plan_rng, log, bar)
+    stages["replay"] = time.perf_counter() - t0
     df["replicate"] = r
     df["sequence"] = inst.sequence[keep][df["instance"].to_numpy()]
     df["instance"] = r * 1_000_000 + df["instance"].to_numpy()

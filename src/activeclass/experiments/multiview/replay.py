@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 import activeclass as ac
 from activeclass.errors import Error, InvalidProblem
+from activeclass.experiments._threads import parallel_map
 from activeclass.experiments.multiview import candidates as mvc
 from activeclass.experiments.multiview import model as mvm
 from activeclass.experiments.multiview.runs import BenchmarkRun
@@ -183,23 +184,50 @@ def replay_policies(
         eps = _Episodes("unknown", inst, start, expand_unknown(obs_known), hyp_u.ravel())
     else:
         eps = _Episodes("known", inst, start, obs_known, hyp_known)
-    frames = []
+    todo: list[tuple[PolicySpec, int]] = []
     for spec in specs:
-        if bar is not None:
-            bar.set_postfix_str(spec.name)
-        if spec.name not in log.skipped:
-            n_ep = n_episodes
-            limit = None if cap is None else cap(spec)
-            if limit is not None and limit < n_ep:
-                n_ep = limit
-                log.notes.append(f"{spec.name}: the first {n_ep} episodes of each replicate's plan")
-            frames += _run_policy(spec, probs, eps, n_views, log, n_ep, seed)
+        if spec.name in log.skipped:
+            continue
+        n_ep = n_episodes
+        limit = None if cap is None else cap(spec)
+        if limit is not None and limit < n_ep:
+            n_ep = limit
+            log.notes.append(f"{spec.name}: the first {n_ep} episodes of each replicate's plan")
+        todo.append((spec, n_ep))
+    if bar is not None:
+        bar.set_postfix_str(", ".join(spec.name for spec, _ in todo))
+
+    def one(item: tuple[PolicySpec, int]) -> _PolicyRun:
+        out = _run_policy(item[0], probs, eps, n_views, item[1], seed)
         if bar is not None:
             bar.update(1)
+        return out
+
+    # each policy replays the plan with its own seed and writes only its own frames: the
+    # policies run on the machine's cores, and the log takes their results in spec order
+    frames = []
+    for (spec, n_ep), res in zip(todo, parallel_map(one, todo), strict=True):
+        if res.skipped is not None:
+            log.skipped[spec.name] = res.skipped
+            continue
+        frames += res.frames
+        log.timings.setdefault(spec.name, []).append(res.seconds)
+        log.timings.setdefault(f"{spec.name}/decisions", []).append(float(n_ep * n_views))
+    if bar is not None:
+        bar.update(len(specs) - len(todo))
     if not frames:
         raise InvalidProblem("policies: none of the requested policies could run")
     out = pd.concat(frames, ignore_index=True)
     return _carry_forward(out[out["step"] >= 1], n_views)
+
+
+@dataclass(frozen=True, eq=False)
+class _PolicyRun:
+    """One policy's replay: its frames and wall seconds, or why it was skipped."""
+
+    frames: list[pd.DataFrame]
+    seconds: float
+    skipped: str | None = None
 
 
 def _run_policy(
@@ -207,21 +235,17 @@ def _run_policy(
     probs: list[ac.Problem],
     eps: _Episodes,
     n_views: int,
-    log: RunLog,
     n_ep: int,
     seed: int,
-) -> list[pd.DataFrame]:
-    """One policy's frames on the plan's first ``n_ep`` episodes (empty when it is skipped:
-    ``log.skipped`` says why)."""
-    name = spec.name
+) -> _PolicyRun:
+    """One policy's frames on the plan's first ``n_ep`` episodes, or why it is skipped."""
     try:
         policy = spec.make()
         reason = unsupported(policy, probs[0])
     except Error as exc:
         reason = f"{type(exc).__name__}: {exc}"
     if reason is not None:
-        log.skipped[name] = reason
-        return []
+        return _PolicyRun([], 0.0, reason)
     if eps.setting == "known":  # one problem per start view
         groups = [(p, np.flatnonzero(eps.start[:n_ep] == s)) for s, p in enumerate(probs)]
     else:
@@ -249,11 +273,8 @@ def _run_policy(
             df["start_view"] = eps.start[sel][e]
             frames.append(df)
     except (Error, MemoryError) as exc:
-        log.skipped[name] = f"{type(exc).__name__}: {exc}"
-        return []
-    log.timings.setdefault(name, []).append(time.perf_counter() - t0)
-    log.timings.setdefault(f"{name}/decisions", []).append(float(n_ep * n_views))
-    return frames
+        return _PolicyRun([], 0.0, f"{type(exc).__name__}: {exc}")
+    return _PolicyRun(frames, time.perf_counter() - t0)
 
 
 def _carry_forward(df: pd.DataFrame, n_views: int) -> pd.DataFrame:

@@ -356,7 +356,8 @@ def _timings(summary: dict[str, Any]) -> list[str]:
             for p, v in t.items()
             if isinstance(v, dict)
         )
-        + ". Per stage (seconds, all replicates): "
+        + ". Per stage (wall seconds, all replicates; the policies replay side by side on "
+        "the cores, so their own seconds overlap): "
         + "; ".join(f"{k} {v['seconds']:.1f}" for k, v in summary.get("stages", {}).items())
         + ".",
     ]
