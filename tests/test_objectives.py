@@ -530,3 +530,22 @@ def test_ungrouped_problems_keep_the_kernel_path() -> None:
 
     assert (p._ig_kernel is not None) == (_kernels is not None)
     assert ac.Problem(p.likelihood, classes=[0, 0, 1, 1, 1])._ig_kernel is None
+
+
+def test_class_gain_of_a_sharp_belief_reads_its_support(monkeypatch: pytest.MonkeyPatch) -> None:
+    import activeclass.observation as obs
+
+    rng = np.random.default_rng(11)
+    n, m, o = 40, 5, 6
+    lik = rng.dirichlet(np.ones(o), size=(m, n)).transpose(0, 2, 1)  # (M, O, N)
+    p = ac.Problem(lik, classes=rng.permutation(np.arange(n) % 8))
+    probs = rng.dirichlet(np.ones(n), size=5)
+    for i, k in enumerate((1, 2, 3, 7, 10)):  # 10 * 4 = 40: the last one is still sharp
+        probs[i, rng.permutation(n)[k:]] = 0.0
+    probs /= probs.sum(axis=1, keepdims=True)
+    model = p.model
+    support = model.class_information_gain(probs, p.classes)
+    for b, got in zip(probs, support, strict=True):
+        np.testing.assert_allclose(got, ref_class_information_gain(p, b.tolist()), atol=1e-12)
+    monkeypatch.setattr(obs, "_SHARP_SHARE", n + 1)  # every belief takes the product
+    np.testing.assert_allclose(support, model.class_information_gain(probs, p.classes), atol=1e-14)

@@ -487,12 +487,16 @@ class TabularModel:
         m, o = self.n_views, self.n_outcomes
         p2 = probs[None] if probs.ndim == 1 else probs
         out = np.empty((p2.shape[0], m))
-        for s in _chunks(p2.shape[0], m * o * layout.n_classes):
-            q = grouped_product(self._flat, p2[s], layout).reshape(-1, m, o, layout.n_classes)
-            h_o = neg_xlogx(q.sum(axis=-1)).sum(axis=-1)  # H(O_m)
-            h_oc = neg_xlogx(q).sum(axis=(-2, -1))  # H(O_m, C)
-            h_c = neg_xlogx(q.sum(axis=-2)).sum(axis=-1)  # H(C), from each view's own sums
-            out[s] = h_o - h_oc + h_c
+        # a belief on few hypotheses reads only their columns (the rest add exact zeros):
+        # ``O(M O K)`` for ``K`` held hypotheses instead of ``O(M O N)``
+        held = np.count_nonzero(p2, axis=1)
+        sharp = held * _SHARP_SHARE <= p2.shape[1]
+        for i in np.flatnonzero(sharp):
+            out[i] = _class_gain_on_support(self._flat, p2[i], classes, m, o)
+        wide = np.flatnonzero(~sharp)
+        for s in _chunks(len(wide), m * o * layout.n_classes):
+            q = grouped_product(self._flat, p2[wide[s]], layout)
+            out[wide[s]] = _class_gain_of(q.reshape(-1, m, o, layout.n_classes))
         return out[0] if probs.ndim == 1 else out
 
     def expected_loss_after(
@@ -543,6 +547,34 @@ def neg_xlogx(x: NDArray[np.float64]) -> NDArray[np.float64]:
     out *= x
     np.negative(out, out=out)
     return out
+
+
+#: A belief holding at most ``1 / _SHARP_SHARE`` of the hypotheses takes the support path of
+#: :meth:`TabularModel.class_information_gain` (a gather of its columns instead of the
+#: product over all of them).
+_SHARP_SHARE = 4
+
+
+def _class_gain_of(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``I(C; O_m)`` of every view from ``q[..., m, o, c] = P(o, c | b)``: ``(..., M)``."""
+    h_o = neg_xlogx(q.sum(axis=-1)).sum(axis=-1)  # H(O_m)
+    h_oc = neg_xlogx(q).sum(axis=(-2, -1))  # H(O_m, C)
+    h_c = neg_xlogx(q.sum(axis=-2)).sum(axis=-1)  # H(C), from each view's own sums
+    out: NDArray[np.float64] = h_o - h_oc + h_c
+    return out
+
+
+def _class_gain_on_support(
+    flat: NDArray[np.float64], p: NDArray[np.float64], classes: NDArray[np.intp], m: int, o: int
+) -> NDArray[np.float64]:
+    """:func:`_class_gain_of` of one belief ``p`` ``(N,)`` over the classes it holds, from the
+    columns of ``flat`` ``(M O, N)`` it holds: the same sums without the exact zeros."""
+    sup = np.flatnonzero(p)
+    order = np.argsort(classes[sup], kind="stable")
+    sup = sup[order]
+    starts = np.flatnonzero(np.r_[True, np.diff(classes[sup]) != 0])
+    q = np.add.reduceat(flat[:, sup] * p[sup], starts, axis=1)  # (M O, C')
+    return _class_gain_of(q.reshape(m, o, len(starts)))
 
 
 def _chunks(n_batch: int, per_item: int) -> list[slice]:

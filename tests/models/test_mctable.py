@@ -67,6 +67,7 @@ def test_every_objective_equals_the_full_table_path_bit_for_bit(monkeypatch) -> 
     import activeclass.models.softscore as softscore
 
     monkeypatch.setattr(softscore, "_DENSE_SHARE", float("inf"))  # no belief takes the products
+    monkeypatch.setattr(softscore, "_CLASS_DENSE_FACTOR", 0.0)
     model = _model(seed=1)
     ref = _reference_table(0.7 * model._sample_ll)
     b = _beliefs(model.n_hypotheses, np.random.default_rng(2))
@@ -151,8 +152,10 @@ def test_large_beliefs_gains_from_the_products_equal_the_full_table_path(monkeyp
 
 
 def test_wide_beliefs_take_the_products_and_sharp_ones_the_table(monkeypatch) -> None:
-    """The default rule: a belief holding at least a quarter of the hypotheses (after pruning)
-    takes the products, a sharper one its sub-table (bit for bit each forced path)."""
+    """The default rules: the joint gain of a belief holding at least a quarter of the
+    hypotheses (after pruning) takes the products, a sharper one its sub-table; the class
+    gain takes the products when its classes are few for its hypotheses (``C'^2 M + N <
+    3 K^2``); bit for bit each forced path."""
     import activeclass.models.softscore as softscore
 
     model = _model(m=5, c=4, s=3, seed=4)
@@ -160,20 +163,23 @@ def test_wide_beliefs_take_the_products_and_sharp_ones_the_table(monkeypatch) ->
     rng = np.random.default_rng(10)
     wide = rng.dirichlet(np.ones(n), size=2)
     sharp = np.zeros((2, n))
-    sharp[:, [0, 7, 13]] = rng.dirichlet(np.ones(3), size=2)  # 3 of 20: under a quarter
+    sharp[:, [0, 7, 13]] = rng.dirichlet(np.ones(3), size=2)  # 3 of 20 in 3 classes
     quarter = np.zeros(n)
-    quarter[:5] = 0.2  # exactly a quarter
-    b = np.vstack([wide, sharp, quarter])
+    quarter[:5] = 0.2  # exactly a quarter, all in class 0
+    one_class = np.zeros(n)
+    one_class[[5, 6, 8, 9]] = 0.25  # 4 of 20 in class 1: the class products, the joint table
+    b = np.vstack([wide, sharp, quarter, one_class])
     default = model.class_information_gain(b, cls), model.information_gain(b)
-    rule = softscore._DENSE_MIN, softscore._DENSE_SHARE
     monkeypatch.setattr(softscore, "_DENSE_MIN", 0)
     products = model.class_information_gain(b, cls), model.information_gain(b)
     monkeypatch.setattr(softscore, "_DENSE_MIN", 1 << 62)
     monkeypatch.setattr(softscore, "_DENSE_SHARE", float("inf"))
+    monkeypatch.setattr(softscore, "_CLASS_DENSE_FACTOR", 0.0)
     table = model.class_information_gain(b, cls), model.information_gain(b)
-    monkeypatch.setattr(softscore, "_DENSE_MIN", rule[0])
-    monkeypatch.setattr(softscore, "_DENSE_SHARE", rule[1])
-    for d, p, t in zip(default, products, table, strict=True):
-        np.testing.assert_array_equal(d[[0, 1, 4]], p[[0, 1, 4]])
-        np.testing.assert_array_equal(d[[2, 3]], t[[2, 3]])
+    monkeypatch.undo()
+    for i, (d, p, t) in enumerate(zip(default, products, table, strict=True)):
+        by_products = [0, 1, 4, 5] if i == 0 else [0, 1, 4]
+        by_table = [2, 3] if i == 0 else [2, 3, 5]
+        np.testing.assert_array_equal(d[by_products], p[by_products])
+        np.testing.assert_array_equal(d[by_table], t[by_table])
         np.testing.assert_allclose(p, t, rtol=0, atol=1e-12)

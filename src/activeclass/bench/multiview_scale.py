@@ -5,9 +5,8 @@ Two parts, both printed:
 - ``multiview_table_vs_products``: one unknown-pose information-gain call on a wide belief
   (every hypothesis held) at ``C = 100`` classes x ``M = 12`` views (``N = 1,200``, ``S = 8``
   samples), the table path (the ``(M, N, N, S)`` table read one view at a time: what the model
-  did before, and still does for a belief holding under ``_DENSE_SHARE`` of the hypotheses
-  whose table is under ``_DENSE_MIN``) over the generator's matrix products that
-  replace it otherwise; timed in alternating rounds (:func:`~activeclass.bench.timing.paired_ratio`).
+  did before, and still does for a sharp belief: see ``SoftScoreModel._objective``) over
+  the generator's matrix products that replace it otherwise; timed in alternating rounds (:func:`~activeclass.bench.timing.paired_ratio`).
 - ``multiview_scale``: a default both-pose run of ``benchmark multiview`` on a generated
   ``100``-class x ``72``-view image set (:mod:`activeclass.bench.synthetic_views`; ``quick``:
   ``20 x 36``, one replicate), with the wall seconds of every stage (descriptors, each
@@ -47,22 +46,23 @@ def table_vs_products(n_classes: int, n_views: int = 12, rounds: int = 3) -> dic
     model = _gain_model(n_classes, n_views, 8)
     n = model.n_hypotheses
     b = np.random.default_rng(1).dirichlet(np.ones(n))
-    rule = softscore._DENSE_MIN, softscore._DENSE_SHARE
+    names = ("_DENSE_MIN", "_DENSE_SHARE", "_CLASS_DENSE_FACTOR")
+    rule = [getattr(softscore, k) for k in names]
 
-    def table() -> Any:
-        # every belief takes the table path
-        softscore._DENSE_MIN, softscore._DENSE_SHARE = 1 << 62, float("inf")
+    def forced(values: tuple[Any, ...]) -> Any:
+        for k, v in zip(names, values, strict=True):
+            setattr(softscore, k, v)
         try:
             return model.information_gain(b)
         finally:
-            softscore._DENSE_MIN, softscore._DENSE_SHARE = rule
+            for k, v in zip(names, rule, strict=True):
+                setattr(softscore, k, v)
+
+    def table() -> Any:  # every belief takes the table path
+        return forced((1 << 62, float("inf"), 0.0))
 
     def products() -> Any:
-        softscore._DENSE_MIN = 0
-        try:
-            return model.information_gain(b)
-        finally:
-            softscore._DENSE_MIN, softscore._DENSE_SHARE = rule
+        return forced((0, *rule[1:]))
 
     diff = float(np.max(np.abs(table() - products())))
     r = paired_ratio(table, products, repeats=1, rounds=rounds)

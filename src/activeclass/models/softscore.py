@@ -510,10 +510,11 @@ class SoftScoreModel(ScoreModel):
         The least likely hypotheses holding together at most ``_PRUNE`` of the belief's mass
         are dropped as strata and from the posterior (the rest renormalized): the gain changes
         by about that mass times ``log N``, and a sharp belief costs ``K**2`` instead of
-        ``N**2``. With unknown pose the table is never built: the gains about the hypothesis
-        or the model's classes of a belief holding at least ``_DENSE_SHARE`` of the
-        hypotheses, or whose table would exceed ``_DENSE_MIN`` elements, come from the
-        generator's matrix products (:meth:`PoseTable.dense_terms`, all such beliefs in one
+        ``N**2``. With unknown pose the table is never built: the gain about the hypothesis of
+        a belief holding at least ``_DENSE_SHARE`` of the hypotheses, the gain about the
+        model's classes of a belief on ``K`` hypotheses in ``C'`` classes with ``C'^2 M + N <
+        _CLASS_DENSE_FACTOR K^2``, and either for a belief whose table would exceed
+        ``_DENSE_MIN`` elements, come from the generator's matrix products (:meth:`PoseTable.dense_terms`, all such beliefs in one
         product; equal to the table's to rounding, ``1e-12``); a sharper belief (or a loss,
         or another partition) reads its sub-table from the generator (the same numbers as the
         whole table).
@@ -539,7 +540,14 @@ class SoftScoreModel(ScoreModel):
             sup = np.sort(order[: min(max(keep, 1), len(b))])
             wide = 2 * len(sup) > len(b)  # a copy would cost more than it saves: zero the rest
             k = len(b) if wide else len(sup)
-            big = k >= _DENSE_SHARE * len(b) or m * k * k * self.n_samples > _DENSE_MIN
+            if classes is not None and gen is not None:
+                # the class gain's products read the C' classes the belief holds:
+                # ~C'^2 M^2 S terms and M N S to place them, against ~3x dearer K^2 M S
+                held = len(np.unique(sup // m))
+                big = held * held * m + len(b) < _CLASS_DENSE_FACTOR * len(sup) ** 2
+            else:
+                big = k >= _DENSE_SHARE * len(b)
+            big = big or m * k * k * self.n_samples > _DENSE_MIN
             if dense_ok and big:
                 bs = np.zeros_like(b)
                 bs[sup] = b[sup] / b[sup].sum()
@@ -592,6 +600,13 @@ _DENSE_MIN = 1 << 24
 #: ``K = N/4`` (N = 60), ``N/6`` (N = 360) and ``N/8`` (N = 1,200) for the class gain, earlier
 #: for the joint one, and a whole belief took 10x longer on the table at every N from 24 to 360.
 _DENSE_SHARE = 0.25
+#: The class gain of an unknown-pose belief on ``K`` hypotheses in ``C'`` classes comes from
+#: the products when ``C'^2 M + N < _CLASS_DENSE_FACTOR K^2``. Measured on wide beliefs of the
+#: generated 100-class x 72-view set (N = 1,200, M = 12, S = 8) cut to their top K, on the
+#: 2-core machine: the products cost ~11 ns a term plus ~1.5 ms a belief, the sub-table
+#: ~30 ns; the table won at K = 20 in 2 classes (1.0 against 1.9 ms), the products from
+#: K = 50 in 5 (2.4-6.7 against 5.8-11.0 ms) to K = 300 in 25 (11-23 against 280-510 ms).
+_CLASS_DENSE_FACTOR = 3.0
 #: Floats of one chunk's ``(B, M, S, N)`` temporaries in :meth:`SoftScoreModel.stratum_information_gain`.
 _STRATUM_CHUNK = 1 << 22
 
