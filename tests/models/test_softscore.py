@@ -360,3 +360,45 @@ def test_the_strata_gains_weighted_by_the_belief_sum_to_the_gain(pose: str) -> N
         model.stratum_information_gain(b[0], n)
     with pytest.raises(InvalidArgument, match="classes: expected shape"):
         model.stratum_information_gain(b[0], 0, np.zeros(2, dtype=int))
+
+
+def test_known_pose_products_equal_the_table_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A wide known-pose belief's gains come from the table's products (TableProducts): the
+    table path's numbers to 1e-12, an outcome impossible under the belief recomputed in log
+    space, and only the hypotheses' own partition takes them."""
+    import activeclass.models.softscore as softscore
+
+    rng = np.random.default_rng(5)
+    m, c, s = 4, 6, 5
+    lik = PosteriorRatio(1.0, np.log(np.full(c, 1.0 / c)), m)
+    held = rng.normal(scale=4.0, size=(m, c, s, m, c))
+    held[0, 2, 1, 0, :] = -1e4  # sample 1 of class 2 at view 0 looks like class 3 alone
+    held[0, 2, 1, 0, 3] = 0.0
+    model = SoftScoreModel(lik, rng.normal(size=(m, c, s, c)), tau=0.9, sample_log_lik=held)
+    b = rng.dirichlet(np.ones(c), size=4)
+    b[1, 3] = 0.0  # class 3 not held: that outcome's z underflows (recomputed in log space)
+    b[1] /= b[1].sum()
+    b[2] = 1.0 / c
+    cls, other = model.classes, np.array([0, 0, 1, 1, 2, 2])
+    got = (
+        model.information_gain(b),
+        model.class_information_gain(b, cls),
+        model.information_gain_with_se(b).standard_error,
+    )
+    assert model._products is not None  # the products were used
+    monkeypatch.setattr(softscore, "_KNOWN_PRODUCTS_MAX", -1)  # every belief: the table
+    model._products = None
+    want = (
+        model.information_gain(b),
+        model.class_information_gain(b, cls),
+        model.information_gain_with_se(b).standard_error,
+    )
+    assert model._products is None
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g, w, rtol=0, atol=1e-12)
+    assert np.isfinite(got[0]).all() and (got[0] > 0).all()
+    # another partition keeps the table path: the same bits either way
+    monkeypatch.undo()
+    a = model.class_information_gain(b, other)
+    monkeypatch.setattr(softscore, "_KNOWN_PRODUCTS_MAX", -1)
+    np.testing.assert_array_equal(a, model.class_information_gain(b, other))

@@ -44,6 +44,7 @@ from activeclass.observation import check_table_size
 
 __all__ = [
     "PoseTable",
+    "TableProducts",
     "class_groups",
     "reduce_terms",
     "shifted_exp",
@@ -136,6 +137,60 @@ def stratified(
     """Stratified Monte Carlo for one belief ``b`` (K,) over a ``(M, K, K, S)`` table: value
     and standard error per view (:func:`stratified_terms`, :func:`reduce_terms`)."""
     return reduce_terms(stratified_terms(table, b, loss, classes), b)
+
+
+class TableProducts:
+    """A known-pose ``(M, N', K, S)`` table's objectives by matrix products.
+
+    Rows ``(h, s)`` of view ``m`` hold ``T[m, :, h, s]``, shifted so their largest is 0; with
+    ``L`` their exponentials, the posterior entropies of every view, stratum and sample of a
+    batch of beliefs ``R`` ``(N', B)`` are ``log z - (1/z) sum x log x`` with ``z = L R`` and
+    ``sum x log x = (L o log L) R + L (R o log R)``: three products per view (the module
+    docstring's identity without the rotations), where the table path takes an exponential per
+    element and belief. An outcome nearly impossible under a belief (``z < _TINY``) is
+    recomputed in log space.
+    """
+
+    def __init__(self, table: NDArray[np.float64]) -> None:
+        m, n2, k, s = table.shape
+        self._table = table
+        a = table.transpose(0, 2, 3, 1).reshape(m, k * s, n2)  # [m, (h, s), h']
+        top = a.max(axis=2, keepdims=True)
+        d = np.maximum(a - np.where(np.isfinite(top), top, 0.0), -745.0)
+        self._lik = np.exp(d)
+        self._xlogx = self._lik * d
+
+    def terms(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``H(b) - H(post)`` of every view, stratum and sample, ``(B, M, K, S)``, for beliefs
+        ``probs`` ``(B, N')``; the terms of strata a belief does not hold are 0."""
+        m, _, k, s = self._table.shape
+        step = max(1, _CHUNK // (m * k * s))
+        if len(probs) > step:  # bound the (M, K S, B) temporaries
+            return np.concatenate(
+                [self.terms(probs[i : i + step]) for i in range(0, len(probs), step)]
+            )
+        r = np.ascontiguousarray(probs.T)  # (N', B)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rlogr = np.where(r > 0, r * np.log(r), 0.0)
+        zz = self._lik @ r  # (M, K S, B)
+        g = self._xlogx @ r + self._lik @ rlogr
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h_post = np.log(zz) - g / zz
+        h_prior = entr(probs).sum(axis=1)
+        terms = np.ascontiguousarray(
+            (h_prior - h_post).reshape(m, k, s, -1).transpose(3, 0, 1, 2)
+        )  # (B, M, K, S)
+        held = probs[:, None, :, None] > 0
+        bad = ~np.isfinite(terms) | (zz < _TINY).reshape(m, k, s, -1).transpose(3, 0, 1, 2)
+        bad &= held
+        terms[~np.broadcast_to(held, terms.shape)] = 0.0
+        for bi, mi, hi, ji in zip(*np.nonzero(bad), strict=True):
+            p = probs[bi]
+            with np.errstate(divide="ignore"):
+                joint = self._table[mi, :, hi, ji] + np.log(p)
+            ex, z = shifted_exp(joint, 0)
+            terms[bi, mi, hi, ji] = entr(p).sum() - (np.log(z) - (ex * joint).sum() / z)
+        return terms
 
 
 class PoseTable:

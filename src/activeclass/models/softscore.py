@@ -67,6 +67,7 @@ from activeclass._validation import as_float_array
 from activeclass.errors import InvalidArgument, InvalidProblem
 from activeclass.models._mctable import (
     PoseTable,
+    TableProducts,
     class_groups,
     reduce_terms,
     shifted_exp,
@@ -259,6 +260,7 @@ class SoftScoreModel(ScoreModel):
         all_ll = self._tau * raw  # [view of sample, class of sample, s, view, class]
         self._pose_table: PoseTable | None = None
         self._table: NDArray[np.float64] | None = None
+        self._products: TableProducts | None = None
         if pose == "known":
             jj = np.arange(s)[None, None, None, :]
             v = np.arange(m)[:, None, None, None]
@@ -293,6 +295,18 @@ class SoftScoreModel(ScoreModel):
             table.setflags(write=False)
             self._table = table
         return self._table
+
+    def _known_products(self) -> TableProducts | None:
+        """The known-pose table's products (:class:`TableProducts`), built on first use;
+        None with unknown pose, or for a table over ``_KNOWN_PRODUCTS_MAX`` elements (the
+        products hold two more of its size)."""
+        if self._table is None or self._pose_table is not None:
+            return None
+        if self._table.size > _KNOWN_PRODUCTS_MAX:
+            return None
+        if self._products is None:  # a race builds it twice, the same numbers
+            self._products = TableProducts(self._table)
+        return self._products
 
     def with_tau(self, tau: float) -> SoftScoreModel:
         """The same model with another tempering exponent."""
@@ -533,6 +547,12 @@ class SoftScoreModel(ScoreModel):
             and loss is None
             and (classes is None or np.array_equal(classes, gen.classes))
         )
+        # known pose: the model's own table by products (the hypotheses are the classes, so
+        # the gain about them is the joint one)
+        known = self._known_products() if table is None and loss is None and gen is None else None
+        if known is not None and classes is not None and not _is_identity(classes):
+            known = None
+        known_dense: list[tuple[int, NDArray[np.float64]]] = []
         dense: list[tuple[int, NDArray[np.float64]]] = []
         for u, b in enumerate(uniq):
             order = np.argsort(b)[::-1]
@@ -552,6 +572,11 @@ class SoftScoreModel(ScoreModel):
                 bs = np.zeros_like(b)
                 bs[sup] = b[sup] / b[sup].sum()
                 dense.append((u, bs))
+                continue
+            if known is not None and k >= _DENSE_SHARE * len(b):
+                bs = np.zeros_like(b)
+                bs[sup] = b[sup] / b[sup].sum()
+                known_dense.append((u, bs))
                 continue
             if wide:
                 bs = np.zeros_like(b)
@@ -578,6 +603,13 @@ class SoftScoreModel(ScoreModel):
                 v, e = stratified(sub, b[sup] / b[sup].sum(), lo, cl)
             value[inv == u] = v
             se[inv == u] = e
+        if known_dense:
+            assert known is not None
+            bs_all = np.stack([bs for _, bs in known_dense])
+            v_all, e_all = reduce_terms(known.terms(bs_all), bs_all)
+            for i, (u, _) in enumerate(known_dense):
+                value[inv == u] = v_all[i]
+                se[inv == u] = e_all[i]
         if dense:
             assert gen is not None
             bs_all = np.stack([bs for _, bs in dense])
@@ -593,6 +625,11 @@ _PRUNE = 1e-4
 #: the generator's matrix products instead (measured at N = 1,200, M = 12, S = 8 on the
 #: 2-core machine: the whole-table path 21 s a belief, the products 0.15-0.3 s, both loaded).
 _DENSE_MIN = 1 << 24
+#: Elements of a known-pose table up to which its gains of a belief holding at least
+#: ``_DENSE_SHARE`` of the hypotheses come from :class:`TableProducts` (which keeps two more
+#: arrays of the table's size): three products through BLAS where the table path takes an
+#: exponential per element and belief.
+_KNOWN_PRODUCTS_MAX = 1 << 24
 #: Share of the hypotheses a belief's support must hold for its unknown-pose gains to come from
 #: the matrix products whatever the size. The products cost ``M N^2 S`` per belief through BLAS,
 #: the sub-table ``M K^2 S`` through gathers, 15-60 times dearer per element; measured per
@@ -609,6 +646,11 @@ _DENSE_SHARE = 0.25
 _CLASS_DENSE_FACTOR = 3.0
 #: Floats of one chunk's ``(B, M, S, N)`` temporaries in :meth:`SoftScoreModel.stratum_information_gain`.
 _STRATUM_CHUNK = 1 << 22
+
+
+def _is_identity(classes: NDArray[np.intp]) -> bool:
+    """Whether ``classes`` gives every hypothesis its own class, in order."""
+    return bool(np.array_equal(classes, np.arange(len(classes))))
 
 
 def _check_model_args(likelihood: Any, tau: float, pose: str) -> None:
