@@ -380,7 +380,7 @@ class EC2(Policy):
             shift = rng.random()
             h = np.minimum(np.searchsorted(cdf, ((u + shift) % 1.0) * cdf[-1], side="right"), n - 1)
             hyps = np.tile(h, m)
-            if by_columns and 2 * np.count_nonzero(p) < n:
+            if fused is not None and by_columns and 2 * np.count_nonzero(p) < n:
                 # a sharp belief: read the likelihood only where it holds mass (the other
                 # columns' terms are exact zeros), the same draws and the same sums
                 sup = np.flatnonzero(p > 0)
