@@ -549,3 +549,10 @@ def test_class_gain_of_a_sharp_belief_reads_its_support(monkeypatch: pytest.Monk
         np.testing.assert_allclose(got, ref_class_information_gain(p, b.tolist()), atol=1e-12)
     monkeypatch.setattr(obs, "_SHARP_SHARE", n + 1)  # every belief takes the product
     np.testing.assert_allclose(support, model.class_information_gain(probs, p.classes), atol=1e-14)
+    # a wide belief missing whole classes: its entropies over the classes it holds
+    wide = rng.dirichlet(np.ones(n), size=3)
+    wide[0, np.isin(p.classes, [1, 4, 6])] = 0.0
+    wide[1, p.classes == 7] = 0.0
+    wide /= wide.sum(axis=1, keepdims=True)
+    for b, got in zip(wide, model.class_information_gain(wide, p.classes), strict=True):
+        np.testing.assert_allclose(got, ref_class_information_gain(p, b.tolist()), atol=1e-12)

@@ -38,7 +38,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass._classes import ClassLayout, class_layout, grouped_product
+from activeclass._classes import ClassLayout, class_layout, class_sums, grouped_product
 from activeclass._validation import (
     as_float_array,
     as_index_array,
@@ -494,9 +494,15 @@ class TabularModel:
         for i in np.flatnonzero(sharp):
             out[i] = _class_gain_on_support(self._flat, p2[i], classes, m, o)
         wide = np.flatnonzero(~sharp)
-        for s in _chunks(len(wide), m * o * layout.n_classes):
-            q = grouped_product(self._flat, p2[wide[s]], layout)
-            out[wide[s]] = _class_gain_of(q.reshape(-1, m, o, layout.n_classes))
+        c = layout.n_classes
+        for s in _chunks(len(wide), m * o * c):
+            rows = wide[s]
+            q = grouped_product(self._flat, p2[rows], layout).reshape(-1, m, o, c)
+            held_c = class_sums(p2[rows], layout) > 0  # (B', C)
+            every = held_c.all(axis=1)
+            out[rows[every]] = _class_gain_of(q[every])
+            for i in np.flatnonzero(~every):  # the entropies over the classes it holds
+                out[rows[i]] = _class_gain_of(q[i][..., held_c[i]])
         return out[0] if probs.ndim == 1 else out
 
     def expected_loss_after(

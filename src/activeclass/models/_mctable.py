@@ -327,8 +327,9 @@ class PoseTable:
         k = len(held)
         blocks = self._block("class")  # (C', n_out, M_v), rows (a, c, j)
         if k < c:  # the held classes' rows and columns
-            b5 = blocks.reshape(c, m, c, s, m)
-            blocks = np.take(np.take(b5, held, axis=0), held, axis=2).reshape(k, m * k * s, m)
+            b5 = blocks.reshape(c, m, c, s, m)  # one gather (two takes copy twice as much)
+            sel = b5[held[:, None, None], np.arange(m)[None, :, None], held[None, None, :]]
+            blocks = sel.reshape(k, m * k * s, m)
         rot = (np.arange(m)[:, None] - np.arange(m)[None, :]) % m  # [v, r] -> s'
         rc = np.ascontiguousarray(p.reshape(c, m)[held][:, rot])  # (C', M_v, M_r)
         n_out = m * k * s
