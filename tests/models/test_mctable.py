@@ -183,3 +183,22 @@ def test_wide_beliefs_take_the_products_and_sharp_ones_the_table(monkeypatch) ->
         np.testing.assert_array_equal(d[by_products], p[by_products])
         np.testing.assert_array_equal(d[by_table], t[by_table])
         np.testing.assert_allclose(p, t, rtol=0, atol=1e-12)
+
+
+def test_strata_class_gains_by_products_equal_the_reference_and_fall_back_in_log_space() -> None:
+    m, c, s = 4, 3, 3
+    rng = np.random.default_rng(12)
+    ll = rng.normal(scale=2.0, size=(m, c, s, m, c))
+    ll[:, 1, 0] = -1e4  # sample 0 of class 1 looks like class 2 alone (at every view)
+    ll[:, 1, 0, :, 2] = 0.0
+    gen, ref = PoseTable(ll), _reference_table(ll)
+    n = m * c
+    b = rng.dirichlet(np.ones(n), size=6)
+    b[3:, 2 * m :] = 0.0  # class 2 not held: that sample's z underflows under these beliefs
+    b /= b.sum(axis=1, keepdims=True)
+    h = np.array([0, 5, 11, 4, 5, 7])  # 5 and 7 are class 1 (its sample 0 in every stratum)
+    got = gen.stratum_gains(b, h, True)
+    for i in range(len(b)):
+        want = stratified_terms(ref, b[i], None, gen.classes)[:, h[i]].mean(axis=-1)
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-12)
+    assert np.isfinite(got).all()

@@ -402,3 +402,29 @@ def test_known_pose_products_equal_the_table_path(monkeypatch: pytest.MonkeyPatc
     a = model.class_information_gain(b, other)
     monkeypatch.setattr(softscore, "_KNOWN_PRODUCTS_MAX", -1)
     np.testing.assert_array_equal(a, model.class_information_gain(b, other))
+
+
+def test_known_pose_strata_by_products_equal_the_log_space_path(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import activeclass.models.softscore as softscore
+
+    rng = np.random.default_rng(6)
+    m, c, s = 4, 5, 3
+    lik = PosteriorRatio(1.0, np.log(np.full(c, 1.0 / c)), m)
+    held = rng.normal(scale=3.0, size=(m, c, s, m, c))
+    held[1, 2, 0, 1, :] = -1e4  # sample 0 of class 2 at view 1 looks like class 4 alone
+    held[1, 2, 0, 1, 4] = 0.0
+    model = SoftScoreModel(lik, rng.normal(size=(m, c, s, c)), tau=0.8, sample_log_lik=held)
+    b = rng.dirichlet(np.ones(c), size=5)
+    b[3:, 4] = 0.0  # class 4 not held: that outcome's z underflows (the log-space path)
+    b /= b.sum(axis=1, keepdims=True)
+    h = np.array([0, 2, 4, 2, 2])
+    got = model.stratum_information_gain(b, h), model.stratum_information_gain(b, h, model.classes)
+    assert model._products is not None
+    monkeypatch.setattr(softscore, "_KNOWN_PRODUCTS_MAX", -1)
+    model._products = None
+    want = model.stratum_information_gain(b, h)
+    for g in got:
+        np.testing.assert_allclose(g, want, rtol=0, atol=1e-12)
+    assert np.isfinite(got[0]).all()

@@ -192,6 +192,36 @@ class TableProducts:
             terms[bi, mi, hi, ji] = entr(p).sum() - (np.log(z) - (ex * joint).sum() / z)
         return terms
 
+    def stratum_terms(
+        self, probs: NDArray[np.float64], hypotheses: NDArray[np.intp]
+    ) -> NDArray[np.float64]:
+        """``(B, M)``: per belief ``probs[i]``, the mean over the samples of hypothesis
+        ``hypotheses[i]`` of ``H(b) - H(post)`` at every view, by products (a multiply-add
+        per element where the log-space path takes an exponential); a history with an
+        outcome nearly impossible under its belief is recomputed in log space."""
+        m, n2, k, s = self._table.shape
+        out = np.empty((len(probs), m))
+        step = max(1, _CHUNK // (m * s * n2))
+        lik = self._lik.reshape(m, k, s, n2)
+        xlogx = self._xlogx.reshape(m, k, s, n2)
+        for i in range(0, len(probs), step):
+            pb, hb = probs[i : i + step], hypotheses[i : i + step]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                plogp = np.where(pb > 0, pb * np.log(pb), 0.0)
+            rows = lik[:, hb]  # (M, k, S, N')
+            z = np.einsum("mksn,kn->kms", rows, pb)
+            g = np.einsum("mksn,kn->kms", xlogx[:, hb], pb) + np.einsum("mksn,kn->kms", rows, plogp)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                h_post = np.log(z) - g / z
+            t = entr(pb).sum(axis=1)[:, None, None] - h_post  # (k, M, S)
+            for j in np.flatnonzero(~(np.isfinite(t) & (z >= _TINY)).all(axis=(1, 2))):
+                with np.errstate(divide="ignore"):
+                    joint = self._table[:, :, hb[j], :].transpose(0, 2, 1) + np.log(pb[j])
+                ex, zz = shifted_exp(joint, -1)  # (M, S)
+                t[j] = entr(pb[j]).sum() - (np.log(zz) - (ex * joint).sum(axis=-1) / zz)
+            out[i : i + step] = t.mean(axis=2)
+        return out
+
 
 class PoseTable:
     """The unknown-pose Monte Carlo table, kept as its ``(M, C, S, M, C)`` generator.
@@ -386,6 +416,26 @@ class PoseTable:
             pb, hb = probs[i : i + step], hypotheses[i : i + step]
             k = len(pb)
             a = (r[None, :] + (hb % m)[:, None]) % m  # (k, M_r) view of the stratum's samples
+            if by_class:
+                # the class masses by products of the shifted likelihoods with the rotated
+                # belief: a multiply-add per element where the log-space path takes an
+                # exponential, and a logarithm per class; an outcome nearly impossible under
+                # the belief (z < _TINY) takes the log-space path below
+                lik = self._block("lik").reshape(m, c, s, m, c)[a, (hb // m)[:, None]]
+                rot_p = pb.reshape(k, c, m)[:, :, u_minus_r].transpose(0, 2, 3, 1)
+                e = np.einsum("krjuc,kruc->krjc", lik, rot_p)  # (k, M_r, S, C)
+                z = e.sum(axis=-1)
+                ok = (z >= _TINY).all(axis=(1, 2))
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    h_post = np.log(z) + entr(e).sum(axis=-1) / z
+                h_prior = entr(pb.reshape(k, c, m).sum(axis=2)).sum(axis=1)
+                out[i : i + step][ok] = (h_prior[:, None, None] - h_post).mean(axis=2)[ok]
+                if ok.all():
+                    continue
+                bad = np.flatnonzero(~ok)
+                pb, hb, a, k = pb[bad], hb[bad], a[bad], len(bad)
+            else:
+                bad = np.arange(k)
             slabs = self._ll[a, (hb // m)[:, None]]  # (k, M_r, S, M_u, C)
             with np.errstate(divide="ignore"):
                 logb = np.log(pb).reshape(k, c, m)
@@ -398,7 +448,7 @@ class PoseTable:
             else:
                 h_post = np.log(z) - (ex * joint).sum(axis=(-2, -1)) / z
                 h_prior = entr(pb).sum(axis=1)
-            out[i : i + step] = (h_prior[:, None, None] - h_post).mean(axis=2)
+            out[i + bad] = (h_prior[:, None, None] - h_post).mean(axis=2)
         return out
 
     def _strata(self, per_outcome: NDArray[Any], c: int | None = None) -> NDArray[Any]:

@@ -484,6 +484,11 @@ class SoftScoreModel(ScoreModel):
         elif gen is not None:
             out_joint: NDArray[np.float64] = gen.stratum_gains(p, h, False)
             return out_joint[0] if single else out_joint
+        known = self._known_products()
+        if known is not None and (order is None or _is_identity(cls)):
+            # known pose: the hypotheses are the classes, the gain about them the joint one
+            out_known = known.stratum_terms(p, h)
+            return out_known[0] if single else out_known
         m, s, n = self._m, self.n_samples, self._n
         out = np.empty((len(p), m))
         step = max(1, _STRATUM_CHUNK // (m * s * n))
