@@ -362,6 +362,25 @@ def test_the_strata_gains_weighted_by_the_belief_sum_to_the_gain(pose: str) -> N
         model.stratum_information_gain(b[0], 0, np.zeros(2, dtype=int))
 
 
+def _known_with_a_lookalike(
+    rng: np.random.Generator,
+    shape: tuple[int, int, int],
+    sample: tuple[int, int, int],
+    looks_like: int,
+    *,
+    tau: float,
+) -> SoftScoreModel:
+    """A known-pose model ``(M, C, S)`` whose stored ``sample`` (view, class, index) is
+    impossible (log-likelihood -1e4) under every class at its view but ``looks_like``."""
+    m, c, s = shape
+    v, cl, j = sample
+    lik = PosteriorRatio(1.0, np.log(np.full(c, 1.0 / c)), m)
+    held = rng.normal(scale=3.5, size=(m, c, s, m, c))
+    held[v, cl, j, v, :] = -1e4
+    held[v, cl, j, v, looks_like] = 0.0
+    return SoftScoreModel(lik, rng.normal(size=(m, c, s, c)), tau=tau, sample_log_lik=held)
+
+
 def test_known_pose_products_equal_the_table_path(monkeypatch: pytest.MonkeyPatch) -> None:
     """A wide known-pose belief's gains come from the table's products (TableProducts): the
     table path's numbers to 1e-12, an outcome impossible under the belief recomputed in log
@@ -369,12 +388,9 @@ def test_known_pose_products_equal_the_table_path(monkeypatch: pytest.MonkeyPatc
     import activeclass.models.softscore as softscore
 
     rng = np.random.default_rng(5)
-    m, c, s = 4, 6, 5
-    lik = PosteriorRatio(1.0, np.log(np.full(c, 1.0 / c)), m)
-    held = rng.normal(scale=4.0, size=(m, c, s, m, c))
-    held[0, 2, 1, 0, :] = -1e4  # sample 1 of class 2 at view 0 looks like class 3 alone
-    held[0, 2, 1, 0, 3] = 0.0
-    model = SoftScoreModel(lik, rng.normal(size=(m, c, s, c)), tau=0.9, sample_log_lik=held)
+    c = 6
+    # sample 1 of class 2 at view 0 looks like class 3 alone
+    model = _known_with_a_lookalike(rng, (4, c, 5), (0, 2, 1), 3, tau=0.9)
     b = rng.dirichlet(np.ones(c), size=4)
     b[1, 3] = 0.0  # class 3 not held: that outcome's z underflows (recomputed in log space)
     b[1] /= b[1].sum()
@@ -410,12 +426,9 @@ def test_known_pose_strata_by_products_equal_the_log_space_path(
     import activeclass.models.softscore as softscore
 
     rng = np.random.default_rng(6)
-    m, c, s = 4, 5, 3
-    lik = PosteriorRatio(1.0, np.log(np.full(c, 1.0 / c)), m)
-    held = rng.normal(scale=3.0, size=(m, c, s, m, c))
-    held[1, 2, 0, 1, :] = -1e4  # sample 0 of class 2 at view 1 looks like class 4 alone
-    held[1, 2, 0, 1, 4] = 0.0
-    model = SoftScoreModel(lik, rng.normal(size=(m, c, s, c)), tau=0.8, sample_log_lik=held)
+    c = 5
+    # sample 0 of class 2 at view 1 looks like class 4 alone
+    model = _known_with_a_lookalike(rng, (4, c, 3), (1, 2, 0), 4, tau=0.8)
     b = rng.dirichlet(np.ones(c), size=5)
     b[3:, 4] = 0.0  # class 4 not held: that outcome's z underflows (the log-space path)
     b /= b.sum(axis=1, keepdims=True)
