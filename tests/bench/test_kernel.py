@@ -29,6 +29,8 @@ def test_ig_vs_matvec_row_reports_every_size_and_the_worst(tiny_grids: None) -> 
     assert [(r["N"], r["M"], r["O"]) for r in rows] == [(5, 3, 2), (9, 2, 3)]
     assert res["ig_vs_matvec"] == max(r["probs_vs_matvec"] for r in rows)
     assert res["ig_belief_vs_matvec"] == max(r["belief_vs_matvec"] for r in rows)
+    assert res["ig_vs_log_matvec"] == max(r["probs_vs_log_matvec"] for r in rows)
+    assert res["ig_belief_vs_exp_log_matvec"] == max(r["belief_vs_exp_log_matvec"] for r in rows)
     for r in rows:
         assert r["probs_vs_matvec_low"] <= r["probs_vs_matvec"] <= r["probs_vs_matvec_high"]
         assert r["met"] == (r["probs_vs_matvec"] <= kernel.IG_TARGET)
@@ -38,6 +40,8 @@ def test_batched_and_dispatch_rows_and_their_tables(tiny_grids: None) -> None:
     res = {**kernel.row_batched_vs_gemm(quick=True), **kernel.row_ig_dispatch(quick=True)}
     (row,) = res["batched_vs_gemm_rows"]
     assert row["B"] == 64 and res["batched_vs_gemm"] == row["belief_vs_gemm"]
+    assert res["batched_vs_exp_gemm"] == row["belief_vs_exp_gemm"]
+    assert res["batched_probs_vs_log_gemm"] == row["probs_vs_log_gemm"]
     if res.get("ig_dispatch_skipped") is None:
         batch = res["ig_dispatch_batch_rows"]
         assert [(r["B"], r["rule"]) for r in batch] == [(2, "kernel"), (32, "gemm")]
@@ -53,3 +57,5 @@ def test_the_suite_knows_the_rows_and_their_targets() -> None:
         assert name in suite.ROWS
     assert suite.TARGETS["ig_vs_matvec"] == ("<=", 1.1)
     assert suite.TARGETS["batched_vs_gemm"] == ("<=", 1.2)
+    assert suite.TARGETS["ig_vs_log_matvec"] == ("<=", 1.1)
+    assert suite.TARGETS["batched_vs_exp_gemm"] == ("<=", 1.2)

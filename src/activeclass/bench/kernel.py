@@ -14,6 +14,12 @@ run, one BLAS thread, with the rounds' lowest and highest ratio beside the media
 - ``batched_vs_gemm``: the public call for B = 64 beliefs (a Belief batch; a probability array
   beside it) over ``beliefs @ L.reshape(M*O, N).T`` at :data:`BATCH_SIZES` (N = 1,000-10,000;
   target <= 1.2 at every size), with the numpy path (the reference) beside it.
+
+  Beside each, the floor with the transcendental work the gain cannot skip: for a probability
+  array ``log(L @ b)`` (the M*O logarithms of the outcome entropies; a batch: the B x N
+  logarithms of ``H(b)`` and the GEMM), for a Belief the exp over its log-probabilities and
+  the product. Where that work is of the product's size (small N against M*O, or small M*O
+  against B x N) the bare product is not a reachable floor.
 - ``ig_dispatch``: the kernel alone against the BLAS path (the kernel's ``prepare``, numpy's
   matrix product, the kernel's ``gains``) for one belief at :data:`IG_SIZES` and for batches of
   2-64 beliefs at :data:`DISPATCH_SIZES`; for each, the side
@@ -134,6 +140,14 @@ def _ig_size(n: int, m: int, o: int, quick: bool) -> dict[str, Any]:
     bx = _ratio(
         lambda: ac.information_gain(problem, belief), lambda: flat @ np.exp(log_probs), quick
     )
+    # the matvec and the M*O logarithms of the outcome entropies the gain cannot skip (and a
+    # belief held in log space its exp first)
+    pl = _ratio(lambda: ac.information_gain(problem, probs), lambda: np.log(flat @ probs), quick)
+    bl = _ratio(
+        lambda: ac.information_gain(problem, belief),
+        lambda: np.log(flat @ np.exp(log_probs)),
+        quick,
+    )
     return {
         "N": n,
         "M": m,
@@ -143,6 +157,8 @@ def _ig_size(n: int, m: int, o: int, quick: bool) -> dict[str, Any]:
         **_fields("probs_vs_matvec", pr),
         **_fields("belief_vs_matvec", be),
         **_fields("belief_vs_exp_matvec", bx),
+        **_fields("probs_vs_log_matvec", pl),
+        **_fields("belief_vs_exp_log_matvec", bl),
         "met": pr.ratio <= IG_TARGET,
         "belief_met": be.ratio <= IG_TARGET,
     }
@@ -155,6 +171,9 @@ def row_ig_vs_matvec(quick: bool) -> dict[str, Any]:
         "ig_kernel": _kernel_missing() is None,
         "ig_vs_matvec": max(r["probs_vs_matvec"] for r in rows),
         "ig_belief_vs_matvec": max(r["belief_vs_matvec"] for r in rows),
+        # against the floors with the logarithms (and the belief's exp) the gain needs
+        "ig_vs_log_matvec": max(r["probs_vs_log_matvec"] for r in rows),
+        "ig_belief_vs_exp_log_matvec": max(r["belief_vs_exp_log_matvec"] for r in rows),
         "ig_vs_matvec_rows": rows,
     }
 
@@ -177,9 +196,20 @@ def _batch_size(n: int, m: int, o: int, n_batch: int, quick: bool) -> dict[str, 
     def gemm() -> np.ndarray:
         return probs @ flat.T
 
+    log_probs = beliefs.log_probs
+
+    def exp_gemm() -> np.ndarray:  # a belief held in log space needs its exp over B x N
+        return np.exp(log_probs) @ flat.T
+
+    def log_gemm() -> np.ndarray:  # a probability array needs its logs for H(b)
+        np.log(probs)
+        return probs @ flat.T
+
     be = _ratio(lambda: ac.information_gain(problem, beliefs), gemm, quick, 2.0)
     pr = _ratio(lambda: ac.information_gain(problem, probs), gemm, quick, 2.0)
     npth = _ratio(lambda: _numpy_information_gain(problem, beliefs), gemm, quick, 2.0)
+    bx = _ratio(lambda: ac.information_gain(problem, beliefs), exp_gemm, quick, 2.0)
+    pl = _ratio(lambda: ac.information_gain(problem, probs), log_gemm, quick, 2.0)
     return {
         "B": n_batch,
         "N": n,
@@ -190,6 +220,8 @@ def _batch_size(n: int, m: int, o: int, n_batch: int, quick: bool) -> dict[str, 
         **_fields("belief_vs_gemm", be),
         **_fields("probs_vs_gemm", pr),
         **_fields("numpy_path_vs_gemm", npth),
+        **_fields("belief_vs_exp_gemm", bx),
+        **_fields("probs_vs_log_gemm", pl),
         "met": be.ratio <= BATCH_TARGET,
     }
 
@@ -200,6 +232,8 @@ def row_batched_vs_gemm(quick: bool) -> dict[str, Any]:
     return {
         "batched_vs_gemm": max(r["belief_vs_gemm"] for r in rows),
         "batched_probs_vs_gemm": max(r["probs_vs_gemm"] for r in rows),
+        "batched_vs_exp_gemm": max(r["belief_vs_exp_gemm"] for r in rows),
+        "batched_probs_vs_log_gemm": max(r["probs_vs_log_gemm"] for r in rows),
         "batched_vs_gemm_rows": rows,
     }
 
@@ -299,15 +333,18 @@ def format_rows(res: dict[str, Any]) -> list[str]:
             f"target <= {IG_TARGET:g}):",
             "",
             "| N | M | O | matvec (s) | probability array | met | Belief | met "
-            "| Belief over exp + matvec |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| Belief over exp + matvec | probability array over log(matvec) "
+            "| Belief over log(exp + matvec) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in res["ig_vs_matvec_rows"]:
             lines.append(
                 f"| {r['N']} | {r['M']} | {r['O']} | {r['matvec_s']:.3g} "
                 f"| {_spread(r, 'probs_vs_matvec')} | {r['met']} "
                 f"| {_spread(r, 'belief_vs_matvec')} | {r['belief_met']} "
-                f"| {_spread(r, 'belief_vs_exp_matvec')} |"
+                f"| {_spread(r, 'belief_vs_exp_matvec')} "
+                f"| {_spread(r, 'probs_vs_log_matvec')} "
+                f"| {_spread(r, 'belief_vs_exp_log_matvec')} |"
             )
     if res.get("batched_vs_gemm_rows"):
         lines += [
@@ -315,14 +352,16 @@ def format_rows(res: dict[str, Any]) -> list[str]:
             f"information_gain for B beliefs over beliefs @ L.reshape(M*O, N).T "
             f"(target <= {BATCH_TARGET:g}):",
             "",
-            "| B | N | M | O | GEMM (s) | Belief batch | met | probability array | numpy path |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| B | N | M | O | GEMM (s) | Belief batch | met | probability array | numpy path "
+            "| Belief over exp + GEMM | probability array over log + GEMM |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in res["batched_vs_gemm_rows"]:
             lines.append(
                 f"| {r['B']} | {r['N']} | {r['M']} | {r['O']} | {r['gemm_s']:.3g} "
                 f"| {_spread(r, 'belief_vs_gemm')} | {r['met']} "
-                f"| {_spread(r, 'probs_vs_gemm')} | {_spread(r, 'numpy_path_vs_gemm')} |"
+                f"| {_spread(r, 'probs_vs_gemm')} | {_spread(r, 'numpy_path_vs_gemm')} "
+                f"| {_spread(r, 'belief_vs_exp_gemm')} | {_spread(r, 'probs_vs_log_gemm')} |"
             )
     if res.get("ig_dispatch_single_rows"):
         lines += [

@@ -91,6 +91,13 @@ TARGETS: dict[str, tuple[str, float]] = {
     "ig_vs_matvec": ("<=", 1.1),
     "ig_belief_vs_matvec": ("<=", 1.1),
     "batched_vs_gemm": ("<=", 1.2),
+    # the same against the floors with the transcendental work the gain needs (see
+    # activeclass.bench.kernel): where that work is of the product's size, the bare product
+    # is not a reachable floor
+    "ig_vs_log_matvec": ("<=", 1.1),
+    "ig_belief_vs_exp_log_matvec": ("<=", 1.1),
+    "batched_vs_exp_gemm": ("<=", 1.2),
+    "batched_probs_vs_log_gemm": ("<=", 1.2),
     "multiview_scale_total_s": ("<=", 900.0),
 }
 
