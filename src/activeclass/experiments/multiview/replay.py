@@ -204,9 +204,14 @@ def replay_policies(
         return out
 
     # each policy replays the plan with its own seed and writes only its own frames: the
-    # policies run on the machine's cores, and the log takes their results in spec order
+    # policies run on the machine's cores, the longest first by the seconds they took in an
+    # earlier replicate (spec order the first time), and the log takes their results in spec
+    # order
+    last = [log.timings.get(spec.name, [0.0])[-1] for spec, _ in todo]
+    first = sorted(range(len(todo)), key=lambda i: -last[i])
+    ran = dict(zip(first, parallel_map(one, [todo[i] for i in first]), strict=True))
     frames = []
-    for (spec, n_ep), res in zip(todo, parallel_map(one, todo), strict=True):
+    for (spec, n_ep), res in zip(todo, (ran[i] for i in range(len(todo))), strict=True):
         if res.skipped is not None:
             log.skipped[spec.name] = res.skipped
             continue
