@@ -46,8 +46,10 @@ __all__ = [
     "PoseTable",
     "TableProducts",
     "class_groups",
+    "log_mass_entropy",
     "reduce_terms",
     "shifted_exp",
+    "shifted_likelihoods",
     "stratified",
     "stratified_terms",
 ]
@@ -78,6 +80,25 @@ def shifted_exp(
     np.maximum(joint, -745.0, out=joint)
     ex = np.exp(joint)
     return ex, ex.sum(axis=axis)
+
+
+def log_mass_entropy(joint: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
+    """The entropy of the distribution whose log masses (up to a constant) are ``joint`` along
+    ``axis``: ``log z - sum ex * joint / z`` after :func:`shifted_exp` (``joint`` is shifted in
+    place)."""
+    ex, z = shifted_exp(joint, axis)
+    out: NDArray[np.float64] = np.log(z) - (ex * joint).sum(axis=axis) / z
+    return out
+
+
+def shifted_likelihoods(a: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(lik, xlogx)`` of log-likelihood rows ``a`` ``(..., n)``: each row shifted so that its
+    largest is 0 (a row all ``-inf`` as it is) and clamped at ``-745``, ``lik = exp`` of it and
+    ``xlogx = lik * shifted`` (``x log x`` of ``lik``): the blocks of the products paths."""
+    top = a.max(axis=-1, keepdims=True)
+    d = np.maximum(a - np.where(np.isfinite(top), top, 0.0), -745.0)
+    lik = np.exp(d)
+    return lik, lik * d
 
 
 def class_groups(classes: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
@@ -155,10 +176,7 @@ class TableProducts:
         m, n2, k, s = table.shape
         self._table = table
         a = table.transpose(0, 2, 3, 1).reshape(m, k * s, n2)  # [m, (h, s), h']
-        top = a.max(axis=2, keepdims=True)
-        d = np.maximum(a - np.where(np.isfinite(top), top, 0.0), -745.0)
-        self._lik = np.exp(d)
-        self._xlogx = self._lik * d
+        self._lik, self._xlogx = shifted_likelihoods(a)
 
     def terms(self, probs: NDArray[np.float64]) -> NDArray[np.float64]:
         """``H(b) - H(post)`` of every view, stratum and sample, ``(B, M, K, S)``, for beliefs
@@ -188,8 +206,7 @@ class TableProducts:
             p = probs[bi]
             with np.errstate(divide="ignore"):
                 joint = self._table[mi, :, hi, ji] + np.log(p)
-            ex, z = shifted_exp(joint, 0)
-            terms[bi, mi, hi, ji] = entr(p).sum() - (np.log(z) - (ex * joint).sum() / z)
+            terms[bi, mi, hi, ji] = entr(p).sum() - log_mass_entropy(joint, 0)
         return terms
 
     def stratum_terms(
@@ -217,8 +234,7 @@ class TableProducts:
             for j in np.flatnonzero(~(np.isfinite(t) & (z >= _TINY)).all(axis=(1, 2))):
                 with np.errstate(divide="ignore"):
                     joint = self._table[:, :, hb[j], :].transpose(0, 2, 1) + np.log(pb[j])
-                ex, zz = shifted_exp(joint, -1)  # (M, S)
-                t[j] = entr(pb[j]).sum() - (np.log(zz) - (ex * joint).sum(axis=-1) / zz)
+                t[j] = entr(pb[j]).sum() - log_mass_entropy(joint, -1)  # (M, S)
             out[i : i + step] = t.mean(axis=2)
         return out
 
@@ -307,12 +323,9 @@ class PoseTable:
                 lik = self._block("lik").reshape(m * c * s, m, c)
                 self._blocks[name] = np.ascontiguousarray(lik.transpose(2, 0, 1))
             else:
-                a = self._ll.reshape(m * c * s, m * c)
-                top = a.max(axis=1, keepdims=True)
-                d = np.maximum(a - np.where(np.isfinite(top), top, 0.0), -745.0)
-                lik = np.exp(d)
+                lik, xlogx = shifted_likelihoods(self._ll.reshape(m * c * s, m * c))
                 self._blocks["lik"] = lik
-                self._blocks["xlogx"] = lik * d
+                self._blocks["xlogx"] = xlogx
         return self._blocks[name]
 
     def dense_terms(self, probs: NDArray[np.float64], by_class: bool) -> NDArray[np.float64]:
