@@ -22,7 +22,14 @@ from numpy.typing import ArrayLike, NDArray
 from activeclass._validation import check_names
 from activeclass.errors import InvalidProblem
 
-__all__ = ["ClassLayout", "check_classes", "class_layout", "class_sums", "grouped_product"]
+__all__ = [
+    "ClassLayout",
+    "check_classes",
+    "class_groups",
+    "class_layout",
+    "class_sums",
+    "grouped_product",
+]
 
 # Pad classes to the largest one while the padded layout is at most this many times N;
 # beyond it (very unequal classes) each class is its own matrix product.
@@ -77,6 +84,15 @@ def class_layout(classes: NDArray[np.intp]) -> ClassLayout:
     index[np.repeat(np.arange(c), counts), rank] = order
     members = tuple(order[s : s + k] for s, k in zip(starts, counts, strict=True))
     return ClassLayout(cls, counts, index, members, c * n_max <= _MAX_PAD_RATIO * n, order, starts)
+
+
+def class_groups(classes: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """``(order, starts)``: the hypotheses sorted by class (stable) and where each class
+    begins, for ``np.add.reduceat(x[..., order], starts, axis=-1)`` class sums. Any labels:
+    a pruned support may miss whole classes, which
+    :func:`class_layout` (every class non-empty) does not allow."""
+    order = np.argsort(classes, kind="stable")
+    return order, np.unique(classes[order], return_index=True)[1]
 
 
 def class_sums(x: NDArray[np.float64], layout: ClassLayout) -> NDArray[np.float64]:

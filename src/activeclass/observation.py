@@ -38,7 +38,13 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from activeclass._classes import ClassLayout, class_layout, class_sums, grouped_product
+from activeclass._classes import (
+    ClassLayout,
+    class_groups,
+    class_layout,
+    class_sums,
+    grouped_product,
+)
 from activeclass._validation import (
     as_float_array,
     as_index_array,
@@ -576,9 +582,8 @@ def _class_gain_on_support(
     """:func:`_class_gain_of` of one belief ``p`` ``(N,)`` over the classes it holds, from the
     columns of ``flat`` ``(M O, N)`` it holds: the same sums without the exact zeros."""
     sup = np.flatnonzero(p)
-    order = np.argsort(classes[sup], kind="stable")
+    order, starts = class_groups(classes[sup])
     sup = sup[order]
-    starts = np.flatnonzero(np.r_[True, np.diff(classes[sup]) != 0])
     q = np.add.reduceat(flat[:, sup] * p[sup], starts, axis=1)  # (M O, C')
     return _class_gain_of(q.reshape(m, o, len(starts)))
 

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import entr
 
+from activeclass._classes import class_groups
 from activeclass.observation import check_table_size
 
 __all__ = [
@@ -99,15 +100,6 @@ def shifted_likelihoods(a: NDArray[np.float64]) -> tuple[NDArray[np.float64], ND
     d = np.maximum(a - np.where(np.isfinite(top), top, 0.0), -745.0)
     lik = np.exp(d)
     return lik, lik * d
-
-
-def class_groups(classes: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """``(order, starts)``: the hypotheses sorted by class (stable) and where each class
-    begins, for ``np.add.reduceat(x[..., order], starts, axis=-1)`` class sums. Any labels:
-    a pruned support may miss whole classes, which
-    :func:`activeclass._classes.class_layout` (every class non-empty) does not allow."""
-    order = np.argsort(classes, kind="stable")
-    return order, np.unique(classes[order], return_index=True)[1]
 
 
 def stratified_terms(
