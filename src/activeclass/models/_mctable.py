@@ -46,7 +46,6 @@ from activeclass.observation import check_table_size
 __all__ = [
     "PoseTable",
     "TableProducts",
-    "class_groups",
     "log_mass_entropy",
     "reduce_terms",
     "shifted_exp",

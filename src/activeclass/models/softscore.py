@@ -63,12 +63,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from activeclass._classes import class_groups
 from activeclass._validation import as_float_array
 from activeclass.errors import InvalidArgument, InvalidProblem
 from activeclass.models._mctable import (
     PoseTable,
     TableProducts,
-    class_groups,
     reduce_terms,
     shifted_exp,
     stratified,
