@@ -54,13 +54,18 @@ def _check_outputs(out: Path, summary: dict, *, policies: tuple[str, ...], n_vie
     assert "Paired differences against random" in report and "hindsight oracle" in report
 
 
-@pytest.mark.parametrize("setting", ["known", "unknown"])
-def test_benchmark_on_synthetic_tree(tmp_path: Path, turntable_tree: Path, setting: str) -> None:
+@pytest.mark.parametrize(
+    ("setting", "select_pose"), [("known", "known"), ("unknown", "known"), ("unknown", "run")]
+)
+def test_benchmark_on_synthetic_tree(
+    tmp_path: Path, turntable_tree: Path, setting: str, select_pose: str
+) -> None:
     manifest = write_manifest(scan_turntable(turntable_tree), tmp_path / "m.csv")
     run = _run(
         manifest,
         tmp_path / "out",
         setting=setting,
+        select_pose=select_pose,
         train_spacing=60,
         episodes=12,
         replicates=2,
@@ -118,6 +123,9 @@ def test_benchmark_on_synthetic_tree(tmp_path: Path, turntable_tree: Path, setti
     for section in ("Confidence stopping", "Planner value", "Predicted against measured",
                     "Model selection on held-out"):  # fmt: skip
         assert section in report
+    # the held-out replays choose in the known-pose setting unless --select-pose run
+    replay_pose = setting if select_pose == "run" else "known"
+    assert f"The replays run in the {replay_pose}-pose setting" in report
 
 
 def test_benchmark_is_reproducible(tmp_path: Path, turntable_tree: Path) -> None:

@@ -35,6 +35,7 @@ EVERY_OPTION: list[tuple[list[str], str, Any]] = [
     (["--episodes", "7"], "episodes", 7),
     (["--replicates", "2"], "replicates", 2),
     (["--model", "confusion"], "model", "confusion"),
+    (["--select-pose", "run"], "select_pose", "run"),
     (["--candidates", "confusion,kde-hog"], "candidates", ("confusion", "kde-hog")),
     (["--temper", "0.5"], "temper", 0.5),
     (["--n-samples", "4"], "n_samples", 4),
@@ -195,6 +196,7 @@ def test_config_rejects_bad_values() -> None:
         ({"stop_at": 0.0}, r"stop_at: must be in \(0, 1\), got 0.0"),
         ({"stop_at": 1.0}, "stop_at"),
         ({"stop_at": float("nan")}, "stop_at"),
+        ({"select_pose": "unknown"}, r"select_pose: expected one of \['known', 'run'\]"),
     ]:
         with pytest.raises(InvalidArgument, match=match):
             MultiviewConfig(**kw)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from activeclass.errors import InvalidProblem
+from activeclass.experiments.multiview import model as mvm
 from activeclass.experiments.multiview.heldout import (
     HeldOutRows,
     heldout_instances,
@@ -42,5 +43,42 @@ def test_rows_update_the_belief_and_the_model_plans() -> None:
         held.sample(np.array([0]), np.array([0]), rng=np.random.default_rng(0))
     with pytest.raises(InvalidProblem, match=r"rows: expected shape \(R >= 1, 2, 2\)"):
         HeldOutRows(model, rows[:, :1])
-    probs = heldout_problems(model, rows, ("a", "b"), np.array([0.0, 180.0]))
+    planners = [mvm.known_pose_problem(lik, ("a", "b"), np.array([0.0, 180.0]), start_view=s)
+                for s in range(2)]  # fmt: skip
+    probs = heldout_problems(planners, rows)
     assert len(probs) == 2 and probs[1].start_costs.tolist() == [180.0, 0.0]
+    assert isinstance(probs[0].model, HeldOutRows) and probs[0].hypotheses == ("a", "b")
+
+
+def test_unknown_pose_rows_update_as_the_unknown_pose_model_reads_an_outcome() -> None:
+    # a held-out row that is the table's own log-likelihood of an outcome must update every
+    # (class, start) hypothesis exactly as the unknown-pose table does
+    rng = np.random.default_rng(3)
+    lik = rng.dirichlet(np.ones(4), size=(3, 2)).transpose(0, 2, 1)  # (M=3, O=4, C=2)
+    view_deg = np.array([0.0, 120.0, 240.0])
+    planner = mvm.unknown_pose_problem(lik, ("a", "b"), view_deg)
+    rows = np.log(lik).transpose(1, 0, 2)  # (R = O, M, C): row o is outcome o at every view
+    held = HeldOutRows(planner.model, rows, pose="unknown")
+    views = np.array([0, 1, 2, 2, 1])
+    outs = np.array([3, 0, 1, 2, 2])
+    np.testing.assert_allclose(held.log_likelihood(views, outs),
+                               planner.model.log_likelihood(views, outs), rtol=1e-12)  # fmt: skip
+    b = rng.dirichlet(np.ones(6))
+    np.testing.assert_allclose(held.class_information_gain(b, planner.classes),
+                               planner.model.class_information_gain(b, planner.classes))  # fmt: skip
+    (prob,) = heldout_problems([planner], rows, "unknown")
+    assert prob.n_hypotheses == 6 and prob.classes.tolist() == [0, 0, 0, 1, 1, 1]
+    with pytest.raises(InvalidProblem, match=r"rows: expected shape \(R >= 1, 3, 2\)"):
+        HeldOutRows(planner.model, rows[:, :, :1], pose="unknown")
+    with pytest.raises(InvalidProblem, match="pose: expected 'known' or 'unknown'"):
+        HeldOutRows(planner.model, rows, pose="relative")
+    # a model without a class gain does not claim one
+    assert not hasattr(HeldOutRows(_NoClassGain(planner.model), rows, pose="unknown"),
+                       "class_information_gain")  # fmt: skip
+
+
+class _NoClassGain:
+    """A planner exposing only what every observation model has."""
+
+    def __init__(self, model: TabularModel) -> None:
+        self.n_views, self.n_hypotheses = model.n_views, model.n_hypotheses

@@ -54,3 +54,28 @@ def test_decision_score_on_a_fitted_candidate(tiny_candidate) -> None:  # type: 
     # the check's statistic is the paired mean over 1..4 views
     diff = np.mean(s["accuracy"]["ig-adaptive"]) - np.mean(s["accuracy"]["random"])
     assert s["difference_mean_1_to_k"] == pytest.approx(diff, abs=1e-5)  # curves: 6 digits
+
+
+def test_decision_score_replays_the_run_s_pose_setting(tiny_candidate) -> None:  # type: ignore[no-untyped-def]
+    from activeclass.errors import InvalidProblem
+    from activeclass.experiments.multiview.heldout import heldout_replay
+
+    cand, classes, view_deg = tiny_candidate
+    m = len(view_deg)
+    df, inst = heldout_replay(
+        cand, classes, view_deg, setting="unknown", n_episodes=12, n_views=m, seed=0
+    )
+    # unknown pose: hypotheses are class x start view, and every episode's truth is its
+    # sequence's class at the start the plan drew
+    first = df[df["step"] == 1]
+    cls = inst.label[first["instance"].to_numpy()]
+    assert (first["hypothesis"].to_numpy() == cls * m + first["start_view"].to_numpy()).all()
+    assert first["start_view"].nunique() > 1
+    known, _ = heldout_replay(cand, classes, view_deg, n_episodes=12, n_views=m, seed=0)
+    assert known["hypothesis"].max() < len(classes) <= df["hypothesis"].max()
+    from activeclass.experiments.multiview.selection import decision_score
+
+    s = decision_score(cand, classes, view_deg, seed=0, setting="unknown", n_episodes=12)
+    assert s["n_instances"] == len(inst.rows) and len(s["accuracy"]["random"]) == 4
+    with pytest.raises(InvalidProblem, match="setting: expected 'known' or 'unknown'"):
+        heldout_replay(cand, classes, view_deg, setting="both", n_episodes=4, n_views=m, seed=0)

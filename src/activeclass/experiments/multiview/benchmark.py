@@ -333,9 +333,10 @@ def _choose(
     if model == "auto":
         seed = int(np.random.SeedSequence([run.seed, r, 2]).generate_state(1)[0])
         n_ep = min(run.config.episodes, selection.DECISION_EPISODES)
+        pose = run.setting if run.config.select_pose == "run" else "known"
         held = parallel_map(  # independent replays, each from the same seed: any order
             lambda cand: selection.decision_score(
-                cand, classes, view_deg, seed=seed, n_episodes=n_ep
+                cand, classes, view_deg, seed=seed, setting=pose, n_episodes=n_ep
             ),
             list(fitted.values()),
         )

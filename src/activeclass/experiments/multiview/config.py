@@ -34,6 +34,7 @@ __all__ = [
     "DATASETS",
     "DEFAULT_TRAIN_SPACING",
     "PRESETS",
+    "SELECT_POSES",
     "SETTINGS",
     "MultiviewConfig",
     "Preset",
@@ -54,6 +55,9 @@ DATASETS: dict[str, tuple[str, float]] = {
 DEFAULT_TRAIN_SPACING = 30.0
 #: Pose settings: ``known`` (hypotheses are classes) or ``unknown`` (class x pose).
 SETTINGS = ("known", "unknown")
+#: Pose settings of the held-out replays that choose the model (``--select-pose``): ``known``
+#: whatever the run's setting, or ``run``, the run's own.
+SELECT_POSES = ("known", "run")
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -135,6 +139,13 @@ class MultiviewConfig:
         "checked against random), logloss (best training-CV log-loss) or a candidate name",
         metavar="NAME",
     )
+    select_pose: str = _option(
+        "known",
+        help="pose setting of the held-out training replays that choose the model (--model "
+        "auto): known (every run), or run (the run's own: with unknown pose the unknown-pose "
+        "planner; about 20 times the cost at 1,200 hypotheses)",
+        metavar="known|run",
+    )
     candidates: tuple[str, ...] = _option(
         help="comma-separated candidate models fitted and reported (any of "
         + ", ".join(mvc.CANDIDATES)
@@ -215,6 +226,10 @@ class MultiviewConfig:
             raise InvalidArgument(f"settings: give at least one of {list(SETTINGS)}")
         if self.split not in SPLIT_KINDS:
             raise InvalidArgument(f"split: expected one of {list(SPLIT_KINDS)}, got {self.split!r}")
+        if self.select_pose not in SELECT_POSES:
+            raise InvalidArgument(
+                f"select_pose: expected one of {list(SELECT_POSES)}, got {self.select_pose!r}"
+            )
         among("candidates", self.candidates, mvc.CANDIDATES)
         if not self.candidates:
             raise InvalidArgument("candidates: give at least one")

@@ -18,7 +18,10 @@ every view), and :class:`HeldOutRows` is the candidate's own model with one chan
 is the index of a held-out row, and the belief update reads that row. Planning (information
 gain, expected loss) is the candidate's model, untouched, so a replay of these instances is a
 replay of the test instances with the held-out rows in place of the test images' rows
-(:func:`heldout_problems`).
+(:func:`heldout_problems`). The replay runs in either pose setting: with unknown pose the
+planner is the candidate's unknown-pose model (hypotheses class x start view) and each
+held-out episode starts at a random view of its training sequence, as a test episode does
+(``--select-pose run`` chooses an unknown-pose run's model so).
 """
 
 from __future__ import annotations
@@ -32,7 +35,6 @@ from numpy.typing import ArrayLike, NDArray
 
 import activeclass as ac
 from activeclass.errors import InvalidProblem
-from activeclass.experiments.multiview import model as mvm
 
 __all__ = [
     "HeldOutInstances",
@@ -49,11 +51,16 @@ class HeldOutRows:
     Parameters
     ----------
     model : ObservationModel
-        The candidate's known-pose model (``N = C`` hypotheses): it plans (``information_gain``,
-        ``class_information_gain``, ``expected_loss_after``).
+        The candidate's planning model for ``pose``: ``N = C`` hypotheses with known pose,
+        ``N = C * M`` (``h = c * M + s``, class ``c`` first seen at view ``s``) with unknown
+        pose. It plans (``information_gain``, ``class_information_gain`` when it has one,
+        ``expected_loss_after``).
     rows : array-like of shape (R, M, C)
-        Held-out log-likelihood rows: outcome ``i`` at view ``m`` updates the belief by
-        ``rows[i, m]``.
+        Held-out log-likelihood rows at the absolute views: outcome ``i`` at view ``m``
+        updates a known-pose belief by ``rows[i, m]``; with unknown pose, outcome ``i`` seen
+        after rotation ``r`` updates hypothesis ``(c, s)`` by ``rows[i, (s + r) % M, c]``,
+        as the unknown-pose model reads an outcome.
+    pose : {"known", "unknown"}, default "known"
 
     Notes
     -----
@@ -67,16 +74,33 @@ class HeldOutRows:
     n_outcomes = 0
     outcome_shape: tuple[int, ...] = ()
 
-    def __init__(self, model: Any, rows: ArrayLike) -> None:
+    def __init__(self, model: Any, rows: ArrayLike, *, pose: str = "known") -> None:
+        if pose not in ("known", "unknown"):
+            raise InvalidProblem(f"pose: expected 'known' or 'unknown', got {pose!r}")
         r = np.asarray(rows, dtype=np.float64)
         m, n = int(model.n_views), int(model.n_hypotheses)
-        if r.ndim != 3 or r.shape[1:] != (m, n) or len(r) < 1:
-            raise InvalidProblem(f"rows: expected shape (R >= 1, {m}, {n}), got {r.shape}")
+        if pose == "unknown" and n % m:
+            raise InvalidProblem(
+                f"model: an unknown-pose model has n_classes * n_views hypotheses; got {n} "
+                f"for {m} views"
+            )
+        c = n if pose == "known" else n // m
+        if r.ndim != 3 or r.shape[1:] != (m, c) or len(r) < 1:
+            raise InvalidProblem(f"rows: expected shape (R >= 1, {m}, {c}), got {r.shape}")
         if np.isnan(r).any() or np.isposinf(r).any():
             raise InvalidProblem("rows: contains NaN or +inf")
         self._model = model
         self._rows = r
         self._rows.setflags(write=False)
+        self._pose = pose
+        gain = getattr(model, "class_information_gain", None)
+        if gain is not None:  # planners ask for it only where the model has it
+            self.class_information_gain = gain
+
+    @property
+    def pose(self) -> str:
+        """``known`` or ``unknown``."""
+        return self._pose
 
     @property
     def n_hypotheses(self) -> int:
@@ -108,10 +132,16 @@ class HeldOutRows:
         return o
 
     def log_likelihood(self, views: NDArray[np.intp], outcomes: Any) -> NDArray[np.float64]:
-        """``(B, N)``: row ``outcomes[b]`` at view ``views[b]``."""
+        """``(B, N)``: row ``outcomes[b]`` at view ``views[b]`` (with unknown pose, at the
+        absolute view ``(s + views[b]) % M`` of every start ``s``)."""
         v = np.asarray(views, dtype=np.intp).reshape(-1)
         o = np.asarray(outcomes, dtype=np.intp).reshape(-1)
-        return np.asarray(self._rows[o, v])
+        if self._pose == "known":
+            return np.asarray(self._rows[o, v])
+        m = self._rows.shape[1]
+        absolute = (v[:, None] + np.arange(m)[None, :]) % m  # (B, s)
+        g = self._rows[o[:, None], absolute]  # (B, s, C)
+        return np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(len(v), -1)  # h = c * M + s
 
     def sample(self, views: NDArray[np.intp], hypotheses: NDArray[np.intp], *, rng: Any) -> Any:
         """Refused: the outcomes are recorded rows, not draws (see the class notes)."""
@@ -192,17 +222,25 @@ def heldout_instances(
 
 
 def heldout_problems(
-    model: Any, rows: NDArray[np.float64], classes: tuple[str, ...], view_deg: NDArray[np.float64]
+    planners: list[ac.Problem], rows: NDArray[np.float64], pose: str = "known"
 ) -> list[ac.Problem]:
-    """Known pose: one problem per start view over :class:`HeldOutRows` (the first view costs
-    the rotation from the start, as in :func:`~.replay.problems`)."""
-    held = HeldOutRows(model, rows)
-    rot = mvm.rotation_costs(view_deg)
-    views = [f"yaw {v:g}" for v in view_deg]
-    return [
-        ac.Problem(held, costs=rot, start_costs=rot[s], hypotheses=list(classes), views=views)
-        for s in range(len(view_deg))
-    ]
+    """The candidate's planning problems for ``pose`` (:func:`~.replay.problems`: one per
+    start view with known pose, one with unknown pose) with their model replaced by
+    :class:`HeldOutRows` of ``rows``: the same views, costs, hypotheses and classes."""
+    out = []
+    for p in planners:
+        out.append(
+            ac.Problem(
+                HeldOutRows(p.model, rows, pose=pose),
+                costs=p.travel_costs,
+                start_costs=p.start_costs,
+                hypotheses=list(p.hypotheses),
+                views=list(p.views),
+                classes=p.classes,
+                class_names=list(p.class_names) if p.has_classes else None,
+            )
+        )
+    return out
 
 
 def heldout_replay(
@@ -210,37 +248,40 @@ def heldout_replay(
     classes: tuple[str, ...],
     view_deg: NDArray[np.float64],
     *,
+    setting: str = "known",
     policies: tuple[str, ...] = ("random", "ig-adaptive"),
     n_episodes: int,
     n_views: int,
     seed: int,
 ) -> tuple[pd.DataFrame, HeldOutInstances]:
-    """``policies`` replayed on the candidate's held-out training instances (known pose).
+    """``policies`` replayed on the candidate's held-out training instances in ``setting``.
 
-    The planner is the candidate's known-pose model (:class:`HeldOutRows`); the outcomes are
-    its held-out rows (``cand.cv_ll``), grouped by :func:`heldout_instances`. The episode plan
-    comes from ``seed`` alone. Returns the episodes (the columns of
-    :func:`~.replay.replay_policies`, with ``sequence`` the training sequence and
-    ``replicate`` 0) and the instances.
+    The planner is the candidate's model for ``setting`` (:func:`~.replay.problems`, wrapped
+    by :class:`HeldOutRows`); the outcomes are its held-out rows (``cand.cv_ll``), grouped by
+    :func:`heldout_instances`, and with unknown pose every episode starts at a random view of
+    its instance, as a test episode does. The episode plan comes from ``seed`` alone. Returns
+    the episodes (the columns of :func:`~.replay.replay_policies`, with ``sequence`` the
+    training sequence and ``replicate`` 0) and the instances.
 
     Raises
     ------
     InvalidProblem
         No training sequence has a held-out row at every view, or no policy could run.
     """
-    from activeclass.experiments.multiview.replay import RunLog, replay_policies
+    from activeclass.experiments.multiview.replay import RunLog, problems, replay_policies
     from activeclass.policies.registry import spec
 
+    if setting not in ("known", "unknown"):
+        raise InvalidProblem(f"setting: expected 'known' or 'unknown', got {setting!r}")
     inst = heldout_instances(cand.cv_label, cand.cv_view, cand.cv_group, len(view_deg))
-    model = cand.model if cand.table is not None else cand.soft("known")
-    probs = heldout_problems(model, cand.cv_ll, classes, view_deg)
+    probs = heldout_problems(problems(cand, setting, classes, view_deg), cand.cv_ll, setting)
     log = RunLog()
     df = replay_policies(
         [spec(p) for p in policies],
         probs,
         inst.rows,
         inst.label,
-        setting="known",
+        setting=setting,
         n_episodes=n_episodes,
         n_views=n_views,
         seed=seed,

@@ -303,12 +303,21 @@ def _selection_table(summary: dict[str, Any]) -> list[str]:
     if not any_rows:
         return []
     why = [f"- replicate {rp['index']}: {rp['selection']['why']}" for rp in summary["replicates"]]
+    cfg = summary["config"]
+    pose = cfg["setting"] if cfg.get("select_pose") == "run" else "known"
+    start = (
+        "from a random start view of each training sequence, as a test episode starts, "
+        "with the start unknown to the planner (--select-pose run)"
+        if pose == "unknown"
+        else "from every start view, with the pose known"
+        + (" (--select-pose run gives the run's own setting)" if cfg["setting"] != pose else "")
+    )
     return [
         *lines,
         "",
         "Each training image is scored by the model of the other fold, midway between two "
         "training views as a test frame is, at twice the test frames' angular gap "
-        "(interpolation; pessimistic).",
+        f"(interpolation; pessimistic). The replays run in the {pose}-pose setting, {start}.",
         "",
         *why,
     ]

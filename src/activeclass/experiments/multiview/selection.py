@@ -9,7 +9,11 @@ The default rule (:func:`choose_by_decisions`, ``--model auto``) chooses the mod
 planner does with it: :func:`decision_score` replays ``random`` and ``ig-adaptive`` on the
 candidate's held-out training instances (:func:`~.heldout.heldout_replay`: each training image
 seen through the model of the other fold, midway between two training views as a test frame
-is, at twice its angular gap), and scores the candidate by the mean accuracy of
+is, at twice its angular gap) with known pose, or in the run's own setting with
+``--select-pose run`` (with unknown pose: the unknown-pose planner from a random start of each
+training sequence; on the shared sets it changed the choices but not the planner's test
+results beyond noise, at about 20 times the cost at 1,200 hypotheses, so it is not the
+default), and scores the candidate by the mean accuracy of
 ``ig-adaptive`` at 1..``k`` views. A candidate passes the **planner check** when, on those
 held-out instances, ``ig-adaptive``'s accuracy averaged over 1..``k`` views is at least
 ``random``'s (the paired mean difference, one statistic rather than ``k`` noisy ones, is
@@ -159,10 +163,12 @@ def decision_score(
     view_deg: NDArray[np.float64],
     *,
     seed: int,
+    setting: str = "known",
     n_episodes: int = DECISION_EPISODES,
     k: int = DECISION_VIEWS,
 ) -> dict[str, Any]:
-    """The planner on the candidate's held-out training instances (training only).
+    """The planner on the candidate's held-out training instances in the pose ``setting``
+    (``known`` or ``unknown``; training only).
 
     Returns a dict with ``accuracy`` (policy -> accuracy at 1..k), ``difference``, ``se``,
     ``z`` (``ig-adaptive`` minus ``random`` at 1..k, s.e. clustered by training sequence),
@@ -184,8 +190,9 @@ def decision_score(
     k = min(k, m_n)
     try:
         df, inst = heldout_replay(
-            cand, classes, view_deg, n_episodes=n_episodes, n_views=m_n, seed=seed
-        )
+            cand, classes, view_deg, setting=setting, n_episodes=n_episodes, n_views=m_n,
+            seed=seed,
+        )  # fmt: skip
     except Error as exc:
         return {"error": f"{type(exc).__name__}: {exc}"}
     acc: dict[str, list[float]] = {}
