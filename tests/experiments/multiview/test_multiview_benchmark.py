@@ -117,6 +117,12 @@ def test_benchmark_on_synthetic_tree(
     }  # fmt: skip
     for row in summary["planner_value"].values():
         assert "error" in row or len(row["random"]) == len(row["z"]) == 4
+        if "error" in row:
+            continue
+        assert set(row["views_to_95"]) == {"random", "ig-adaptive"}
+        for pol, k in row["views_to_95"].items():  # the first of 1..4 at 95%, or None
+            reached = [i + 1 for i, a in enumerate(row[pol]) if a >= 0.95]
+            assert k == (reached[0] if reached else None)
     assert set(summary["predicted"]["policies"]) == set(FAST)
     assert summary["title"].startswith("Multi-view active classification on manifest")
     report = (tmp_path / "out" / "report.md").read_text()

@@ -415,8 +415,9 @@ def _planner_value_frames(
 
 def _planner_value(reps: list[_Replicate]) -> dict[str, Any]:
     """The planner-value table: per candidate fitted in every replicate, single-view test
-    accuracy, ``random`` and ``ig-adaptive`` accuracy at 1..4 views pooled over replicates,
-    their paired difference and its z (s.e. clustered by test sequence)."""
+    accuracy, ``random`` and ``ig-adaptive`` accuracy at 1..4 views pooled over replicates, the
+    views each takes to 95% within them (``None``: not within 4), their paired difference and
+    its z (s.e. clustered by test sequence)."""
     out: dict[str, Any] = {}
     names = [n for n in reps[0].planner_value if all(n in rp.planner_value for rp in reps)]
     for name in names:
@@ -431,10 +432,13 @@ def _planner_value(reps: list[_Replicate]) -> dict[str, Any]:
         paired = [
             p for p in stats.paired_differences(f, steps=steps) if p["policy"] == "ig-adaptive"
         ]
+        curves = {p: [float(acc[p, k]) for k in steps] for p in _PV_POLICIES}
         out[name] = {
             "single_view_accuracy": float(np.mean([a for _, a in parts])),
-            "random": [float(acc["random", k]) for k in steps],
-            "ig-adaptive": [float(acc["ig-adaptive", k]) for k in steps],
+            **curves,
+            "views_to_95": {
+                p: views_to_reach({"n_views": steps, "mean": c}, 0.95) for p, c in curves.items()
+            },
             "difference": [p["difference"] for p in paired],
             "se": [p["se"] for p in paired],
             "z": [p["z"] for p in paired],

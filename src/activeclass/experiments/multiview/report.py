@@ -331,13 +331,19 @@ def _planner_value_table(summary: dict[str, Any]) -> list[str]:
         "",
         "## Planner value per candidate model (test; reported, never used to choose)",
         "",
-        "| model | single-view acc | random 1..4 | ig-adaptive 1..4 | ig - random 1..4 (z) |",
-        "|---|---|---|---|---|",
+        "| model | single-view acc | random 1..4 | ig-adaptive 1..4 | views to 95%: random / "
+        "ig | ig - random 1..4 (z) |",
+        "|---|---|---|---|---|---|",
     ]
     for name, row in pv.items():
         if "error" in row:
-            lines.append(f"| {name} | {row['error']} | | | |")
+            lines.append(f"| {name} | {row['error']} | | | | |")
             continue
+        v95 = row.get("views_to_95", {})  # summaries before it was recorded have none
+        reach = " / ".join(
+            "n/a" if p not in v95 else (">4" if v95[p] is None else str(v95[p]))
+            for p in ("random", "ig-adaptive")
+        )
         diffs = " ".join(
             "same" if d == 0 and z is None else f"{d:+.3f} ({_fmt(z, 1)})"
             for d, z in zip(row["difference"], row["z"], strict=True)
@@ -347,7 +353,7 @@ def _planner_value_table(summary: dict[str, Any]) -> list[str]:
             + " ".join(f"{x:.3f}" for x in row["random"])
             + " | "
             + " ".join(f"{x:.3f}" for x in row["ig-adaptive"])
-            + f" | {diffs} |"
+            + f" | {reach} | {diffs} |"
         )
     return lines
 
