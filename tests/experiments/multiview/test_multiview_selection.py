@@ -56,7 +56,7 @@ def test_decision_score_on_a_fitted_candidate(tiny_candidate) -> None:  # type: 
     assert s["difference_mean_1_to_k"] == pytest.approx(diff, abs=1e-5)  # curves: 6 digits
 
 
-def test_decision_score_replays_the_run_s_pose_setting(tiny_candidate) -> None:  # type: ignore[no-untyped-def]
+def test_the_heldout_replay_runs_in_either_pose_setting(tiny_candidate) -> None:  # type: ignore[no-untyped-def]
     from activeclass.errors import InvalidProblem
     from activeclass.experiments.multiview.heldout import heldout_replay
 

@@ -44,6 +44,9 @@ __all__ = [
     "heldout_replay",
 ]
 
+#: The pose settings a held-out replay runs in (those of the benchmark's runs).
+_POSES = ("known", "unknown")
+
 
 class HeldOutRows:
     """An observation model whose outcomes index fixed log-likelihood rows.
@@ -75,7 +78,7 @@ class HeldOutRows:
     outcome_shape: tuple[int, ...] = ()
 
     def __init__(self, model: Any, rows: ArrayLike, *, pose: str = "known") -> None:
-        if pose not in ("known", "unknown"):
+        if pose not in _POSES:
             raise InvalidProblem(f"pose: expected 'known' or 'unknown', got {pose!r}")
         r = np.asarray(rows, dtype=np.float64)
         m, n = int(model.n_views), int(model.n_hypotheses)
@@ -271,7 +274,7 @@ def heldout_replay(
     from activeclass.experiments.multiview.replay import RunLog, problems, replay_policies
     from activeclass.policies.registry import spec
 
-    if setting not in ("known", "unknown"):
+    if setting not in _POSES:
         raise InvalidProblem(f"setting: expected 'known' or 'unknown', got {setting!r}")
     inst = heldout_instances(cand.cv_label, cand.cv_view, cand.cv_group, len(view_deg))
     probs = heldout_problems(problems(cand, setting, classes, view_deg), cand.cv_ll, setting)
